@@ -1,0 +1,33 @@
+"""The project's exceptions. Every message says what was wrong and what is allowed."""
+
+
+class ArmsimError(Exception):
+    """Base class of every error armsim raises on purpose (the CLI prints these without traceback)."""
+
+
+class RobotFileError(ArmsimError):
+    """A robot definition (built-in name or TOML file) is unknown or malformed."""
+
+
+class ScenarioError(ArmsimError):
+    """A scenario file is malformed: the message names the file and the key path."""
+
+
+class IKError(ArmsimError):
+    """Inverse kinematics was asked something impossible (bad weights, bad target shape)."""
+
+
+class TrajectoryError(ArmsimError):
+    """A trajectory cannot be built (bad waypoints, limits, or an IK branch jump)."""
+
+
+class PlanningError(ArmsimError):
+    """No acceptable path: unreachable waypoint, waypoint in collision, or no free path."""
+
+
+class SimulationError(ArmsimError):
+    """The MuJoCo simulation diverged or raised a warning; no result is reported."""
+
+
+class RenderError(ArmsimError):
+    """No off-screen GL backend could be started, or the video could not be written."""

@@ -1,0 +1,7 @@
+"""armsim simulation: everything that touches MuJoCo (models, scenes, simulation, renders, CLI)."""
+
+import os
+
+# Off-screen rendering by default; set before mujoco / dm_control pick a GL backend.
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])

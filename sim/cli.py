@@ -1,0 +1,135 @@
+"""The ``armsim`` command line: ``run``, ``ik``, ``model``.
+
+Every :class:`planners.errors.ArmsimError` ends in one line on stderr and exit code 2;
+``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from planners.errors import ArmsimError
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from planners.robots import load_robot
+    from sim.scene import scene_xml
+
+    robot = load_robot(args.robot)
+    obstacles = ()
+    if args.scene:
+        from planners.scenario import load_scenario
+
+        obstacles = load_scenario(args.scene).obstacles
+    if args.scene or args.with_scene:
+        xml = scene_xml(robot, obstacles)
+    else:
+        from sim.mjcf import robot_xml
+
+        xml = robot_xml(robot)
+    out = Path(args.out)
+    _write_atomic(out, xml)
+    if not args.quiet:
+        print(f"wrote {out} ({robot.name}, {robot.n} joints)")
+    return 0
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _cmd_ik(args: argparse.Namespace) -> int:
+    from planners.ik import solve_ik
+    from planners.robots import load_robot
+    from planners.transforms import pose
+
+    robot = load_robot(args.robot)
+    target = pose(args.xyz, args.rpy)
+    weights = None
+    if args.rpy is None:
+        weights = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    result = solve_ik(robot, target, weights=weights, seed=args.seed)
+    np.set_printoptions(precision=6, suppress=True)
+    print(f"robot      {robot.name}")
+    print(f"q [rad]    {np.array2string(result.q, separator=', ')}")
+    print(f"success    {result.success}")
+    print(f"pos error  {result.position_error:.3e} m")
+    print(f"rot error  {result.orientation_error:.3e} rad")
+    print(f"iterations {result.iterations} (PSO), stopped: {result.reason}")
+    return 0 if result.success else 1
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sim.job import run_cli
+
+    return run_cli(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="armsim",
+        description="Plan (PSO), simulate (MuJoCo) and film robot-arm trajectories around obstacles.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="plan, simulate, measure and render scenarios")
+    run.add_argument("scenarios", nargs="*", help="scenario TOML files (default: the built-in demos)")
+    run.add_argument("--out", help="output folder (default: renders/<scenario>/)")
+    run.add_argument("--no-render", action="store_true", help="skip the MP4 renders")
+    run.add_argument("--seed", type=int, help="override every scenario's planner seed")
+    run.add_argument("--force", action="store_true", help="replace an existing output folder")
+    run.add_argument("--width", type=int, default=640)
+    run.add_argument("--height", type=int, default=480)
+    run.add_argument("--fps", type=int, default=30)
+    run.add_argument("--camera", default="overview", help="camera name (overview, side)")
+    run.add_argument("--quiet", action="store_true", help="no progress bars or tables")
+    run.set_defaults(func=_cmd_run)
+
+    ik = sub.add_parser("ik", help="solve inverse kinematics by PSO for one target")
+    ik.add_argument("robot", help="built-in robot name or robot TOML file")
+    ik.add_argument("--xyz", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
+    ik.add_argument("--rpy", type=float, nargs=3, metavar=("R", "P", "Y"),
+                    help="orientation [rad]; absent: position only")
+    ik.add_argument("--seed", type=int, default=0)
+    ik.set_defaults(func=_cmd_ik)
+
+    model = sub.add_parser("model", help="write the MJCF of a robot (or of a scene)")
+    model.add_argument("robot", help="built-in robot name or robot TOML file")
+    model.add_argument("--scene", help="scenario TOML whose obstacles to add")
+    model.add_argument("--with-scene", action="store_true", help="add floor, lights, cameras")
+    model.add_argument("--out", required=True, help="output .xml file")
+    model.add_argument("--quiet", action="store_true")
+    model.set_defaults(func=_cmd_model)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ArmsimError as exc:
+        if args.debug:
+            raise
+        print(f"armsim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("armsim: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an unexpected bug: still one line unless --debug
+        if args.debug:
+            raise
+        print(f"armsim: internal error: {type(exc).__name__}: {exc} (rerun with --debug)", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,243 @@
+"""MJCF models of DH arms, built in code with dm_control's ``mjcf`` (MuJoCo Menagerie conventions).
+
+dm_control's writer keeps 17 significant digits (``MjSpec.to_xml`` keeps 6), so a model loaded
+from the written file has exactly the DH geometry.
+
+Body tree: ``link1`` sits at ``robot.base``; ``link(i+1)`` sits in ``link i`` at
+``Rz(offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; each link's hinge turns about its body z axis, so
+link i's body frame is DH frame i-1 turned by q_i, and ``attachment_site`` (in the last link)
+is the tool frame. This makes MuJoCo's kinematics equal to :func:`planners.fkine` exactly.
+
+Collision bits (so contacts can be told apart by geom, and link 1 may stand on the floor):
+
+=================  =======  ===========
+geom               contype  conaffinity
+=================  =======  ===========
+robot collision    1        7 (robot, floor, obstacles)
+link1 collision    1        5 (robot, obstacles; it is bolted to the floor)
+floor              2        0
+obstacle_<k>       4        0
+visual (group 2)   0        0
+=================  =======  ===========
+
+Servos: ``position`` actuators with ``kp = M_jj w^2`` and ``kv = 2 zeta M_jj w`` where M_jj is the
+joint-space inertia (armature included) at ``home``, ``w = 2 pi SERVO_HZ`` and ``zeta = 1``:
+every joint is a critically damped 2nd-order servo of natural frequency SERVO_HZ. Gravity is
+compensated on every link (``gravcomp="1"``, a counterbalance), so the servos need no steady
+error to hold the arm. Timestep 1 ms, ``implicitfast`` integrator.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from planners.geometry import arm_capsules
+from planners.robots import Robot
+from planners.transforms import matrix_to_quat
+
+TIMESTEP = 0.001  # [s]
+SERVO_HZ = 10.0  # servo natural frequency [Hz]
+SERVO_DAMPING_RATIO = 1.0
+ASSETS = Path(__file__).resolve().parent.parent / "assets"
+
+ROBOT_CT, ROBOT_CA = 1, 7
+BASE_CA = 5
+FLOOR_CT, FLOOR_CA = 2, 0
+OBSTACLE_CT, OBSTACLE_CA = 4, 0
+
+LINK_RGBA = ((0.80, 0.80, 0.82, 1.0), (0.95, 0.55, 0.15, 1.0))
+JOINT_RGBA = (0.15, 0.15, 0.18, 1.0)
+
+
+def _dh_fixed(robot: Robot, i: int) -> np.ndarray:
+    """Rz(offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i): frame i in link i's body frame."""
+    a, alpha, d, off = robot.dh[i]
+    co, so, ca, sa = math.cos(off), math.sin(off), math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [co, -so * ca, so * sa, a * co],
+            [so, co * ca, -co * sa, a * so],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def _physical_inertia(moments: np.ndarray) -> np.ndarray:
+    """Principal moments raised just enough to satisfy A + B >= C (a real body).
+
+    The toolbox's Puma link 1 gives only the moment about the joint axis, [0, 0.35, 0]; the
+    other two become 0.175 (a thin disc), which changes nothing about joint 1's dynamics.
+    """
+    moments = np.maximum(np.asarray(moments, float), 1e-6)
+    for k in range(3):
+        others = [j for j in range(3) if j != k]
+        if moments[others].sum() < moments[k]:
+            moments[others] = np.maximum(moments[others], moments[k] / 2.0)
+    return moments
+
+
+def _fmt(x) -> list[float]:
+    return [0.0 if abs(float(v)) < 1e-15 else float(v) for v in np.ravel(x)]
+
+
+def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
+    main = root.default.add("default", dclass=robot.name)
+    main.joint.set_attributes(type="hinge", axis=[0, 0, 1])
+    visual = main.add("default", dclass="visual")
+    visual.geom.set_attributes(contype=0, conaffinity=0, group=2, mass=0)
+    collision = main.add("default", dclass="collision")
+    collision.geom.set_attributes(
+        type="capsule",
+        group=3,
+        contype=ROBOT_CT,
+        conaffinity=ROBOT_CA,
+        density=robot.density,
+        rgba=[0.3, 0.5, 0.9, 0.4],
+    )
+
+    caps = arm_capsules(robot)
+    parent = root.worldbody
+    for i in range(robot.n):
+        T_parent = robot.base if i == 0 else _dh_fixed(robot, i - 1)
+        body = parent.add(
+            "body",
+            name=f"link{i + 1}",
+            pos=_fmt(T_parent[:3, 3]),
+            quat=_fmt(matrix_to_quat(T_parent[:3, :3])),
+            gravcomp=1,
+        )
+        if i == 0:
+            body.childclass = robot.name
+        arm = 0.0 if robot.armature is None else float(robot.armature[i])
+        body.add("joint", name=robot.joint_names[i], range=_fmt(robot.qlim[i]), armature=arm)
+        r = float(robot.link_radii[i])
+        body.add(
+            "geom",
+            dclass=visual,
+            name=f"link{i + 1}_motor",
+            type="cylinder",
+            size=[1.15 * r, 1.15 * r],
+            rgba=JOINT_RGBA,
+        )
+        for cap in (c for c in caps if c.link == i + 1):
+            fromto = _fmt([*cap.local_from, *cap.local_to])
+            body.add(
+                "geom",
+                dclass=collision,
+                name=f"{cap.name}_collision",
+                fromto=fromto,
+                size=[cap.radius],
+                conaffinity=BASE_CA if i == 0 else None,
+            )
+            body.add(
+                "geom",
+                dclass=visual,
+                name=f"{cap.name}_visual",
+                type="capsule",
+                fromto=fromto,
+                size=[cap.radius],
+                rgba=LINK_RGBA[i % 2],
+            )
+        if robot.link_mass is not None:
+            T_i = _dh_fixed(robot, i)
+            # MuJoCo needs a positive mass on a moving body; the toolbox's m1 = 0 becomes 1 g.
+            body.add(
+                "inertial",
+                pos=_fmt(T_i[:3, :3] @ robot.link_com[i] + T_i[:3, 3]),
+                quat=_fmt(matrix_to_quat(T_i[:3, :3])),
+                mass=max(float(robot.link_mass[i]), 1e-3),
+                diaginertia=_fmt(_physical_inertia(robot.link_inertia[i])),
+            )
+        elif not any(c.link == i + 1 for c in caps):
+            # A pure wrist link has no capsule to take mass from: a small sphere's worth.
+            mass = float(robot.density * 4.0 / 3.0 * math.pi * r**3)
+            body.add("inertial", pos=[0, 0, 0], mass=mass, diaginertia=[0.4 * mass * r * r] * 3)
+        parent = body
+    T_tool = _dh_fixed(robot, robot.n - 1) @ robot.tool
+    parent.add(
+        "site",
+        name="attachment_site",
+        pos=_fmt(T_tool[:3, 3]),
+        quat=_fmt(matrix_to_quat(T_tool[:3, :3])),
+        size=[0.01],
+        group=5,
+    )
+    parent.add(
+        "geom",
+        dclass=visual,
+        name="tool_visual",
+        type="sphere",
+        pos=_fmt(T_tool[:3, 3]),
+        size=[0.6 * float(robot.link_radii[-1])],
+        rgba=[0.1, 0.7, 0.3, 1.0],
+    )
+    # Adjacent links touch at their joint; so do the two links either side of links that
+    # carry no capsule (a wrist), which meet at the same frame origin.
+    for i in range(robot.n - 1):
+        root.contact.add("exclude", body1=f"link{i + 1}", body2=f"link{i + 2}")
+    with_caps = sorted({c.link for c in caps})
+    for i, j in zip(with_caps, with_caps[1:]):
+        if j > i + 1:
+            root.contact.add("exclude", body1=f"link{i}", body2=f"link{j}")
+
+
+def _servo_gains(root: mjcf.RootElement, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """kp [N m/rad] and kv [N m s/rad] per joint from the joint-space inertia at home."""
+    model = mujoco.MjModel.from_xml_string(root.to_xml_string())
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.home
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    w = 2.0 * math.pi * SERVO_HZ
+    m_jj = np.diag(M)
+    round4 = np.vectorize(lambda x: float(f"{x:.4g}"))
+    return round4(m_jj * w * w), round4(2.0 * SERVO_DAMPING_RATIO * m_jj * w)
+
+
+def robot_root(robot: Robot) -> mjcf.RootElement:
+    """The arm alone (Menagerie's ``<robot>.xml``): bodies, joints, geoms, servos, home key."""
+    root = mjcf.RootElement(model=robot.name)
+    root.compiler.set_attributes(angle="radian", autolimits=True)
+    root.option.set_attributes(timestep=TIMESTEP, integrator="implicitfast")
+    _add_robot(root, robot)
+    kp, kv = _servo_gains(root, robot)
+    for i in range(robot.n):
+        root.actuator.add(
+            "position",
+            name=f"actuator{i + 1}",
+            joint=robot.joint_names[i],
+            kp=kp[i],
+            kv=kv[i],
+            ctrlrange=_fmt(robot.qlim[i]),
+            forcerange=None if robot.force_limit is None else [-robot.force_limit[i], robot.force_limit[i]],
+        )
+    home = _fmt(robot.home)
+    root.keyframe.add("key", name="home", qpos=home, ctrl=home)
+    return root
+
+
+_FLOAT = re.compile(r"-?\d+\.\d+(?:[eE][-+]?\d+)?")
+
+
+def to_xml(root: mjcf.RootElement) -> str:
+    """MJCF text in which every float round-trips exactly (shortest repr of the 17-digit value)."""
+    text = root.to_xml_string(precision=17)
+    return _FLOAT.sub(lambda m: repr(float(m.group())), text)
+
+
+def robot_xml(robot: Robot) -> str:
+    """MJCF text of :func:`robot_root`."""
+    return to_xml(robot_root(robot))
+
+
+def asset_path(robot_name: str) -> Path:
+    """Where the committed MJCF of a built-in robot lives."""
+    return ASSETS / "robots" / f"{robot_name}.xml"

@@ -1,0 +1,88 @@
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners import fkine, get_robot, jacobian
+from planners.kinematics import orientation_error, position_error
+from planners.transforms import rotation_angle
+
+ROBOTS = [get_robot("puma560"), get_robot("vx300")]
+
+
+def _random_q(robot, m, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(m, robot.n))
+
+
+def test_batch_equals_single():
+    for r in ROBOTS:
+        q = _random_q(r, 20)
+        batch = fkine(r, q)
+        for k in range(20):
+            np.testing.assert_array_equal(batch[k], fkine(r, q[k]))
+
+
+def test_all_frames_last_is_flange():
+    for r in ROBOTS:
+        q = _random_q(r, 5)
+        frames = fkine(r, q, all_frames=True)
+        assert frames.shape == (5, r.n + 1, 4, 4)
+        np.testing.assert_allclose(frames[:, -1] @ r.tool, fkine(r, q), atol=1e-15)
+        np.testing.assert_allclose(frames[:, 0], np.broadcast_to(r.base, (5, 4, 4)))
+
+
+def test_rotations_orthonormal():
+    for r in ROBOTS:
+        R = fkine(r, _random_q(r, 100))[:, :3, :3]
+        np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
+        np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+
+
+def test_jacobian_matches_finite_differences():
+    h = 1e-6
+    for r in ROBOTS:
+        for q in _random_q(r, 20, seed=3):
+            J = jacobian(r, q)
+            T0 = fkine(r, q)
+            for j in range(r.n):
+                dq = np.zeros(r.n)
+                dq[j] = h
+                Tp, Tm = fkine(r, q + dq), fkine(r, q - dq)
+                v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+                dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ T0[:3, :3].T
+                w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+                np.testing.assert_allclose(J[:3, j], v, atol=1e-8)
+                np.testing.assert_allclose(J[3:, j], w, atol=1e-8)
+
+
+def test_jacobian_batch_shape():
+    r = ROBOTS[0]
+    q = _random_q(r, 7)
+    J = jacobian(r, q)
+    assert J.shape == (7, 6, 6)
+    np.testing.assert_allclose(J[3], jacobian(r, q[3]))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(-np.pi, np.pi), st.floats(-0.5, 0.5))
+def test_first_joint_rotates_tool_about_base_z(q1, dz):
+    r = ROBOTS[0]
+    q = r.home.copy()
+    T0 = fkine(r, q)
+    q[0] += q1
+    T1 = fkine(r, q)
+    c, s = np.cos(q1), np.sin(q1)
+    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    np.testing.assert_allclose(T1[:3, 3], Rz @ T0[:3, 3], atol=1e-12)
+    assert abs(orientation_error(T0, T1) - abs(np.arctan2(s, c))) < 1e-9
+
+
+def test_pose_errors():
+    T = np.eye(4)
+    T2 = np.eye(4)
+    T2[:3, 3] = [0.3, 0.4, 0.0]
+    assert position_error(T, T2) == 0.5
+    a = 0.7
+    T2[:3, :3] = [[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]
+    assert abs(orientation_error(T, T2) - a) < 1e-12
+    assert abs(rotation_angle(np.diag([1.0, -1.0, -1.0])) - np.pi) < 1e-12
