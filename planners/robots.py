@@ -391,4 +391,6 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<robot>") -> Robot:
         fields["tool"] = _frozen(_transform(data["tool"], "tool", err))
     if "description" in data:
         fields["description"] = str(data["description"])
-    return Robot(name=name, dh=_frozen(dh), qlim=_frozen(qlim), configurations=configurations, **fields)
+    return Robot(
+        name=name, dh=_frozen(dh), qlim=_frozen(qlim), configurations=configurations, **fields
+    )

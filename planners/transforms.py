@@ -14,7 +14,9 @@ from scipy.spatial.transform import Rotation
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw [rad] (..., 3) -> rotation matrix (..., 3, 3), R = Rz(y) Ry(p) Rx(r)."""
     rpy = np.asarray(rpy, dtype=float)
-    return Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_matrix().reshape(rpy.shape[:-1] + (3, 3))
+    return (
+        Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_matrix().reshape(rpy.shape[:-1] + (3, 3))
+    )
 
 
 def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
@@ -28,7 +30,9 @@ def euler_to_matrix(euler: np.ndarray) -> np.ndarray:
     return Rotation.from_euler("XYZ", np.asarray(euler, dtype=float)).as_matrix()
 
 
-def make_transform(position: np.ndarray | None = None, rotation: np.ndarray | None = None) -> np.ndarray:
+def make_transform(
+    position: np.ndarray | None = None, rotation: np.ndarray | None = None
+) -> np.ndarray:
     """Position (3,) [m] and rotation (3, 3) -> homogeneous transform (4, 4)."""
     T = np.eye(4)
     if rotation is not None:
@@ -67,13 +71,19 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Quaternion [w, x, y, z] (..., 4) -> rotation (..., 3, 3)."""
     q = np.asarray(q, dtype=float)
-    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
+    return (
+        Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
+        .as_matrix()
+        .reshape(q.shape[:-1] + (3, 3))
+    )
 
 
 def rotation_angle(R: np.ndarray) -> np.ndarray:
     """Geodesic angle [rad] of rotations (..., 3, 3), in [0, pi]; robust near 0 and pi."""
     R = np.asarray(R, dtype=float)
-    return np.linalg.norm(Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec(), axis=-1).reshape(R.shape[:-2])
+    return np.linalg.norm(Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec(), axis=-1).reshape(
+        R.shape[:-2]
+    )
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:

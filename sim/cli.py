@@ -81,7 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="plan, simulate, measure and render scenarios")
-    run.add_argument("scenarios", nargs="*", help="scenario TOML files (default: the built-in demos)")
+    run.add_argument(
+        "scenarios", nargs="*", help="scenario TOML files (default: the built-in demos)"
+    )
     run.add_argument("--out", help="output folder (default: renders/<scenario>/)")
     run.add_argument("--no-render", action="store_true", help="skip the MP4 renders")
     run.add_argument("--seed", type=int, help="override every scenario's planner seed")
@@ -96,8 +98,13 @@ def build_parser() -> argparse.ArgumentParser:
     ik = sub.add_parser("ik", help="solve inverse kinematics by PSO for one target")
     ik.add_argument("robot", help="built-in robot name or robot TOML file")
     ik.add_argument("--xyz", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
-    ik.add_argument("--rpy", type=float, nargs=3, metavar=("R", "P", "Y"),
-                    help="orientation [rad]; absent: position only")
+    ik.add_argument(
+        "--rpy",
+        type=float,
+        nargs=3,
+        metavar=("R", "P", "Y"),
+        help="orientation [rad]; absent: position only",
+    )
     ik.add_argument("--seed", type=int, default=0)
     ik.set_defaults(func=_cmd_ik)
 
@@ -127,7 +134,10 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # an unexpected bug: still one line unless --debug
         if args.debug:
             raise
-        print(f"armsim: internal error: {type(exc).__name__}: {exc} (rerun with --debug)", file=sys.stderr)
+        print(
+            f"armsim: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+            file=sys.stderr,
+        )
         return 3
 
 

@@ -217,7 +217,9 @@ def robot_root(robot: Robot) -> mjcf.RootElement:
             kp=kp[i],
             kv=kv[i],
             ctrlrange=_fmt(robot.qlim[i]),
-            forcerange=None if robot.force_limit is None else [-robot.force_limit[i], robot.force_limit[i]],
+            forcerange=None
+            if robot.force_limit is None
+            else [-robot.force_limit[i], robot.force_limit[i]],
         )
     home = _fmt(robot.home)
     root.keyframe.add("key", name="home", qpos=home, ctrl=home)

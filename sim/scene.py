@@ -23,7 +23,9 @@ OBSTACLE_RGBA = (0.85, 0.15, 0.15, 0.85)
 
 def reach(robot: Robot) -> float:
     """An upper bound of the arm's reach from its base [m] (sum of |a| + |d| + tool)."""
-    return float(np.sum(np.abs(robot.a)) + np.sum(np.abs(robot.d)) + np.linalg.norm(robot.tool[:3, 3]))
+    return float(
+        np.sum(np.abs(robot.a)) + np.sum(np.abs(robot.d)) + np.linalg.norm(robot.tool[:3, 3])
+    )
 
 
 def _look_at(position: np.ndarray, target: np.ndarray) -> list[float]:
@@ -44,13 +46,26 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
     root.visual.headlight.set_attributes(ambient=[0.3, 0.3, 0.3], diffuse=[0.5, 0.5, 0.5])
     root.visual.get_children("global").set_attributes(offwidth=1920, offheight=1080)
     root.asset.add(
-        "texture", name="skybox", type="skybox", builtin="gradient",
-        rgb1=[0.55, 0.7, 0.85], rgb2=[0.1, 0.12, 0.15], width=256, height=256,
+        "texture",
+        name="skybox",
+        type="skybox",
+        builtin="gradient",
+        rgb1=[0.55, 0.7, 0.85],
+        rgb2=[0.1, 0.12, 0.15],
+        width=256,
+        height=256,
     )
     grid = root.asset.add(
-        "texture", name="grid", type="2d", builtin="checker", mark="edge",
-        rgb1=[0.22, 0.25, 0.28], rgb2=[0.16, 0.18, 0.2], markrgb=[0.8, 0.8, 0.8],
-        width=300, height=300,
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        mark="edge",
+        rgb1=[0.22, 0.25, 0.28],
+        rgb2=[0.16, 0.18, 0.2],
+        markrgb=[0.8, 0.8, 0.8],
+        width=300,
+        height=300,
     )
     floor_mat = root.asset.add(
         "material", name="grid", texture=grid, texrepeat=[8, 8], texuniform=True, reflectance=0.1
@@ -58,15 +73,34 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
     R = reach(robot)
     base = robot.base[:3, 3]
     root.worldbody.add(
-        "geom", name="floor", type="plane", size=[2 * R, 2 * R, 0.05], material=floor_mat,
-        contype=FLOOR_CT, conaffinity=FLOOR_CA,
+        "geom",
+        name="floor",
+        type="plane",
+        size=[2 * R, 2 * R, 0.05],
+        material=floor_mat,
+        contype=FLOOR_CT,
+        conaffinity=FLOOR_CA,
     )
-    root.worldbody.add("light", name="key", pos=_fmt(base + [0.5 * R, -0.5 * R, 2.5 * R]),
-                       dir=[-0.2, 0.2, -1], directional=True)
-    root.worldbody.add("light", name="fill", pos=_fmt(base + [-R, R, 2 * R]), dir=[0.4, -0.4, -1],
-                       diffuse=[0.3, 0.3, 0.3], directional=True)
+    root.worldbody.add(
+        "light",
+        name="key",
+        pos=_fmt(base + [0.5 * R, -0.5 * R, 2.5 * R]),
+        dir=[-0.2, 0.2, -1],
+        directional=True,
+    )
+    root.worldbody.add(
+        "light",
+        name="fill",
+        pos=_fmt(base + [-R, R, 2 * R]),
+        dir=[0.4, -0.4, -1],
+        diffuse=[0.3, 0.3, 0.3],
+        directional=True,
+    )
     target = base + np.array([0.25 * R, 0.0, 0.35 * R])
-    for name, offset in (("overview", [1.5 * R, -1.5 * R, 1.2 * R]), ("side", [0.25 * R, -2.2 * R, 0.45 * R])):
+    for name, offset in (
+        ("overview", [1.5 * R, -1.5 * R, 1.2 * R]),
+        ("side", [0.25 * R, -2.2 * R, 0.45 * R]),
+    ):
         pos = target + np.array(offset)
         root.worldbody.add("camera", name=name, pos=_fmt(pos), quat=_look_at(pos, target), fovy=45)
     for k, obs in enumerate(obstacles):

@@ -34,7 +34,9 @@ def test_all_frames_last_is_flange():
 def test_rotations_orthonormal():
     for r in ROBOTS:
         R = fkine(r, _random_q(r, 100))[:, :3, :3]
-        np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
+        np.testing.assert_allclose(
+            R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12
+        )
         np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
 
 

@@ -100,8 +100,11 @@ def test_masses(scene):
 
 
 def _warnings(data):
-    return {mujoco.mjtWarning(i).name: data.warning[i].number for i in range(len(data.warning))
-            if data.warning[i].number}
+    return {
+        mujoco.mjtWarning(i).name: data.warning[i].number
+        for i in range(len(data.warning))
+        if data.warning[i].number
+    }
 
 
 def test_random_controls_one_second_no_warning(scene):

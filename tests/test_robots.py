@@ -84,7 +84,10 @@ def test_good_robot_file(tmp_path):
 @pytest.mark.parametrize(
     "data, message",
     [
-        (_with(dh=[[0.3, 0.0, 0.0], [0.2, 0.0, 0.0, 0.0]]), r"dh\[0\]: a row takes 4 values, got 3"),
+        (
+            _with(dh=[[0.3, 0.0, 0.0], [0.2, 0.0, 0.0, 0.0]]),
+            r"dh\[0\]: a row takes 4 values, got 3",
+        ),
         (_with(qlim=[[3.0, -3.0], [-2.0, 2.0]]), r"qlim\[0\]: lower must be < upper"),
         (_with(max_velocity=[1.0, float("nan")]), r"max_velocity: every value must be finite"),
         (_with(max_velocity=[1.0, -1.0]), r"max_velocity: every value must be > 0"),
@@ -93,7 +96,10 @@ def test_good_robot_file(tmp_path):
         ({k: v for k, v in GOOD.items() if k != "qlim"}, r"missing required keys \['qlim'\]"),
         (_with(configurations={"home": [5.0, 0.0]}), r"configurations.home\[0\] = 5.0 is outside"),
         (_with(dh=[[0.3, 0.0, 0.0, "x"], [0.2, 0.0, 0.0, 0.0]]), r"dh: expected numbers"),
-        (_with(base={"position": [0, 0], "rpy": [0, 0, 0]}), r"base.position: expected shape \(3,\)"),
+        (
+            _with(base={"position": [0, 0], "rpy": [0, 0, 0]}),
+            r"base.position: expected shape \(3,\)",
+        ),
         (_with(name="my arm!"), r"name: expected letters"),
     ],
 )

@@ -1,0 +1,267 @@
+"""Particle Swarm Optimisation: the paper's Algorithm I, vectorised over particles and problems.
+
+Algorithm I with its typos fixed (k = 1 ... max_iterations):
+
+1. positions X uniform in the box, velocities V uniform in +-``init_velocity`` x range (the
+   paper's "initial velocity 10 % of position");
+2. fitness F = f(X); personal bests P = X; global best g = argmin F;
+3. inertia ``w_k = w_max - k (w_max - w_min) / max_iterations`` (0.9 -> 0.4 by default);
+4. ``V = w_k V + c1 r1 (P - X) + c2 r2 (g - X)`` with r1, r2 ~ U(0, 1) per particle and dimension,
+   then V is clamped to +- range of each dimension;
+5. ``X = X + V`` then **clipped** to the box; a clipped component's velocity is set to zero
+   (an absorbing wall, so particles do not stick to the wall with outward speed);
+6. F = f(X); where F < F(P): P = X; g = best of P;
+7. stop at ``max_iterations``, or when f(g) <= ``tol`` ("tolerance"), or when f(g) improved by
+   less than ``stall_tol`` over the last ``stall_iterations`` iterations ("stalled").
+
+The fitness takes the whole swarm at once: X of shape (problems, particles, dims) -> (problems,
+particles). Randomness comes only from ``seed`` (an int or a ``numpy.random.Generator``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from planners.errors import ArmsimError
+
+
+class PSOError(ArmsimError, ValueError):
+    """Invalid PSO arguments."""
+
+
+@dataclass(frozen=True)
+class PSOOptions:
+    """PSO parameters (paper: w 0.9 -> 0.4, c1 = c2 in [2, 2.05], 10-100 particles)."""
+
+    particles: int = 30
+    max_iterations: int = 200
+    w_max: float = 0.9
+    w_min: float = 0.4
+    c1: float = 2.0
+    c2: float = 2.0
+    init_velocity: float = 0.1
+    tol: float | None = None
+    stall_iterations: int | None = None
+    stall_tol: float = 0.0
+
+    def validate(self) -> None:
+        if not isinstance(self.particles, (int, np.integer)) or self.particles < 2:
+            raise PSOError(f"particles must be an integer >= 2, got {self.particles!r}")
+        if not isinstance(self.max_iterations, (int, np.integer)) or self.max_iterations < 1:
+            raise PSOError(f"max_iterations must be an integer >= 1, got {self.max_iterations!r}")
+        for name in ("w_max", "w_min", "c1", "c2", "init_velocity", "stall_tol"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise PSOError(f"{name} must be finite and >= 0, got {value!r}")
+        if self.w_min > self.w_max:
+            raise PSOError(f"w_min ({self.w_min}) must be <= w_max ({self.w_max})")
+        if self.tol is not None and not np.isfinite(self.tol):
+            raise PSOError(f"tol must be finite or None, got {self.tol!r}")
+        if self.stall_iterations is not None and self.stall_iterations < 1:
+            raise PSOError(f"stall_iterations must be >= 1 or None, got {self.stall_iterations!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class PSOResult:
+    """Outcome of one PSO problem.
+
+    Attributes:
+        position: (dims,) global best.
+        fitness: its fitness.
+        iterations: iterations run (0 if the initial swarm already met ``tol``).
+        reason: ``"tolerance"``, ``"stalled"`` or ``"max_iterations"``.
+        history: per-iteration arrays of length iterations + 1 (index 0 = initial swarm):
+            ``best_fitness``, ``best_position`` (steps, dims) and whatever ``record`` returned.
+    """
+
+    position: np.ndarray
+    fitness: float
+    iterations: int
+    reason: str
+    history: dict[str, np.ndarray] = field(default_factory=dict)
+    swarm_best: np.ndarray | None = None  # (particles, dims) personal bests at the end
+    swarm_fitness: np.ndarray | None = None  # (particles,)
+
+
+BatchFitness = Callable[[np.ndarray, np.ndarray], np.ndarray]
+Recorder = Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]
+
+
+def _check_bounds(lower, upper, problems: int) -> tuple[np.ndarray, np.ndarray]:
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    if lower.shape != upper.shape or lower.ndim not in (1, 2):
+        raise PSOError(
+            f"lower and upper must have the same shape (dims,), got {lower.shape}, {upper.shape}"
+        )
+    if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+        raise PSOError("bounds must be finite")
+    if np.any(lower >= upper):
+        raise PSOError("every lower bound must be < its upper bound")
+    return np.broadcast_to(lower, (problems, lower.shape[-1])), np.broadcast_to(
+        upper, (problems, lower.shape[-1])
+    )
+
+
+def pso_batch(
+    fitness: BatchFitness,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    problems: int,
+    options: PSOOptions = PSOOptions(),
+    *,
+    seed: int | np.random.Generator | None = 0,
+    init: np.ndarray | None = None,
+    record: Recorder | None = None,
+) -> list[PSOResult]:
+    """Solve ``problems`` independent PSO problems in one vectorised loop.
+
+    Args:
+        fitness: ``f(X, idx)``, X (b, particles, dims) for the problems ``idx`` (b,) still
+            running -> (b, particles). Lower is better.
+        lower, upper: (dims,) or (problems, dims) box.
+        problems: number of problems.
+        options: :class:`PSOOptions`.
+        seed: int or Generator; the same seed gives bit-identical results.
+        init: optional (problems, k, dims) positions for the first k particles (warm starts).
+        record: optional ``record(gbest (b, dims), idx) -> {name: (b,) array}``, stored per
+            iteration in each result's ``history``.
+    """
+    options.validate()
+    if problems < 1:
+        raise PSOError(f"problems must be >= 1, got {problems}")
+    lo, hi = _check_bounds(lower, upper, problems)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    B, P, D = problems, int(options.particles), lo.shape[-1]
+    span = (hi - lo)[:, None, :]
+    X = lo[:, None, :] + rng.random((B, P, D)) * span
+    V = options.init_velocity * span * (2.0 * rng.random((B, P, D)) - 1.0)
+    if init is not None:
+        init = np.asarray(init, dtype=float)
+        if init.ndim != 3 or init.shape[0] != B or init.shape[2] != D or init.shape[1] > P:
+            raise PSOError(f"init must have shape ({B}, k <= {P}, {D}), got {init.shape}")
+        k = init.shape[1]
+        X[:, :k] = np.clip(init, lo[:, None, :], hi[:, None, :])
+    everyone = np.arange(B)
+    F = np.asarray(fitness(X, everyone), dtype=float)
+    pbest, pbest_f = X.copy(), F.copy()
+    g_idx = np.argmin(F, axis=1)
+    gbest = X[everyone, g_idx].copy()
+    gbest_f = F[everyone, g_idx].copy()
+
+    hist: dict[str, list] = {"best_fitness": [gbest_f.copy()], "best_position": [gbest.copy()]}
+    if record is not None:
+        for key, val in record(gbest, everyone).items():
+            hist[key] = [np.asarray(val, float).copy()]
+    iterations = np.zeros(B, dtype=int)
+    reason = np.array(["max_iterations"] * B, dtype=object)
+    active = np.ones(B, dtype=bool)
+    if options.tol is not None:
+        hit = gbest_f <= options.tol
+        reason[hit] = "tolerance"
+        active &= ~hit
+    stall = options.stall_iterations
+    vmax = span
+    for k in range(1, options.max_iterations + 1):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        w = options.w_max - k * (options.w_max - options.w_min) / options.max_iterations
+        whole = idx.size == B  # all running: work on the arrays in place, no gathers
+        sel = slice(None) if whole else idx
+        Xa, Va, pb, pbf = X[sel], V[sel], pbest[sel], pbest_f[sel]
+        r1 = rng.random(Xa.shape)
+        r2 = rng.random(Xa.shape)
+        Va = w * Va + options.c1 * r1 * (pb - Xa) + options.c2 * r2 * (gbest[sel][:, None, :] - Xa)
+        va_max = vmax[sel]
+        np.clip(Va, -va_max, va_max, out=Va)
+        Xa = Xa + Va
+        lo_a, hi_a = lo[sel][:, None, :], hi[sel][:, None, :]
+        clipped = (Xa < lo_a) | (Xa > hi_a)
+        np.clip(Xa, lo_a, hi_a, out=Xa)
+        Va[clipped] = 0.0
+        Fa = np.asarray(fitness(Xa, idx), dtype=float)
+        better = Fa < pbf
+        pb[better] = Xa[better]
+        pbf[better] = Fa[better]
+        X[sel], V[sel] = Xa, Va
+        if not whole:
+            pbest[idx], pbest_f[idx] = pb, pbf
+        rows = np.arange(idx.size)
+        gi = np.argmin(pbf, axis=1)
+        cand_f = pbf[rows, gi]
+        improved = cand_f < gbest_f[idx]
+        gbest[idx[improved]] = pb[rows, gi][improved]
+        gbest_f[idx[improved]] = cand_f[improved]
+        iterations[idx] = k
+        hist["best_fitness"].append(gbest_f.copy())
+        hist["best_position"].append(gbest.copy())
+        if record is not None:
+            rec = record(gbest[idx], idx)
+            for key, val in rec.items():
+                row = hist[key][-1].copy()
+                row[idx] = val
+                hist[key].append(row)
+        if options.tol is not None:
+            hit = active & (gbest_f <= options.tol)
+            reason[hit] = "tolerance"
+            active &= ~hit
+        if stall is not None and k >= stall:
+            before = hist["best_fitness"][k - stall]
+            flat = active & (before - gbest_f <= options.stall_tol)
+            reason[flat] = "stalled"
+            active &= ~flat
+    stacked = {key: np.stack(val, axis=1) for key, val in hist.items()}  # (B, steps)
+    return [
+        PSOResult(
+            position=gbest[b].copy(),
+            fitness=float(gbest_f[b]),
+            iterations=int(iterations[b]),
+            reason=str(reason[b]),
+            history={key: val[b, : iterations[b] + 1].copy() for key, val in stacked.items()},
+            swarm_best=pbest[b].copy(),
+            swarm_fitness=pbest_f[b].copy(),
+        )
+        for b in range(B)
+    ]
+
+
+def pso(
+    fitness: Callable[[np.ndarray], np.ndarray],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    options: PSOOptions = PSOOptions(),
+    *,
+    seed: int | np.random.Generator | None = 0,
+    init: np.ndarray | None = None,
+    record: Callable[[np.ndarray], dict[str, float]] | None = None,
+) -> PSOResult:
+    """Minimise ``fitness`` over the box [lower, upper].
+
+    Args:
+        fitness: X (particles, dims) -> (particles,).
+        lower, upper: (dims,) bounds, finite, lower < upper.
+        options: :class:`PSOOptions`.
+        seed: int or Generator.
+        init: optional (k, dims) warm-start positions for the first k particles.
+        record: optional ``record(gbest (dims,)) -> {name: float}`` stored per iteration.
+    """
+    lower = np.asarray(lower, dtype=float)
+    if lower.ndim != 1:
+        raise PSOError(f"lower must have shape (dims,), got {lower.shape}")
+    rec = None
+    if record is not None:
+        rec = lambda g, idx: {k: np.atleast_1d(v) for k, v in record(g[0]).items()}  # noqa: E731
+    return pso_batch(
+        lambda X, idx: np.asarray(fitness(X[0]))[None, :],
+        lower,
+        upper,
+        1,
+        options,
+        seed=seed,
+        init=None if init is None else np.asarray(init, float)[None],
+        record=rec,
+    )[0]

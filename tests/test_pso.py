@@ -1,0 +1,148 @@
+import numpy as np
+import pytest
+
+from planners.pso import PSOError, PSOOptions, pso, pso_batch
+
+
+def sphere(X):
+    return np.sum(X**2, axis=-1)
+
+
+def rosenbrock(X):
+    return np.sum(100.0 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1.0 - X[:, :-1]) ** 2, axis=-1)
+
+
+def rastrigin(X):
+    return 10.0 * X.shape[1] + np.sum(X**2 - 10.0 * np.cos(2 * np.pi * X), axis=-1)
+
+
+@pytest.mark.parametrize(
+    "f, dims, bound, optimum, tol",
+    [
+        (sphere, 2, 5.0, np.zeros(2), 1e-8),
+        (sphere, 10, 5.0, np.zeros(10), 1e-6),
+        (rosenbrock, 2, 2.0, np.ones(2), 1e-4),
+        (rosenbrock, 3, 2.0, np.ones(3), 1e-2),
+        (rastrigin, 2, 5.12, np.zeros(2), 1e-6),
+        (rastrigin, 5, 5.12, np.zeros(5), 1e-6),
+    ],
+)
+def test_standard_functions(f, dims, bound, optimum, tol):
+    res = pso(
+        f,
+        np.full(dims, -bound),
+        np.full(dims, bound),
+        PSOOptions(particles=40, max_iterations=1000),
+        seed=1,
+    )
+    assert res.fitness < tol
+    np.testing.assert_allclose(res.position, optimum, atol=np.sqrt(tol) * 10)
+    assert res.iterations == 1000 and res.reason == "max_iterations"
+    assert res.history["best_fitness"].shape == (1001,)
+    assert np.all(np.diff(res.history["best_fitness"]) <= 0)  # the global best never worsens
+
+
+def test_same_seed_same_bits_other_seed_differs():
+    args = (
+        rastrigin,
+        np.full(4, -5.12),
+        np.full(4, 5.12),
+        PSOOptions(particles=20, max_iterations=50),
+    )
+    a, b, c = pso(*args, seed=7), pso(*args, seed=7), pso(*args, seed=8)
+    assert np.array_equal(a.position, b.position)
+    assert np.array_equal(a.history["best_fitness"], b.history["best_fitness"])
+    assert not np.array_equal(a.position, c.position)
+
+
+def test_bounds_respected_everywhere():
+    seen = []
+
+    def f(X):
+        seen.append(X.copy())
+        return np.sum((X - 10.0) ** 2, axis=-1)  # optimum outside the box
+
+    lo, hi = np.array([-1.0, 0.0, 2.0]), np.array([1.0, 0.5, 3.0])
+    res = pso(f, lo, hi, PSOOptions(particles=15, max_iterations=60), seed=0)
+    allX = np.concatenate(seen)
+    assert np.all(allX >= lo) and np.all(allX <= hi)
+    np.testing.assert_allclose(res.position, hi)
+
+
+def test_tolerance_stop_and_stall_stop():
+    res = pso(
+        sphere, np.full(3, -1.0), np.full(3, 1.0), PSOOptions(tol=1e-3, max_iterations=500), seed=0
+    )
+    assert res.reason == "tolerance" and res.fitness <= 1e-3 and res.iterations < 500
+    flat = pso(
+        lambda X: np.zeros(len(X)),
+        np.full(2, -1.0),
+        np.full(2, 1.0),
+        PSOOptions(stall_iterations=5, max_iterations=500),
+        seed=0,
+    )
+    assert flat.reason == "stalled" and flat.iterations == 5
+
+
+def test_warm_start_particle_is_used():
+    target = np.array([0.3, -0.2, 0.1])
+    res = pso(
+        lambda X: np.sum((X - target) ** 2, -1),
+        np.full(3, -1.0),
+        np.full(3, 1.0),
+        PSOOptions(particles=5, max_iterations=1),
+        seed=0,
+        init=target[None],
+    )
+    assert res.fitness == 0.0
+
+
+def test_record_extra_history():
+    res = pso(
+        sphere,
+        np.full(2, -1.0),
+        np.full(2, 1.0),
+        PSOOptions(max_iterations=20),
+        seed=0,
+        record=lambda g: {"norm": float(np.linalg.norm(g))},
+    )
+    assert res.history["norm"].shape == (21,)
+    np.testing.assert_allclose(res.history["norm"] ** 2, res.history["best_fitness"], rtol=1e-9)
+
+
+def test_batch_matches_independent_problems_and_fitness_sees_whole_swarm():
+    shapes = []
+
+    def f(X, idx):
+        shapes.append(X.shape)
+        return np.sum((X - idx[:, None, None] * 0.1) ** 2, axis=-1)
+
+    res = pso_batch(
+        f,
+        np.full(2, -1.0),
+        np.full(2, 1.0),
+        3,
+        PSOOptions(particles=12, max_iterations=200),
+        seed=0,
+    )
+    assert shapes[0] == (3, 12, 2)
+    for b, r in enumerate(res):
+        np.testing.assert_allclose(r.position, [0.1 * b] * 2, atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"options": PSOOptions(particles=1)}, "particles"),
+        ({"options": PSOOptions(max_iterations=0)}, "max_iterations"),
+        ({"options": PSOOptions(c1=float("nan"))}, "c1"),
+        ({"options": PSOOptions(w_min=0.95)}, "w_min"),
+        ({"lower": np.array([0.0, 1.0])}, "lower bound must be < its upper"),
+        ({"lower": np.array([-np.inf, 0.0])}, "finite"),
+    ],
+)
+def test_invalid_inputs(kwargs, match):
+    args = {"lower": np.array([-1.0, -1.0]), "upper": np.array([1.0, 1.0]), "options": PSOOptions()}
+    args.update(kwargs)
+    with pytest.raises(PSOError, match=match):
+        pso(sphere, args["lower"], args["upper"], args["options"])
