@@ -465,3 +465,35 @@ def solve_ik(
     return solve_ik_batch(robot, target[None], q0=q0, weights=weights, seed=seed, options=options)[
         0
     ]
+
+
+def track_ik(
+    robot: Robot,
+    targets: np.ndarray,
+    q_start: np.ndarray,
+    *,
+    weights: np.ndarray | None = None,
+    iterations: int = 30,
+    tol_position: float = 1e-6,
+    tol_orientation: float = 1e-6,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local IK only (no swarm): Levenberg-Marquardt from given starts, for dense paths.
+
+    Args:
+        targets: (B, 4, 4) poses; q_start: (B, n) starts [rad] (e.g. the previous path point).
+
+    Returns:
+        q (B, n) [rad], position_error (B,) [m], orientation_error (B,) [rad].
+    """
+    targets = np.asarray(targets, dtype=float)
+    w = _check_weights(weights, robot)
+    problem = _Problem(robot, invert_transform(targets), w, _rotation_mode(w),
+                       bool(np.array_equal(robot.tool, np.eye(4))))
+    lower, upper = robot.qlim[:, 0], robot.qlim[:, 1]
+    B = targets.shape[0]
+    q = np.clip(np.asarray(q_start, dtype=float).reshape(B, 1, robot.n), lower, upper)
+    q, _, _ = _lm_refine(problem, q, np.arange(B), lower, upper, tol_position, tol_orientation,
+                         iterations)
+    E, _ = problem.tool(q, np.arange(B))
+    e = problem.error(E)[:, 0]
+    return q[:, 0], np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)

@@ -1,0 +1,555 @@
+"""Trajectories: quintic joint-space segments (Eq. 3) and Cartesian straight lines (ctraj).
+
+Every trajectory is a :class:`Trajectory`: segments laid end to end in time, plus dense samples
+(``t``, ``q``, ``qd``, ``qdd``) at ``dt`` that planning, simulation, plots and renders consume.
+
+Timing (paper 3.1.3.1, "using maximum velocities in joints, the total time is assigned"): a
+rest-to-rest quintic over duration T moving joint j by dq_j peaks at |qd| = 15|dq|/(8T) and
+|qdd| = 10|dq|/(sqrt(3) T^2), so the shortest T that respects v_max and a_max is
+``T = max_j max(15|dq_j|/(8 v_j), sqrt(10|dq_j|/(sqrt(3) a_j)))``.
+
+Via points:
+
+* ``stop``: zero velocity and acceleration at every waypoint (the paper's choice);
+* ``continuous``: the via velocity of joint j at an interior waypoint is the mean of the
+  adjacent segments' average slopes dq/T (rest-to-rest times), or 0 where the two slopes differ
+  in sign or one is zero (Craig's heuristic, as in the toolbox's ``mstraj``); it is clipped to
+  v_max; accelerations at vias are 0. Each segment's duration is then the smallest that keeps
+  the segment's **exact** peaks (roots of qdd and jerk) within the limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from planners.errors import TrajectoryError
+from planners.kinematics import fkine
+from planners.robots import Robot
+from planners.transforms import make_transform, matrix_to_quat, quat_to_matrix, slerp
+
+V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
+A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
+
+
+# ---------------------------------------------------------------------------------------------
+# Quintic segments
+
+
+def quintic_coefficients(q0, q1, T: float, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np.ndarray:
+    """Coefficients a0..a5 (Eq. 3) of q(t) = sum_k a_k t^k on [0, T] -> (6, n).
+
+    Boundary conditions q(0)=q0, q(T)=q1, qd(0)=v0, qd(T)=v1, qdd(0)=a0, qdd(T)=a1.
+    """
+    q0, q1 = np.atleast_1d(np.asarray(q0, float)), np.atleast_1d(np.asarray(q1, float))
+    v0, v1, a0, a1 = (np.broadcast_to(np.asarray(x, float), q0.shape) for x in (v0, v1, a0, a1))
+    if not T > 0:
+        raise TrajectoryError(f"segment duration must be > 0, got {T}")
+    d = q1 - q0
+    return np.stack(
+        [
+            q0,
+            v0,
+            a0 / 2.0,
+            (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3),
+            (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4),
+            (12 * d - 6 * (v1 + v0) * T + (a1 - a0) * T**2) / (2 * T**5),
+        ]
+    )
+
+
+def _polyval(c: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, ...]:
+    """c (6, n), tau (N,) -> q, qd, qdd, jerk (N, n) by Horner's rule."""
+    t = tau[:, None]
+    q = ((((c[5] * t + c[4]) * t + c[3]) * t + c[2]) * t + c[1]) * t + c[0]
+    qd = (((5 * c[5] * t + 4 * c[4]) * t + 3 * c[3]) * t + 2 * c[2]) * t + c[1]
+    qdd = ((20 * c[5] * t + 12 * c[4]) * t + 6 * c[3]) * t + 2 * c[2]
+    jerk = (60 * c[5] * t + 24 * c[4]) * t + 6 * c[3]
+    return q, qd, qdd, jerk
+
+
+class Segment(Protocol):
+    duration: float
+
+    def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True, eq=False)
+class QuinticSegment:
+    """One quintic per joint over [0, duration]; ``coeffs`` (6, n)."""
+
+    coeffs: np.ndarray
+    duration: float
+
+    @staticmethod
+    def make(q0, q1, T, v0=0.0, v1=0.0) -> QuinticSegment:
+        return QuinticSegment(quintic_coefficients(q0, q1, T, v0, v1), float(T))
+
+    def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Local times tau (N,) [s] -> q [rad], qd [rad/s], qdd [rad/s^2], each (N, n)."""
+        q, qd, qdd, _ = _polyval(self.coeffs, np.asarray(tau, float))
+        return q, qd, qdd
+
+    def jerk(self, tau: np.ndarray) -> np.ndarray:
+        return _polyval(self.coeffs, np.asarray(tau, float))[3]
+
+    def peaks(self) -> tuple[np.ndarray, np.ndarray]:
+        """Exact max |qd| and max |qdd| per joint over [0, T] (n,), from the derivative roots."""
+        c, T = self.coeffs, self.duration
+        n = c.shape[1]
+        # qdd(t) = 2c2 + 6c3 t + 12c4 t^2 + 20c5 t^3: roots are candidate |qd| extrema.
+        cubic = np.stack([20 * c[5], 12 * c[4], 6 * c[3], 2 * c[2]], axis=1)  # (n, 4) high first
+        quad = np.stack([60 * c[5], 24 * c[4], 6 * c[3]], axis=1)
+        cand_v = [np.zeros(n), np.full(n, T)]
+        cand_a = [np.zeros(n), np.full(n, T)]
+        for j in range(n):  # n <= 7 joints, a few segments: not a hot path
+            for roots, out in ((np.roots(cubic[j]), cand_v), (np.roots(quad[j]), cand_a)):
+                real = roots[np.abs(roots.imag) < 1e-9].real
+                real = real[(real > 0) & (real < T)]
+                for r in real:
+                    col = np.full(n, np.nan)
+                    col[j] = r
+                    out.append(col)
+        tv = np.stack(cand_v)  # (m, n), NaN where not a candidate for that joint
+        ta = np.stack(cand_a)
+        peak_v = np.zeros(n)
+        peak_a = np.zeros(n)
+        for times, peak, which in ((tv, peak_v, 1), (ta, peak_a, 2)):
+            for row in times:
+                ok = ~np.isnan(row)
+                vals = _polyval(c, np.where(ok, row, 0.0))[which]  # (n_rows=n, n)
+                diag = np.abs(np.diagonal(vals))
+                peak[ok] = np.maximum(peak[ok], diag[ok])
+        return peak_v, peak_a
+
+
+def rest_to_rest_duration(dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray) -> float:
+    """Shortest T [s] of a rest-to-rest quintic moving by dq (n,) [rad] within the limits."""
+    dq = np.abs(np.asarray(dq, float))
+    t_v = V_PEAK * dq / max_velocity
+    t_a = np.sqrt(A_PEAK * dq / max_acceleration)
+    return float(np.max(np.maximum(t_v, t_a)))
+
+
+def _round_up(T: float, step: float | None) -> float:
+    if not step:
+        return T
+    return math.ceil(T / step - 1e-9) * step
+
+
+def _within(peak_v, peak_a, vmax, amax, rel=1e-12) -> bool:
+    return bool(np.all(peak_v <= vmax * (1 + rel)) and np.all(peak_a <= amax * (1 + rel)))
+
+
+def _tight_duration(q0, q1, v0, v1, vmax, amax, step) -> float:
+    """Smallest T (bisection) whose segment with fixed boundary velocities is within limits."""
+    T_hi = max(rest_to_rest_duration(q1 - q0, vmax, amax), 1e-3)
+    for _ in range(60):
+        pv, pa = QuinticSegment.make(q0, q1, T_hi, v0, v1).peaks()
+        if _within(pv, pa, vmax, amax):
+            break
+        T_hi *= 1.25
+    else:
+        raise TrajectoryError("no duration keeps this segment within the limits")
+    T_lo = 0.25 * T_hi
+    for _ in range(50):
+        mid = 0.5 * (T_lo + T_hi)
+        pv, pa = QuinticSegment.make(q0, q1, mid, v0, v1).peaks()
+        if _within(pv, pa, vmax, amax):
+            T_hi = mid
+        else:
+            T_lo = mid
+    T = _round_up(T_hi, step)
+    while not _within(*QuinticSegment.make(q0, q1, T, v0, v1).peaks(), vmax, amax):
+        T = _round_up(T * 1.001, step)  # rounding can, rarely, cross a non-monotone peak
+    return T
+
+
+def via_velocities(waypoints: np.ndarray, durations: np.ndarray, max_velocity: np.ndarray) -> np.ndarray:
+    """The ``continuous`` rule (module docstring): (K+1, n) velocities, zero at both ends."""
+    slopes = np.diff(waypoints, axis=0) / durations[:, None]  # (K, n)
+    v = np.zeros_like(waypoints)
+    if len(slopes) >= 2:
+        a, b = slopes[:-1], slopes[1:]
+        same = (np.sign(a) == np.sign(b)) & (a != 0) & (b != 0)
+        v[1:-1] = np.where(same, 0.5 * (a + b), 0.0)
+    return np.clip(v, -max_velocity, max_velocity)
+
+
+# ---------------------------------------------------------------------------------------------
+# Cartesian segments
+
+
+def quintic_scaling(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """s(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1] and its first two derivatives in u."""
+    u = np.asarray(u, float)
+    s = u**3 * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u**2 * (1 - u) ** 2
+    dds = 60 * u * (1 - u) * (1 - 2 * u)
+    return s, ds, dds
+
+
+def ctraj(T0: np.ndarray, T1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Poses along the straight line from T0 to T1 (position linear, orientation slerp) at path
+    fractions s (N,) in [0, 1] -> (N, 4, 4), like the toolbox's ``ctraj``."""
+    s = np.atleast_1d(np.asarray(s, float))
+    p = T0[:3, 3] + s[:, None] * (T1[:3, 3] - T0[:3, 3])
+    q = slerp(matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3]), s)
+    out = np.zeros((len(s), 4, 4))
+    out[:, :3, :3] = quat_to_matrix(q)
+    out[:, :3, 3] = p
+    out[:, 3, 3] = 1.0
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class CartesianSegment:
+    """A straight end-effector line with quintic time scaling, solved to joints by IK.
+
+    The joint path Q(s) is IK at ``s_grid`` (each point warm-started from the previous one),
+    interpolated by a cubic spline in s; ``q(tau) = Q(s(tau / T))``, ``qd = Q' s_dot``,
+    ``qdd = Q'' s_dot^2 + Q' s_ddot`` (the chain rule of Eq. 7 in joint space).
+    """
+
+    start: np.ndarray  # (4, 4) pose
+    end: np.ndarray  # (4, 4)
+    s_grid: np.ndarray  # (M,)
+    q_grid: np.ndarray  # (M, n) IK solutions on the grid
+    spline: CubicSpline
+    duration: float
+    weights: np.ndarray
+
+    def scaling(self, tau):
+        u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
+        s, ds, dds = quintic_scaling(u)
+        return s, ds / self.duration, dds / self.duration**2
+
+    def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, sd, sdd = self.scaling(tau)
+        Q, dQ, ddQ = self.spline(s), self.spline(s, 1), self.spline(s, 2)
+        return Q, dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
+
+    def poses(self, tau: np.ndarray) -> np.ndarray:
+        return ctraj(self.start, self.end, self.scaling(tau)[0])
+
+    def ee_velocity_acceleration(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (7): p_dot = dp/ds s_dot, p_ddot = dp/ds s_ddot (+ d2p/ds2 s_dot^2 = 0 on a line)."""
+        _, sd, sdd = self.scaling(tau)
+        dp = self.end[:3, 3] - self.start[:3, 3]
+        return sd[:, None] * dp, sdd[:, None] * dp
+
+
+def cartesian_segment(
+    robot: Robot,
+    q_start: np.ndarray,
+    T_end: np.ndarray,
+    *,
+    weights: np.ndarray,
+    max_velocity: np.ndarray,
+    max_acceleration: np.ndarray,
+    spacing: float = 0.002,
+    max_joint_step: float = 0.2,
+    step: float | None = None,
+    label: str = "segment",
+) -> CartesianSegment:
+    """A straight line from fkine(q_start) to T_end, IK at points ``spacing`` [m] apart.
+
+    Raises TrajectoryError if IK fails along the line or two consecutive grid solutions differ
+    by more than ``max_joint_step`` [rad] in any joint (an IK branch jump).
+    """
+    from planners.ik import track_ik
+
+    T_start = fkine(robot, q_start)
+    length = float(np.linalg.norm(T_end[:3, 3] - T_start[:3, 3]))
+    angle = float(np.linalg.norm(matrix_to_quat(T_start[:3, :3]) - matrix_to_quat(T_end[:3, :3])))
+    M = max(8, int(math.ceil(max(length / spacing, angle / 0.01))) + 1)
+    s_grid = np.linspace(0.0, 1.0, M)
+    targets = ctraj(T_start, T_end, s_grid)
+    if not np.any(weights[3:]):
+        targets[:, :3, :3] = T_start[:3, :3]
+    q_grid = np.empty((M, robot.n))
+    q_grid[0] = q_start
+    prev = np.asarray(q_start, float)
+    velocity = np.zeros(robot.n)
+    for k in range(1, M):  # sequential by nature: each point starts from the last
+        guess = prev + velocity
+        q, pe, oe = track_ik(robot, targets[k : k + 1], guess[None], weights=weights)
+        if pe[0] > 1e-6 or oe[0] > 1e-6:
+            q, pe, oe = track_ik(robot, targets[k : k + 1], prev[None], weights=weights, iterations=100)
+        if pe[0] > 1e-6 or oe[0] > 1e-6:
+            raise TrajectoryError(
+                f"{label}: the straight line leaves the arm's reach at s = {s_grid[k]:.3f} "
+                f"(IK error {pe[0]:.2e} m, {oe[0]:.2e} rad)"
+            )
+        jump = float(np.max(np.abs(q[0] - prev)))
+        if jump > max_joint_step:
+            raise TrajectoryError(
+                f"{label}: IK branch jump of {jump:.3f} rad between s = {s_grid[k - 1]:.3f} and "
+                f"{s_grid[k]:.3f} (limit {max_joint_step} rad); the line passes a singularity"
+            )
+        velocity = q[0] - prev
+        prev = q[0]
+        q_grid[k] = prev
+    spline = CubicSpline(s_grid, q_grid, axis=0)
+    # Duration from the joint limits along the path: qd = Q'(s) s'(u) / T and
+    # qdd = (Q'' s'^2 + Q' s'') / T^2, maximised on a fine grid of u.
+    u = np.linspace(0.0, 1.0, 4001)
+    s, ds, dds = quintic_scaling(u)
+    dQ, ddQ = spline(s, 1), spline(s, 2)
+    vel = np.abs(dQ * ds[:, None]).max(axis=0)
+    acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
+    T = float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
+    T = _round_up(T * (1 + 1e-6), step)
+    return CartesianSegment(T_start, np.asarray(T_end, float), s_grid, q_grid, spline, T, np.asarray(weights, float))
+
+
+# ---------------------------------------------------------------------------------------------
+# Trajectories
+
+
+@dataclass(frozen=True, eq=False)
+class Samples:
+    """Dense samples: ``t`` (N,) [s]; ``q`` [rad], ``qd`` [rad/s], ``qdd`` [rad/s^2], (N, n)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class LimitsReport:
+    """Peak |qd| and |qdd| per joint against the limits (all (n,))."""
+
+    peak_velocity: np.ndarray
+    peak_acceleration: np.ndarray
+    max_velocity: np.ndarray
+    max_acceleration: np.ndarray
+
+    @property
+    def velocity_ok(self) -> np.ndarray:
+        return self.peak_velocity <= self.max_velocity * (1 + 1e-9)
+
+    @property
+    def acceleration_ok(self) -> np.ndarray:
+        return self.peak_acceleration <= self.max_acceleration * (1 + 1e-9)
+
+    @property
+    def ok(self) -> bool:
+        return bool(np.all(self.velocity_ok) and np.all(self.acceleration_ok))
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Segments end to end in time, with dense samples at ``dt``.
+
+    Attributes:
+        segments: the segments (quintic or Cartesian).
+        q_waypoints: (K+1, n) joint configurations at the waypoints [rad].
+        waypoint_times: (K+1,) arrival times [s] (0 first).
+        segment_durations: (K,) [s] (the paper's Table 2 "Path 1..4").
+        dt: sample spacing [s].
+        t, q, qd, qdd: dense samples (see :class:`Samples`).
+        kind: ``"joint"`` or ``"cartesian"``; ``via``: ``"stop"`` or ``"continuous"``.
+    """
+
+    segments: tuple
+    q_waypoints: np.ndarray
+    waypoint_times: np.ndarray
+    segment_durations: np.ndarray
+    dt: float
+    t: np.ndarray = field(repr=False)
+    q: np.ndarray = field(repr=False)
+    qd: np.ndarray = field(repr=False)
+    qdd: np.ndarray = field(repr=False)
+    kind: str = "joint"
+    via: str = "stop"
+
+    @property
+    def duration(self) -> float:
+        return float(self.waypoint_times[-1])
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, qd, qdd at times t (N,) [s] (clamped to [0, duration]) -> each (N, n)."""
+        t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
+        seg = np.clip(np.searchsorted(self.waypoint_times, t, side="right") - 1, 0, len(self.segments) - 1)
+        n = self.q_waypoints.shape[1]
+        q, qd, qdd = (np.empty((len(t), n)) for _ in range(3))
+        for k, segment in enumerate(self.segments):  # a handful of segments
+            mask = seg == k
+            if np.any(mask):
+                q[mask], qd[mask], qdd[mask] = segment.evaluate(t[mask] - self.waypoint_times[k])
+        return q, qd, qdd
+
+    def sample(self, dt: float) -> Samples:
+        """Samples every dt [s] from 0, the final time included."""
+        if not dt > 0:
+            raise TrajectoryError(f"dt must be > 0, got {dt}")
+        N = int(math.floor(self.duration / dt + 1e-9)) + 1
+        t = np.arange(N) * dt
+        if t[-1] < self.duration - 1e-12:
+            t = np.append(t, self.duration)
+        return Samples(t, *self.at(t))
+
+    def angular_displacement(self) -> np.ndarray:
+        """(K, n) theta_current - theta_previous per segment [rad] (the paper's bar charts)."""
+        return np.diff(self.q_waypoints, axis=0)
+
+    def ee_path(self, robot: Robot) -> np.ndarray:
+        """(N, 3) end-effector positions at the dense samples [m]."""
+        return fkine(robot, self.q)[:, :3, 3]
+
+    def limits_report(self, max_velocity, max_acceleration) -> LimitsReport:
+        return LimitsReport(np.abs(self.qd).max(axis=0), np.abs(self.qdd).max(axis=0),
+                            np.asarray(max_velocity, float), np.asarray(max_acceleration, float))
+
+
+def path_length(points: np.ndarray) -> float:
+    """Length [m] of a polyline (N, 3)."""
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def _assemble(segments, q_waypoints, dt, kind, via) -> Trajectory:
+    durations = np.array([s.duration for s in segments])
+    times = np.concatenate([[0.0], np.cumsum(durations)])
+    stub = Trajectory(tuple(segments), np.asarray(q_waypoints, float), times, durations, dt,
+                      np.empty(0), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)), kind, via)
+    samples = stub.sample(dt)
+    return Trajectory(stub.segments, stub.q_waypoints, times, durations, dt,
+                      samples.t, samples.q, samples.qd, samples.qdd, kind, via)
+
+
+def concatenate(trajectories: Sequence[Trajectory], via: str | None = None) -> Trajectory:
+    """Trajectories one after another (each must start where the previous ended)."""
+    segments, waypoints = [], [trajectories[0].q_waypoints[0]]
+    for tr in trajectories:
+        if not np.allclose(tr.q_waypoints[0], waypoints[-1], atol=1e-9):
+            raise TrajectoryError("trajectories do not join: each must start where the last ended")
+        segments.extend(tr.segments)
+        waypoints.extend(tr.q_waypoints[1:])
+    kinds = {tr.kind for tr in trajectories}
+    return _assemble(segments, np.stack(waypoints), trajectories[0].dt,
+                     kinds.pop() if len(kinds) == 1 else "mixed", via or trajectories[0].via)
+
+
+def _check_waypoints(q_waypoints, max_velocity, max_acceleration) -> tuple[np.ndarray, ...]:
+    W = np.asarray(q_waypoints, dtype=float)
+    if W.ndim != 2 or W.shape[0] < 2:
+        raise TrajectoryError(f"waypoints: expected (K+1 >= 2, n) joint vectors, got shape {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise TrajectoryError("waypoints: every value must be finite")
+    vmax = np.broadcast_to(np.asarray(max_velocity, float), W.shape[1:])
+    amax = np.broadcast_to(np.asarray(max_acceleration, float), W.shape[1:])
+    if np.any(~np.isfinite(vmax)) or np.any(vmax <= 0) or np.any(~np.isfinite(amax)) or np.any(amax <= 0):
+        raise TrajectoryError("limits: max velocity and acceleration must be finite and > 0")
+    return W, vmax, amax
+
+
+def joint_trajectory(
+    q_waypoints: np.ndarray,
+    max_velocity: np.ndarray,
+    max_acceleration: np.ndarray,
+    *,
+    via: str = "stop",
+    dt: float = 0.001,
+    round_to: float | None = None,
+) -> Trajectory:
+    """Quintic segments through joint waypoints (K+1, n), each as short as the limits allow.
+
+    Args:
+        via: ``"stop"`` or ``"continuous"`` (see the module docstring).
+        dt: sample spacing of the dense samples [s].
+        round_to: if given, round every duration up to a multiple of it [s] (a control step).
+    """
+    W, vmax, amax = _check_waypoints(q_waypoints, max_velocity, max_acceleration)
+    if via not in ("stop", "continuous"):
+        raise TrajectoryError(f"via: expected 'stop' or 'continuous', got {via!r}")
+    K = W.shape[0] - 1
+    rest = np.array([max(rest_to_rest_duration(W[k + 1] - W[k], vmax, amax), 1e-3) for k in range(K)])
+    if via == "stop":
+        segments = [QuinticSegment.make(W[k], W[k + 1], _round_up(rest[k], round_to)) for k in range(K)]
+    else:
+        V = via_velocities(W, rest, vmax)
+        segments = []
+        for k in range(K):
+            T = _tight_duration(W[k], W[k + 1], V[k], V[k + 1], vmax, amax, round_to)
+            segments.append(QuinticSegment.make(W[k], W[k + 1], T, V[k], V[k + 1]))
+    return _assemble(segments, W, dt, "joint", via)
+
+
+def jtraj(q0, q1, t: np.ndarray) -> Samples:
+    """Rest-to-rest quintic from q0 to q1 sampled at times t (N,) from 0 to t[-1], like the
+    toolbox's ``jtraj`` (which uses the same polynomial)."""
+    t = np.asarray(t, float)
+    seg = QuinticSegment.make(q0, q1, float(t[-1] - t[0]))
+    q, qd, qdd = seg.evaluate(t - t[0])
+    return Samples(t, q, qd, qdd)
+
+
+def cartesian_trajectory(
+    robot: Robot,
+    q_start: np.ndarray,
+    poses: Sequence[np.ndarray],
+    max_velocity: np.ndarray,
+    max_acceleration: np.ndarray,
+    *,
+    weights: np.ndarray | None = None,
+    dt: float = 0.001,
+    spacing: float = 0.002,
+    round_to: float | None = None,
+) -> Trajectory:
+    """Straight end-effector lines from fkine(q_start) through ``poses`` (each (4, 4)), stopping
+    at each; the dense samples are solved exactly by IK (warm-started from the spline), so every
+    sample lies on its line to the IK tolerance."""
+    from planners.ik import default_weights, track_ik
+
+    w = default_weights(robot) if weights is None else np.asarray(weights, float)
+    vmax = np.broadcast_to(np.asarray(max_velocity, float), (robot.n,))
+    amax = np.broadcast_to(np.asarray(max_acceleration, float), (robot.n,))
+    segments, waypoints = [], [np.asarray(q_start, float)]
+    for k, T_end in enumerate(poses):
+        seg = cartesian_segment(robot, waypoints[-1], np.asarray(T_end, float), weights=w,
+                                max_velocity=vmax, max_acceleration=amax, spacing=spacing,
+                                step=round_to, label=f"segment {k + 1}")
+        segments.append(seg)
+        waypoints.append(seg.q_grid[-1])
+    traj = _assemble(segments, np.stack(waypoints), dt, "cartesian", "stop")
+    # Polish the dense samples with IK on the exact line (one batched LM from the spline).
+    poses_dense = np.empty((len(traj.t), 4, 4))
+    seg_idx = np.clip(np.searchsorted(traj.waypoint_times, traj.t, side="right") - 1, 0, len(segments) - 1)
+    for k, seg in enumerate(segments):
+        mask = seg_idx == k
+        poses_dense[mask] = seg.poses(traj.t[mask] - traj.waypoint_times[k])
+        if not np.any(w[3:]):
+            poses_dense[mask, :3, :3] = fkine(robot, traj.q[mask])[:, :3, :3]
+    q, pe, oe = track_ik(robot, poses_dense, traj.q, weights=w, iterations=10)
+    if np.max(pe) > 1e-6 or np.max(oe) > 1e-6:
+        k = int(np.argmax(pe + oe))
+        raise TrajectoryError(f"IK on the dense samples failed at t = {traj.t[k]:.3f} s ({pe[k]:.2e} m)")
+    return Trajectory(traj.segments, traj.q_waypoints, traj.waypoint_times, traj.segment_durations,
+                      dt, traj.t, q, traj.qd, traj.qdd, "cartesian", "stop")
+
+
+__all__ = [
+    "CartesianSegment",
+    "LimitsReport",
+    "QuinticSegment",
+    "Samples",
+    "Trajectory",
+    "cartesian_segment",
+    "cartesian_trajectory",
+    "concatenate",
+    "ctraj",
+    "joint_trajectory",
+    "jtraj",
+    "make_transform",
+    "path_length",
+    "quintic_coefficients",
+    "quintic_scaling",
+    "rest_to_rest_duration",
+    "via_velocities",
+]
