@@ -226,8 +226,8 @@ def _vx300() -> Robot:
         max_acceleration=_frozen([5.0, 5.0, 5.0, 8.0, 8.0]),
         link_radii=_frozen([0.045, 0.035, 0.03, 0.03, 0.025]),
         configurations={
-            "home": _frozen([0.0, -0.3, 0.6, -0.3, 0.0]),
-            "zero": _frozen(np.zeros(5)),
+            "home": _frozen(np.zeros(5)),  # Interbotix's home pose: upper arm up, forearm level
+            "sleep": _frozen([0.0, -1.80, 1.55, 0.80, 0.0]),
         },
         density=700.0,
         armature=_frozen([0.05, 0.1, 0.05, 0.02, 0.01]),

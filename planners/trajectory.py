@@ -413,7 +413,8 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
-def _assemble(segments, q_waypoints, dt, kind, via) -> Trajectory:
+def assemble(segments, q_waypoints, dt: float = 0.001, kind: str = "joint", via: str = "stop") -> Trajectory:
+    """A :class:`Trajectory` from segments laid end to end, sampled every dt [s]."""
     durations = np.array([s.duration for s in segments])
     times = np.concatenate([[0.0], np.cumsum(durations)])
     stub = Trajectory(tuple(segments), np.asarray(q_waypoints, float), times, durations, dt,
@@ -432,7 +433,7 @@ def concatenate(trajectories: Sequence[Trajectory], via: str | None = None) -> T
         segments.extend(tr.segments)
         waypoints.extend(tr.q_waypoints[1:])
     kinds = {tr.kind for tr in trajectories}
-    return _assemble(segments, np.stack(waypoints), trajectories[0].dt,
+    return assemble(segments, np.stack(waypoints), trajectories[0].dt,
                      kinds.pop() if len(kinds) == 1 else "mixed", via or trajectories[0].via)
 
 
@@ -478,7 +479,7 @@ def joint_trajectory(
         for k in range(K):
             T = _tight_duration(W[k], W[k + 1], V[k], V[k + 1], vmax, amax, round_to)
             segments.append(QuinticSegment.make(W[k], W[k + 1], T, V[k], V[k + 1]))
-    return _assemble(segments, W, dt, "joint", via)
+    return assemble(segments, W, dt, "joint", via)
 
 
 def jtraj(q0, q1, t: np.ndarray) -> Samples:
@@ -517,7 +518,7 @@ def cartesian_trajectory(
                                 step=round_to, label=f"segment {k + 1}")
         segments.append(seg)
         waypoints.append(seg.q_grid[-1])
-    traj = _assemble(segments, np.stack(waypoints), dt, "cartesian", "stop")
+    traj = assemble(segments, np.stack(waypoints), dt, "cartesian", "stop")
     # Polish the dense samples with IK on the exact line (one batched LM from the spline).
     poses_dense = np.empty((len(traj.t), 4, 4))
     seg_idx = np.clip(np.searchsorted(traj.waypoint_times, traj.t, side="right") - 1, 0, len(segments) - 1)

@@ -55,13 +55,13 @@
     <exclude name="//unnamed_contact_4" body1="link3" body2="link5"/>
   </contact>
   <actuator>
-    <position name="actuator1" class="/" ctrlrange="-3.141592653589793 3.141592653589793" forcerange="-10 10" joint="joint1" kp="294.9" kv="9.387"/>
-    <position name="actuator2" class="/" ctrlrange="-1.85 1.7628" forcerange="-20 20" joint="joint2" kp="1590" kv="50.6"/>
-    <position name="actuator3" class="/" ctrlrange="-1.6057 1.7628" forcerange="-10 10" joint="joint3" kp="485.6" kv="15.46"/>
+    <position name="actuator1" class="/" ctrlrange="-3.141592653589793 3.141592653589793" forcerange="-10 10" joint="joint1" kp="624.4" kv="19.88"/>
+    <position name="actuator2" class="/" ctrlrange="-1.85 1.7628" forcerange="-20 20" joint="joint2" kp="1309" kv="41.68"/>
+    <position name="actuator3" class="/" ctrlrange="-1.6057 1.7628" forcerange="-10 10" joint="joint3" kp="488.3" kv="15.54"/>
     <position name="actuator4" class="/" ctrlrange="-2.2689 1.8675" forcerange="-5 5" joint="joint4" kp="92.42" kv="2.942"/>
     <position name="actuator5" class="/" ctrlrange="-3.141592653589793 3.141592653589793" forcerange="-3 3" joint="joint5" kp="39.82" kv="1.268"/>
   </actuator>
   <keyframe>
-    <key name="home" qpos="0 -0.3 0.6 -0.3 0" ctrl="0 -0.3 0.6 -0.3 0"/>
+    <key name="home" qpos="0 0 0 0 0" ctrl="0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -1,0 +1,207 @@
+"""Scenario files (TOML): the robot, the waypoints, the obstacles, the limits and the planner.
+
+Every error names the file and the key path, e.g.
+``puma_shelf.toml: obstacles[2].size: a sphere takes 1 value, got 3``.
+See the README for the format; ``assets/scenarios/`` holds the demos.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planners.errors import ArmsimError, ScenarioError
+from planners.geometry import SHAPES, Obstacle
+from planners.robots import Robot, load_robot
+from planners.transforms import pose
+
+DEMO_DIR = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
+
+
+@dataclass(frozen=True, eq=False)
+class Waypoint:
+    """A Cartesian waypoint: ``position`` (3,) [m] in the world; ``rpy`` (3,) [rad] or None
+    (orientation free)."""
+
+    position: np.ndarray
+    rpy: np.ndarray | None = None
+
+    @property
+    def pose(self) -> np.ndarray:
+        return pose(self.position, self.rpy)
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """``clearance`` [m] every arm capsule keeps from every obstacle; PSO ``seed``,
+    ``particles`` and ``iterations`` of the via-point search; ``max_via_points`` per segment."""
+
+    clearance: float = 0.02
+    seed: int = 0
+    particles: int = 40
+    iterations: int = 200
+    max_via_points: int = 2
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario. ``robot`` carries the scenario's velocity/acceleration limits."""
+
+    name: str
+    robot: Robot
+    waypoints: tuple[Waypoint, ...]
+    obstacles: tuple[Obstacle, ...]
+    interpolation: str = "cartesian"
+    via: str = "stop"
+    order: str = "given"
+    planner: PlannerSettings = PlannerSettings()
+    source: str = "<scenario>"
+
+    def with_seed(self, seed: int) -> Scenario:
+        return replace(self, planner=replace(self.planner, seed=int(seed)))
+
+
+_TOP = {"name", "robot", "interpolation", "via", "order", "waypoints", "obstacles", "limits", "planner", "description"}
+_CHOICES = {
+    "interpolation": ("cartesian", "joint"),
+    "via": ("stop", "continuous"),
+    "order": ("given", "shortest"),
+}
+
+
+class _Checker:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, msg: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {key}: {msg}")
+
+    def keys(self, table: Any, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
+        if not isinstance(table, dict):
+            raise self.fail(key, f"expected a table, got {type(table).__name__}")
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise self.fail(key, f"unknown keys {unknown}; allowed: {sorted(allowed)}")
+        missing = sorted(required - set(table))
+        if missing:
+            raise self.fail(key, f"missing required keys {missing}")
+        return table
+
+    def vector(self, value: Any, key: str, size: int | None = None) -> np.ndarray:
+        if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise self.fail(key, f"expected a list of numbers, got {value!r}")
+        arr = np.array(value, dtype=float)
+        if size is not None and arr.size != size:
+            raise self.fail(key, f"expected {size} values, got {arr.size}")
+        if not np.all(np.isfinite(arr)):
+            raise self.fail(key, f"every value must be finite, got {value!r}")
+        return arr
+
+    def number(self, value: Any, key: str, lo: float, hi: float = math.inf, integer: bool = False):
+        ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+        if isinstance(value, bool) or not ok_type or not (lo <= value <= hi):
+            kind = "an integer" if integer else "a number"
+            rng = f">= {lo}" if hi == math.inf else f"in [{lo}, {hi}]"
+            raise self.fail(key, f"expected {kind} {rng}, got {value!r}")
+        return value
+
+
+def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
+    """Validate a parsed TOML table into a :class:`Scenario` (robot paths relative to base_dir)."""
+    ck = _Checker(source)
+    ck.keys(data, "scenario", _TOP, {"name", "robot", "waypoints"})
+    name = data["name"]
+    if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in "_-" for ch in name):
+        raise ck.fail("name", f"expected letters, digits, '_' and '-' (used as a folder name), got {name!r}")
+    robot_spec = data["robot"]
+    if not isinstance(robot_spec, str):
+        raise ck.fail("robot", f"expected a built-in name or a path, got {robot_spec!r}")
+    if robot_spec.endswith(".toml") and base_dir is not None and not Path(robot_spec).is_absolute():
+        robot_spec = str(base_dir / robot_spec)
+    try:
+        robot = load_robot(robot_spec)
+    except ArmsimError as exc:
+        raise ck.fail("robot", str(exc)) from None
+    choices = {}
+    for key, allowed in _CHOICES.items():
+        value = data.get(key, allowed[0])
+        if value not in allowed:
+            raise ck.fail(key, f"expected one of {list(allowed)}, got {value!r}")
+        choices[key] = value
+
+    raw_wps = data["waypoints"]
+    if not isinstance(raw_wps, list) or len(raw_wps) < 2:
+        raise ck.fail("waypoints", "expected at least 2 [[waypoints]] tables")
+    waypoints = []
+    for i, wp in enumerate(raw_wps):
+        key = f"waypoints[{i}]"
+        ck.keys(wp, key, {"position", "rpy"}, {"position"})
+        position = ck.vector(wp["position"], f"{key}.position", 3)
+        rpy = ck.vector(wp["rpy"], f"{key}.rpy", 3) if "rpy" in wp else None
+        waypoints.append(Waypoint(position, rpy))
+
+    obstacles = []
+    for k, ob in enumerate(data.get("obstacles", [])):
+        key = f"obstacles[{k}]"
+        ck.keys(ob, key, {"shape", "position", "size", "euler"}, {"shape", "position", "size"})
+        shape = ob["shape"]
+        if shape not in SHAPES:
+            raise ck.fail(f"{key}.shape", f"expected one of {sorted(SHAPES)}, got {shape!r}")
+        size = ck.vector(ob["size"], f"{key}.size")
+        if size.size != SHAPES[shape]:
+            what = {"sphere": "[r]", "box": "[hx, hy, hz]", "capsule": "[r, half_length]", "cylinder": "[r, half_length]"}[shape]
+            raise ck.fail(f"{key}.size", f"a {shape} takes {SHAPES[shape]} value{'s' * (SHAPES[shape] > 1)} {what}, got {size.size}")
+        if np.any(size <= 0):
+            raise ck.fail(f"{key}.size", f"every value must be > 0, got {size.tolist()}")
+        position = ck.vector(ob["position"], f"{key}.position", 3)
+        euler = None
+        if "euler" in ob:
+            if shape == "sphere":
+                raise ck.fail(f"{key}.euler", "a sphere takes no orientation")
+            euler = ck.vector(ob["euler"], f"{key}.euler", 3)
+        obstacles.append(Obstacle.make(shape, position, size, euler, name=f"obstacle_{k}"))
+
+    limits = ck.keys(data.get("limits", {}), "limits", {"max_velocity", "max_acceleration"})
+    lim = {}
+    for key in ("max_velocity", "max_acceleration"):
+        if key in limits:
+            arr = ck.vector(limits[key], f"limits.{key}", robot.n)
+            if np.any(arr <= 0):
+                raise ck.fail(f"limits.{key}", f"every value must be > 0, got {arr.tolist()}")
+            lim[key] = arr
+    robot = robot.with_limits(**lim)
+
+    pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
+    planner = PlannerSettings(
+        clearance=float(ck.number(pl.get("clearance", 0.02), "planner.clearance", 0.0, 1.0)),
+        seed=int(ck.number(pl.get("seed", 0), "planner.seed", 0, 2**63 - 1, integer=True)),
+        particles=int(ck.number(pl.get("particles", 40), "planner.particles", 2, 10_000, integer=True)),
+        iterations=int(ck.number(pl.get("iterations", 200), "planner.iterations", 1, 100_000, integer=True)),
+        max_via_points=int(ck.number(pl.get("max_via_points", 2), "planner.max_via_points", 1, 4, integer=True)),
+    )
+    if choices["order"] == "shortest" and len(waypoints) > 10:
+        raise ck.fail("order", f"'shortest' tries every order of the middle waypoints: at most 10 waypoints, got {len(waypoints)}")
+    return Scenario(name, robot, tuple(waypoints), tuple(obstacles), choices["interpolation"],
+                    choices["via"], choices["order"], planner, source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data, source=str(path), base_dir=path.parent)
+
+
+def demo_scenarios() -> list[Path]:
+    """The built-in demo scenario files (one per arm)."""
+    return sorted(DEMO_DIR.glob("*.toml"))

@@ -1,0 +1,100 @@
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners import get_robot
+from planners.collision import (
+    CollisionModel,
+    box_sdf,
+    cylinder_sdf,
+    point_segment_distance,
+    segment_segment_distance,
+)
+from planners.geometry import Obstacle, arm_capsules, capsule_segments
+from planners.kinematics import fkine_all
+
+vec = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
+
+
+def _brute_segment_segment(p1, q1, p2, q2, n=801):
+    s = np.linspace(0, 1, n)
+    A = p1 + s[:, None] * (q1 - p1)
+    B = p2 + s[:, None] * (q2 - p2)
+    return np.min(np.linalg.norm(A[:, None] - B[None], axis=-1))
+
+
+@settings(max_examples=100, deadline=None)
+@given(vec, vec, vec, vec)
+def test_segment_segment_vs_brute_force(p1, q1, p2, q2):
+    d = segment_segment_distance(p1, q1, p2, q2)
+    brute = _brute_segment_segment(p1, q1, p2, q2)
+    assert d <= brute + 1e-12
+    assert brute - d < 5e-3  # the grid's resolution
+
+
+def test_segment_segment_parallel_and_degenerate():
+    a = np.array([0.0, 0, 0])
+    assert segment_segment_distance(a, [1.0, 0, 0], [0.0, 1, 0], [1.0, 1, 0]) == 1.0
+    assert segment_segment_distance(a, [1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0]) == 1.0
+    assert segment_segment_distance(a, a, [0.0, 0, 2], [0.0, 0, 2]) == 2.0
+    assert abs(point_segment_distance(np.array([0.5, 3.0, 0]), a, np.array([1.0, 0, 0])) - 3.0) < 1e-15
+
+
+def test_sdfs_closed_forms():
+    half = np.array([1.0, 2.0, 3.0])
+    assert box_sdf(np.array([2.0, 0.0, 0.0]), half) == 1.0
+    assert box_sdf(np.array([0.0, 0.0, 0.0]), half) == -1.0
+    assert abs(box_sdf(np.array([2.0, 3.0, 0.0]), half) - np.sqrt(2)) < 1e-15
+    assert cylinder_sdf(np.array([3.0, 0, 0]), 1.0, 2.0) == 2.0
+    assert cylinder_sdf(np.array([0.0, 0, 0]), 1.0, 2.0) == -1.0
+    assert abs(cylinder_sdf(np.array([2.0, 0, 3.0]), 1.0, 2.0) - np.sqrt(2)) < 1e-15
+
+
+def _brute_capsule_obstacle(a, b, r, sdf, n=4001):
+    s = np.linspace(0, 1, n)
+    return np.min(sdf(a + s[:, None] * (b - a))) - r
+
+
+def test_box_and_cylinder_match_dense_search():
+    rng = np.random.default_rng(0)
+    robot = get_robot("puma560")
+    obs = [Obstacle.make("box", [0.3, 0.1, 0.5], [0.05, 0.1, 0.15], euler=[0.3, -0.2, 0.8]),
+           Obstacle.make("cylinder", [0.2, -0.3, 0.4], [0.06, 0.12], euler=[0.5, 0.1, 0.0])]
+    cm = CollisionModel.make(robot, obs)
+    q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(30, robot.n))
+    D = cm.distances(q)
+    p0, p1, radii = capsule_segments(robot, fkine_all(robot, q))
+    for k in range(30):
+        for c in range(len(radii)):
+            for o, ob in enumerate(obs):
+                a = ob.rotation.T @ (p0[k, c] - ob.position)
+                b = ob.rotation.T @ (p1[k, c] - ob.position)
+                if ob.shape == "box":
+                    brute = _brute_capsule_obstacle(a, b, radii[c], lambda x: box_sdf(x, ob.size))
+                else:
+                    brute = _brute_capsule_obstacle(a, b, radii[c], lambda x: cylinder_sdf(x, *ob.size))
+                assert D[k, c, o] <= brute + 1e-12
+                assert brute - D[k, c, o] < 1e-6
+
+
+def test_cutoff_keeps_everything_below_it_exact():
+    robot = get_robot("vx300")
+    obs = [Obstacle.make("box", [0.3, 0.0, 0.3], [0.05, 0.05, 0.05]),
+           Obstacle.make("cylinder", [0.0, 0.3, 0.3], [0.04, 0.1])]
+    cm = CollisionModel.make(robot, obs)
+    q = np.random.default_rng(1).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(200, robot.n))
+    exact = cm.distances(q)
+    cut = cm.distances(q, cutoff=0.05)
+    below = exact <= 0.05
+    np.testing.assert_allclose(cut[below], exact[below], atol=1e-12)
+    assert np.all(cut <= exact + 1e-12)  # above the cutoff: lower bounds
+
+
+def test_capsule_count_and_shapes():
+    robot = get_robot("puma560")
+    caps = arm_capsules(robot)
+    # Puma: link1 d, link2 a, link3 d and a, link4 d; links 5 and 6 are a pure wrist.
+    assert [c.name for c in caps] == ["link1_d", "link2_a", "link3_d", "link3_a", "link4_d"]
+    cm = CollisionModel.make(robot, [Obstacle.make("sphere", [5.0, 0, 0], [0.1])])
+    assert cm.distances(robot.home[None]).shape == (1, 5, 1)
+    assert CollisionModel.make(robot, []).clearance(robot.home[None])[0] == np.inf

@@ -1,0 +1,113 @@
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from planners import PlanningError, fkine, get_robot
+from planners.paths import plan, visiting_order
+from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
+
+
+@pytest.fixture(scope="module", params=[p.name for p in demo_scenarios()])
+def demo(request):
+    path = next(p for p in demo_scenarios() if p.name == request.param)
+    return load_scenario(path), plan(load_scenario(path))
+
+
+def test_demo_shortest_collides_obstacle_path_clears(demo):
+    scenario, result = demo
+    assert result.shortest.min_clearance < 0  # the point of the demo
+    assert result.obstacle.min_clearance >= scenario.planner.clearance
+    assert np.all(result.obstacle.dense.clearance >= scenario.planner.clearance)
+    assert result.length_overhead > 1.0
+    assert len(result.shortest.segment_durations) == len(result.obstacle.segment_durations) == 4
+    assert result.shortest.total_time == pytest.approx(result.shortest.segment_durations.sum())
+    # Segments that did not collide are kept as they were.
+    for k in range(4):
+        if result.shortest.segment_clearance[k] >= scenario.planner.clearance:
+            assert len(result.obstacle.via_points[k]) == 0
+            assert result.obstacle.segment_durations[k] == pytest.approx(
+                result.shortest.segment_durations[k], rel=1e-12)
+        else:
+            assert len(result.obstacle.via_points[k]) >= 1
+
+
+def test_demo_waypoints_reached(demo):
+    scenario, result = demo
+    for path in (result.shortest, result.obstacle):
+        q_at, _, _ = path.trajectory.at(path.trajectory.waypoint_times)
+        ee = fkine(scenario.robot, q_at)[:, :3, 3]
+        for wp in scenario.waypoints:
+            assert np.min(np.linalg.norm(ee - wp.position, axis=1)) < 1e-6
+
+
+def test_dense_sampling_is_dense(demo):
+    scenario, result = demo
+    dense = result.obstacle.dense
+    assert np.max(np.diff(dense.t)) <= 0.001 + 1e-12
+    assert np.max(np.linalg.norm(np.diff(dense.ee, axis=0), axis=1)) <= 0.005 + 1e-9
+
+
+def test_deterministic():
+    path = demo_scenarios()[1]
+    a, b = plan(load_scenario(path)), plan(load_scenario(path))
+    assert np.array_equal(a.obstacle.trajectory.q, b.obstacle.trajectory.q)
+    assert a.obstacle.ee_path_length == b.obstacle.ee_path_length
+
+
+def _two_point(robot="vx300", **extra):
+    data = {
+        "name": "t",
+        "robot": robot,
+        "interpolation": "joint",
+        "waypoints": [{"position": [0.35, -0.2, 0.2]}, {"position": [0.35, 0.2, 0.2]}],
+        "planner": {"particles": 20, "iterations": 60, "clearance": 0.01},
+    }
+    data.update(extra)
+    return scenario_from_dict(data, source="t.toml")
+
+
+def test_waypoint_in_collision_reported_before_search():
+    sc = _two_point(obstacles=[{"shape": "sphere", "position": [0.35, 0.2, 0.2], "size": [0.05]}])
+    with pytest.raises(PlanningError, match=r"waypoint 1 at \[0.35, 0.2, 0.2\] is in collision.*obstacle_0"):
+        plan(sc)
+
+
+def test_unreachable_waypoint_named():
+    sc = _two_point(waypoints=[{"position": [0.35, -0.2, 0.2]}, {"position": [2.0, 0.0, 0.2]}])
+    with pytest.raises(PlanningError, match=r"waypoint 1 at \[2.0, 0.0, 0.2\] is unreachable"):
+        plan(sc)
+
+
+def test_search_that_fails_raises_naming_the_segment():
+    # A search starved of particles and iterations cannot get round the ball: it must say so
+    # (naming the segment and the best clearance), never hand back a colliding path.
+    sc = _two_point(obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.08]}],
+                    planner={"particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1})
+    with pytest.raises(PlanningError, match=r"segment 1 \(waypoint 0 -> 1\).*best clearance"):
+        plan(sc)
+
+
+def test_order_shortest():
+    data = {
+        "name": "t", "robot": "puma560", "order": "shortest",
+        "waypoints": [{"position": [0, 0, 0]}, {"position": [3, 0, 0]}, {"position": [1, 0, 0]},
+                      {"position": [2, 0, 0]}, {"position": [4, 0, 0]}],
+    }
+    assert visiting_order(scenario_from_dict(data)) == (0, 2, 3, 1, 4)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(0.25, 0.75), st.floats(0.03, 0.06), st.integers(0, 2**16))
+def test_property_clear_path_or_planning_error(frac, radius, seed):
+    robot = get_robot("vx300")
+    a, b = np.array([0.35, -0.2, 0.2]), np.array([0.35, 0.2, 0.2])
+    centre = a + frac * (b - a)
+    sc = _two_point(obstacles=[{"shape": "sphere", "position": centre.tolist(), "size": [radius]}],
+                    planner={"particles": 20, "iterations": 60, "clearance": 0.01, "seed": seed})
+    try:
+        result = plan(sc)
+    except PlanningError:
+        return
+    assert np.all(result.obstacle.dense.clearance >= 0.01)
+    assert robot.within_limits(result.obstacle.dense.q).all()
