@@ -40,8 +40,8 @@ A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
 # Quintic segments
 
 
-def quintic_coefficients(q0, q1, T: float, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np.ndarray:
-    """Coefficients a0..a5 (Eq. 3) of q(t) = sum_k a_k t^k on [0, T] -> (6, n).
+def quintic_normalised(q0, q1, T: float, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np.ndarray:
+    """Coefficients b0..b5 of q = sum_k b_k u^k in normalised time u = t / T -> (6, n).
 
     Boundary conditions q(0)=q0, q(T)=q1, qd(0)=v0, qd(T)=v1, qdd(0)=a0, qdd(T)=a1.
     """
@@ -50,25 +50,29 @@ def quintic_coefficients(q0, q1, T: float, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np
     if not T > 0:
         raise TrajectoryError(f"segment duration must be > 0, got {T}")
     d = q1 - q0
-    return np.stack(
-        [
-            q0,
-            v0,
-            a0 / 2.0,
-            (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3),
-            (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4),
-            (12 * d - 6 * (v1 + v0) * T + (a1 - a0) * T**2) / (2 * T**5),
-        ]
-    )
+    V0, V1, A0, A1 = v0 * T, v1 * T, a0 * T * T, a1 * T * T
+    b3 = 10 * d - 6 * V0 - 4 * V1 - 1.5 * A0 + 0.5 * A1
+    b4 = -15 * d + 8 * V0 + 7 * V1 + 1.5 * A0 - A1
+    b5 = 6 * d - 3 * V0 - 3 * V1 - 0.5 * A0 + 0.5 * A1
+    return np.stack([q0, V0, 0.5 * A0, b3, b4, b5])
 
 
-def _polyval(c: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, ...]:
-    """c (6, n), tau (N,) -> q, qd, qdd, jerk (N, n) by Horner's rule."""
-    t = tau[:, None]
-    q = ((((c[5] * t + c[4]) * t + c[3]) * t + c[2]) * t + c[1]) * t + c[0]
-    qd = (((5 * c[5] * t + 4 * c[4]) * t + 3 * c[3]) * t + 2 * c[2]) * t + c[1]
-    qdd = ((20 * c[5] * t + 12 * c[4]) * t + 6 * c[3]) * t + 2 * c[2]
-    jerk = (60 * c[5] * t + 24 * c[4]) * t + 6 * c[3]
+def quintic_coefficients(q0, q1, T: float, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np.ndarray:
+    """Coefficients a0..a5 (Eq. 3) of q(t) = sum_k a_k t^k on [0, T] -> (6, n)."""
+    b = quintic_normalised(q0, q1, T, v0, v1, a0, a1)
+    return b / (T ** np.arange(6))[:, None]
+
+
+def _polyval(b: np.ndarray, T: float, tau: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Normalised coefficients b (6, n), local times tau (N,) -> q, qd, qdd, jerk (N, n).
+
+    Horner's rule in u = tau / T, so the boundary values are exact to rounding of O(|q|)
+    however long the segment."""
+    u = (tau / T)[:, None]
+    q = ((((b[5] * u + b[4]) * u + b[3]) * u + b[2]) * u + b[1]) * u + b[0]
+    qd = ((((5 * b[5] * u + 4 * b[4]) * u + 3 * b[3]) * u + 2 * b[2]) * u + b[1]) / T
+    qdd = (((20 * b[5] * u + 12 * b[4]) * u + 6 * b[3]) * u + 2 * b[2]) / T**2
+    jerk = ((60 * b[5] * u + 24 * b[4]) * u + 6 * b[3]) / T**3
     return q, qd, qdd, jerk
 
 
@@ -80,22 +84,27 @@ class Segment(Protocol):
 
 @dataclass(frozen=True, eq=False)
 class QuinticSegment:
-    """One quintic per joint over [0, duration]; ``coeffs`` (6, n)."""
+    """One quintic per joint over [0, duration]; ``normalised`` (6, n) coefficients in u = t/T."""
 
-    coeffs: np.ndarray
+    normalised: np.ndarray
     duration: float
 
+    @property
+    def coeffs(self) -> np.ndarray:
+        """The paper's Eq. 3 coefficients a0..a5 (6, n): q(t) = sum_k a_k t^k."""
+        return self.normalised / (self.duration ** np.arange(6))[:, None]
+
     @staticmethod
-    def make(q0, q1, T, v0=0.0, v1=0.0) -> QuinticSegment:
-        return QuinticSegment(quintic_coefficients(q0, q1, T, v0, v1), float(T))
+    def make(q0, q1, T, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> QuinticSegment:
+        return QuinticSegment(quintic_normalised(q0, q1, T, v0, v1, a0, a1), float(T))
 
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Local times tau (N,) [s] -> q [rad], qd [rad/s], qdd [rad/s^2], each (N, n)."""
-        q, qd, qdd, _ = _polyval(self.coeffs, np.asarray(tau, float))
+        q, qd, qdd, _ = _polyval(self.normalised, self.duration, np.asarray(tau, float))
         return q, qd, qdd
 
     def jerk(self, tau: np.ndarray) -> np.ndarray:
-        return _polyval(self.coeffs, np.asarray(tau, float))[3]
+        return _polyval(self.normalised, self.duration, np.asarray(tau, float))[3]
 
     def peaks(self) -> tuple[np.ndarray, np.ndarray]:
         """Exact max |qd| and max |qdd| per joint over [0, T] (n,), from the derivative roots."""
@@ -121,7 +130,7 @@ class QuinticSegment:
         for times, peak, which in ((tv, peak_v, 1), (ta, peak_a, 2)):
             for row in times:
                 ok = ~np.isnan(row)
-                vals = _polyval(c, np.where(ok, row, 0.0))[which]  # (n_rows=n, n)
+                vals = _polyval(self.normalised, T, np.where(ok, row, 0.0))[which]  # (n, n)
                 diag = np.abs(np.diagonal(vals))
                 peak[ok] = np.maximum(peak[ok], diag[ok])
         return peak_v, peak_a

@@ -10,7 +10,7 @@ from sim.mjcf import asset_path, robot_xml
 from sim.scene import scene_model
 
 OBSTACLES = [
-    Obstacle.make("sphere", [0.5, 0.0, 0.5], [0.05], name="obstacle_0"),
+    Obstacle.make("sphere", [-0.4, 0.3, 0.5], [0.05], name="obstacle_0"),
     Obstacle.make("box", [0.4, 0.3, 0.3], [0.05, 0.05, 0.1], euler=[0.1, 0.2, 0.3]),
     Obstacle.make("capsule", [0.3, -0.3, 0.3], [0.03, 0.1], euler=[0.5, 0.0, 0.0]),
     Obstacle.make("cylinder", [-0.3, -0.3, 0.3], [0.03, 0.1]),

@@ -25,15 +25,20 @@ finite = st.floats(-3.0, 3.0, allow_nan=False)
 @settings(max_examples=200, deadline=None)
 @given(finite, finite, finite, finite, finite, finite, st.floats(0.1, 5.0))
 def test_boundary_conditions(q0, q1, v0, v1, a0, a1, T):
-    seg = QuinticSegment(quintic_coefficients(q0, q1, T, v0, v1, a0, a1), T)
+    seg = QuinticSegment.make(q0, q1, T, v0, v1, a0, a1)
     q, qd, qdd = seg.evaluate(np.array([0.0, T]))
-    np.testing.assert_allclose(q[:, 0], [q0, q1], atol=1e-12 * max(1, T**5))
-    np.testing.assert_allclose(qd[:, 0], [v0, v1], atol=1e-12 * max(1, T**4))
-    np.testing.assert_allclose(qdd[:, 0], [a0, a1], atol=1e-11 * max(1, T**3))
+    # 1e-12 relative to each quantity's own scale (rad, rad/s, rad/s^2 over this segment).
+    scale_q = max(1.0, abs(q0), abs(q1), abs(v0) * T, abs(v1) * T, abs(a0) * T * T, abs(a1) * T * T)
+    np.testing.assert_allclose(q[:, 0], [q0, q1], atol=1e-12 * scale_q, rtol=0)
+    np.testing.assert_allclose(qd[:, 0], [v0, v1], atol=1e-12 * scale_q / T, rtol=0)
+    np.testing.assert_allclose(qdd[:, 0], [a0, a1], atol=1e-12 * scale_q / T**2, rtol=0)
+    # The paper's Eq. 3 coefficients describe the same polynomial.
+    c = quintic_coefficients(q0, q1, T, v0, v1, a0, a1)
+    assert np.polyval(c[::-1, 0], T) == pytest.approx(q1, abs=1e-9)
 
 
 def test_derivatives_are_finite_differences():
-    seg = QuinticSegment(quintic_coefficients([0.2, -1.0], [1.5, 0.3], 1.3, [0.1, 0.0], [-0.2, 0.4], [0.5, 0], [0, 1]), 1.3)
+    seg = QuinticSegment.make([0.2, -1.0], [1.5, 0.3], 1.3, [0.1, 0.0], [-0.2, 0.4], [0.5, 0], [0, 1])
     t = np.linspace(0.01, 1.29, 50)
     h = 1e-6
     qp, qdp, qddp = seg.evaluate(t + h)
