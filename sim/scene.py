@@ -61,14 +61,14 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         type="2d",
         builtin="checker",
         mark="edge",
-        rgb1=[0.22, 0.25, 0.28],
-        rgb2=[0.16, 0.18, 0.2],
-        markrgb=[0.8, 0.8, 0.8],
+        rgb1=[0.78, 0.79, 0.8],
+        rgb2=[0.68, 0.69, 0.7],
+        markrgb=[0.5, 0.5, 0.5],
         width=300,
         height=300,
     )
     floor_mat = root.asset.add(
-        "material", name="grid", texture=grid, texrepeat=[8, 8], texuniform=True, reflectance=0.1
+        "material", name="grid", texture=grid, texrepeat=[4, 4], texuniform=True, reflectance=0.0
     )
     R = reach(robot)
     base = robot.base[:3, 3]
@@ -87,6 +87,7 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         pos=_fmt(base + [0.5 * R, -0.5 * R, 2.5 * R]),
         dir=[-0.2, 0.2, -1],
         directional=True,
+        castshadow=False,
     )
     root.worldbody.add(
         "light",
@@ -95,11 +96,15 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         dir=[0.4, -0.4, -1],
         diffuse=[0.3, 0.3, 0.3],
         directional=True,
+        castshadow=False,
     )
-    target = base + np.array([0.25 * R, 0.0, 0.35 * R])
+    # No shadows: on a software renderer (llvmpipe) a shadow map costs a full extra pass per
+    # light (measured: 15 ms -> 50-110 ms a frame) and shows acne at affordable map sizes.
+    # Cameras framed on the working volume in front of the arm.
+    target = base + np.array([0.3 * R, 0.0, 0.25 * R])
     for name, offset in (
-        ("overview", [1.5 * R, -1.5 * R, 1.2 * R]),
-        ("side", [0.25 * R, -2.2 * R, 0.45 * R]),
+        ("overview", [0.85 * R, -0.85 * R, 0.5 * R]),
+        ("side", [0.05 * R, -1.15 * R, 0.15 * R]),
     ):
         pos = target + np.array(offset)
         root.worldbody.add("camera", name=name, pos=_fmt(pos), quat=_look_at(pos, target), fovy=45)

@@ -1,0 +1,186 @@
+"""The main job: plan both paths, simulate them, measure, plot and render, for each scenario.
+
+Output layout (a contract; see the README): ``DIR/scene.xml``, ``DIR/metrics.json``,
+``DIR/{shortest,obstacle}/trajectory.npz``, the plots and the MP4s. The folder is written under
+a temporary name beside DIR and renamed into place at the end, so it appears whole or not at
+all; an existing DIR is replaced only with ``force``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from planners.errors import ArmsimError
+from planners.ik import IKOptions, default_weights, solve_ik_batch
+from planners.paths import PlanResult, plan
+from planners.scenario import Scenario, demo_scenarios, load_scenario
+from sim import plots
+from sim.metrics import scenario_metrics, table
+from sim.render import FrameRenderer, RenderOptions, label, side_by_side, write_video
+from sim.scene import scene_xml
+from sim.simulate import Simulator
+
+PATHS = ("shortest", "obstacle")
+REPO = Path(__file__).resolve().parent.parent
+
+
+class OutputExistsError(ArmsimError):
+    """The output folder exists and --force was not given."""
+
+
+@dataclass(frozen=True)
+class JobOptions:
+    render: bool = True
+    force: bool = False
+    quiet: bool = False
+    render_options: RenderOptions = RenderOptions()
+
+
+def pure_pso_study(result: PlanResult, seed: int) -> list:
+    """The paper's method alone at every waypoint (pure PSO, 50 particles, 200 iterations), to
+    draw its convergence (Table 1); the path itself uses the refined solutions."""
+    sc = result.scenario
+    poses = np.stack([sc.waypoints[i].pose for i in result.order])
+    full = all(sc.waypoints[i].rpy is not None for i in result.order)
+    weights = default_weights(sc.robot) if full else np.array([1.0, 1, 1, 0, 0, 0])
+    opts = IKOptions(particles=50, max_iterations=200, refine=False, stall_iterations=None)
+    return solve_ik_batch(sc.robot, poses, weights=weights, seed=seed, options=opts)
+
+
+def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions()) -> dict:
+    """Plan, simulate, measure, plot and render one scenario into ``out``; returns the metrics."""
+    out = Path(out)
+    if out.exists() and not options.force:
+        raise OutputExistsError(f"{out} exists; pass --force to replace it (nothing was written)")
+    timing = {}
+    t0 = time.perf_counter()
+    result = plan(scenario)
+    timing["planning"] = time.perf_counter() - t0
+
+    xml = scene_xml(scenario.robot, scenario.obstacles)
+    model = mujoco.MjModel.from_xml_string(xml)  # the model simulated is the file written
+    t0 = time.perf_counter()
+    simulator = Simulator(model, scenario.robot)
+    sims = {name: simulator.run(getattr(result, name).trajectory) for name in PATHS}
+    timing["simulation"] = time.perf_counter() - t0
+    study = pure_pso_study(result, scenario.planner.seed)
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        (tmp / "scene.xml").write_text(xml)
+        from planners.kinematics import fkine
+
+        for name in PATHS:
+            planned, sim = getattr(result, name), sims[name]
+            (tmp / name).mkdir()
+            traj = planned.trajectory
+            np.savez_compressed(
+                tmp / name / "trajectory.npz",
+                t=traj.t, q=traj.q, qd=traj.qd, qdd=traj.qdd,
+                sim_t=sim.t, sim_q=sim.qpos, sim_qd=sim.qvel, sim_qdd=sim.qacc,
+                ee=fkine(scenario.robot, traj.q)[:, :3, 3],
+                waypoint_times=traj.waypoint_times,
+            )
+        plans = {name: getattr(result, name) for name in PATHS}
+        t0 = time.perf_counter()
+        plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name)
+        plots.acceleration_plot(tmp / "acceleration.png", sims, plans, scenario.name)
+        plots.angular_displacement_plot(tmp / "angular_displacement.png", plans,
+                                        [len(v) for v in result.obstacle.via_points], scenario.name)
+        plots.ik_convergence_plot(tmp / "ik_convergence.png", result.order, study, scenario.name)
+        plots.paths_3d_plot(tmp / "paths_3d.png", plans, scenario, scenario.name)
+        timing["plots"] = time.perf_counter() - t0
+        if options.render:
+            t0 = time.perf_counter()
+            _render(model, sims, tmp, options)
+            timing["render"] = time.perf_counter() - t0
+        metrics = scenario_metrics(result, sims, study, timing)
+        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        tmp.chmod(0o755)  # mkdtemp makes it private; the result is an ordinary folder
+        _move_into_place(tmp, out, options.force)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return metrics
+
+
+def _render(model, sims, folder: Path, options: JobOptions) -> None:
+    ro = options.render_options
+    renderer = FrameRenderer(model, ro)
+    progress = None
+    bar = None
+    if not options.quiet:
+        from tqdm import tqdm
+
+        from sim.render import frame_steps
+
+        total = sum(len(frame_steps(s, ro.fps)) for s in sims.values())
+        bar = tqdm(total=total, desc=f"render {folder.name.split('.')[1]}", unit="frame",
+                   leave=False, disable=None)  # None: silent when stderr is not a terminal
+        progress = bar.update
+    try:
+        frames = {name: renderer.frames(sims[name], name, progress=progress) for name in PATHS}
+    finally:
+        renderer.close()
+        if bar is not None:
+            bar.close()
+    for name in PATHS:
+        write_video(folder / f"{name}.mp4", frames[name], ro.fps)
+    write_video(folder / "comparison.mp4",
+                side_by_side(label(frames["shortest"], "shortest path"),
+                             label(frames["obstacle"], "obstacle-avoiding path")), ro.fps)
+
+
+def _move_into_place(tmp: Path, out: Path, force: bool) -> None:
+    if out.exists():
+        if not force:
+            raise OutputExistsError(f"{out} appeared while running; nothing was replaced")
+        old = out.with_name(f".{out.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        out.rename(old)
+        tmp.rename(out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(out)
+
+
+def run_cli(args) -> int:
+    """``armsim run``: see :func:`sim.cli.build_parser`."""
+    paths = [Path(p) for p in args.scenarios] or demo_scenarios()
+    scenarios = [load_scenario(p) for p in paths]  # every file is checked before any work
+    if args.seed is not None:
+        scenarios = [s.with_seed(args.seed) for s in scenarios]
+    names = [s.name for s in scenarios]
+    if len(set(names)) != len(names):
+        raise ArmsimError(f"two scenarios share a name ({names}); each needs its own output folder")
+    if args.out is None:
+        outs = [REPO / "renders" / s.name if not args.scenarios else Path("renders") / s.name for s in scenarios]
+    elif len(scenarios) == 1:
+        outs = [Path(args.out)]
+    else:
+        outs = [Path(args.out) / s.name for s in scenarios]
+    for out in outs:
+        if out.exists() and not args.force:
+            raise OutputExistsError(f"{out} exists; pass --force to replace it (nothing was written)")
+    options = JobOptions(
+        render=not args.no_render,
+        force=args.force,
+        quiet=args.quiet,
+        render_options=RenderOptions(args.width, args.height, args.fps, args.camera),
+    )
+    for scenario, out in zip(scenarios, outs, strict=True):
+        t0 = time.perf_counter()
+        metrics = run_scenario(scenario, out, options)
+        if not args.quiet:
+            print(table(metrics))
+            print(f"  wrote {out}/ in {time.perf_counter() - t0:.1f} s\n")
+    return 0

@@ -1,0 +1,160 @@
+"""The metrics of a run (``metrics.json``) and the console table in the style of the paper's
+Tables 2 and 3. The schema is documented in the README; ``SCHEMA_VERSION`` changes with it."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from planners.ik import IKResult
+from planners.paths import PlannedPath, PlanResult
+from planners.trajectory import path_length
+from sim.mjcf import SERVO_HZ
+from sim.simulate import ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, SimResult
+
+SCHEMA_VERSION = 1
+
+
+def _list(x) -> Any:
+    return np.asarray(x, dtype=float).round(12).tolist()
+
+
+def tracking_bound(robot) -> np.ndarray:
+    """Expected max tracking error per joint [rad]: a PD servo of natural frequency w with
+    velocity feed-forward lags by about qdd / w^2; twice that covers coupling between joints
+    and the inertia's change away from home (the gains are tuned at home)."""
+    w = 2.0 * math.pi * SERVO_HZ
+    return 2.0 * robot.max_acceleration / w**2
+
+
+def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> dict:
+    moving = sim.t <= sim.duration + 1e-12
+    err = sim.q_ref - sim.qpos
+    waypoints = path.q_waypoints
+    nodes = path.trajectory.q_waypoints
+    return {
+        "segment_durations_s": _list(path.segment_durations),
+        "total_time_s": float(path.total_time),
+        "ee_path_length_m": {
+            "planned": float(path.ee_path_length),
+            "tracked": path_length(sim.ee[moving]),
+        },
+        "min_planned_clearance_m": float(path.min_clearance),
+        "segment_min_clearance_m": _list(path.segment_clearance),
+        "via_points": [_list(v) for v in path.via_points],
+        "contacts": {
+            "robot_obstacle": sim.contacts.summary(ROBOT_OBSTACLE, obstacle_names),
+            "robot_floor": sim.contacts.summary(ROBOT_FLOOR),
+            "robot_self": sim.contacts.summary(ROBOT_SELF),
+        },
+        "tracking_error_rad": {
+            "rms": _list(np.sqrt(np.mean(err[moving] ** 2, axis=0))),
+            "max": _list(np.abs(err[moving]).max(axis=0)),
+            "bound": _list(tracking_bound(robot)),
+        },
+        "peak_velocity_rad_s": {
+            "planned": _list(np.abs(path.trajectory.qd).max(axis=0)),
+            "tracked": _list(np.abs(sim.qvel).max(axis=0)),
+            "limit": _list(robot.max_velocity),
+        },
+        "peak_acceleration_rad_s2": {
+            "planned": _list(np.abs(path.trajectory.qdd).max(axis=0)),
+            "tracked": _list(np.abs(sim.qacc).max(axis=0)),
+            "limit": _list(robot.max_acceleration),
+        },
+        "angular_displacement_rad": _list(np.diff(waypoints, axis=0)),
+        "node_angular_displacement_rad": _list(np.diff(nodes, axis=0)),
+    }
+
+
+def ik_metrics(order, ik: tuple[IKResult, ...], study: list[IKResult] | None) -> list[dict]:
+    out = []
+    for rank, (i, res) in enumerate(zip(order, ik, strict=True)):
+        entry = {
+            "waypoint": int(i),
+            "q_rad": _list(res.q),
+            "success": bool(res.success),
+            "position_error_m": float(res.position_error),
+            "orientation_error_rad": float(res.orientation_error),
+            "pso_iterations": int(res.iterations),
+            "refine_iterations": int(res.refine_iterations),
+        }
+        if study is not None:
+            s = study[rank]
+            entry["pure_pso"] = {
+                "iterations": int(s.iterations),
+                "position_error_m": float(s.position_error),
+                "orientation_error_rad": float(s.orientation_error),
+                "fitness": float(s.fitness),
+            }
+        out.append(entry)
+    return out
+
+
+def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timing: dict) -> dict:
+    sc = result.scenario
+    names = [o.name for o in sc.obstacles]
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "scenario": {
+            "name": sc.name,
+            "source": sc.source,
+            "robot": sc.robot.name,
+            "dof": sc.robot.n,
+            "joint_names": list(sc.robot.joint_names),
+            "interpolation": sc.interpolation,
+            "via": sc.via,
+            "order": list(result.order),
+            "clearance_m": sc.planner.clearance,
+            "seed": sc.planner.seed,
+            "waypoints": [_list(w.position) for w in sc.waypoints],
+            "obstacles": [
+                {"name": o.name, "shape": o.shape, "position": _list(o.position), "size": _list(o.size)}
+                for o in sc.obstacles
+            ],
+        },
+        "simulation": {
+            "timestep_s": sims["shortest"].timestep,
+            "control_rate_hz": 1.0 / sims["shortest"].timestep,
+            "servo_natural_frequency_hz": SERVO_HZ,
+            "velocity_feedforward": True,
+        },
+        "ik": ik_metrics(result.order, result.ik, study),
+        "paths": {
+            name: path_metrics(getattr(result, name), sims[name], sc.robot, names)
+            for name in ("shortest", "obstacle")
+        },
+        "overheads": {
+            "path_length_ratio": result.length_overhead,
+            "time_ratio": result.time_overhead,
+        },
+        "timing_s": timing,
+    }
+
+
+def table(metrics: dict) -> str:
+    """The paper's Table 2/3 layout, plus contacts, for one scenario."""
+    sc = metrics["scenario"]
+    paths = metrics["paths"]
+    K = len(paths["shortest"]["segment_durations_s"])
+    head = " ".join(f"Path {k + 1:<3}" for k in range(K))
+    lines = [
+        f"{sc['name']} ({sc['robot']}, {sc['dof']}-DOF)",
+        f"  {'':9} {head}  {'time [s]':>8}  {'distance [cm]':>13}  {'min clear [m]':>13}  contacts (robot-obstacle)",
+    ]
+    for name in ("shortest", "obstacle"):
+        p = paths[name]
+        segs = " ".join(f"{d:8.4f}" for d in p["segment_durations_s"])
+        c = p["contacts"]["robot_obstacle"]
+        contact = f"{c['count']}" + (
+            f" (first at {c['first_time']:.3f} s: {c['first_link']} / {c['first_obstacle']})" if c["count"] else ""
+        )
+        lines.append(
+            f"  {name:9} {segs}  {p['total_time_s']:8.4f}  {100 * p['ee_path_length_m']['planned']:13.4f}"
+            f"  {p['min_planned_clearance_m']:13.4f}  {contact}"
+        )
+    o = metrics["overheads"]
+    lines.append(f"  obstacle / shortest: distance x{o['path_length_ratio']:.3f}, time x{o['time_ratio']:.3f}")
+    return "\n".join(lines)

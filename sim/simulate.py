@@ -1,0 +1,209 @@
+"""Run a planned :class:`~planners.trajectory.Trajectory` in MuJoCo under the position servos.
+
+:class:`Simulator` is the one door to ``MjModel`` / ``MjData``. Control: every physics step
+(1 ms, so the control rate is 1 kHz) the servo target is the reference, with velocity
+feed-forward by default: a position actuator applies ``kp (ctrl - q) - kv qd``, so
+``ctrl = q_ref + (kv / kp) qd_ref`` gives ``kp (q_ref - q) + kv (qd_ref - qd)``, a PD servo on
+the reference position and velocity (clipped to ``ctrlrange``).
+
+Recorded per step (all at the state the step started from): time, qpos, qvel, qacc (MuJoCo's,
+from that step's forward pass), the reference, ctrl, actuator forces, the tool site position,
+and every active contact, classified as robot-obstacle (which link, which obstacle),
+robot-floor or robot-self, with its penetration depth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from planners.errors import SimulationError
+from planners.robots import Robot
+from planners.trajectory import Trajectory
+
+ROBOT_OBSTACLE, ROBOT_FLOOR, ROBOT_SELF, OTHER = 0, 1, 2, 3
+CONTACT_KINDS = ("robot-obstacle", "robot-floor", "robot-self", "other")
+
+
+@dataclass(frozen=True, eq=False)
+class ContactLog:
+    """Every contact of the run (one row per contact per step).
+
+    ``step`` (C,) int, ``time`` (C,) [s], ``kind`` (C,) int (index into CONTACT_KINDS),
+    ``link`` (C,) 1-based robot link (for self contacts: the lower link), ``other_link`` (C,)
+    (self contacts; else 0), ``obstacle`` (C,) obstacle index (-1 if none), ``depth`` (C,)
+    penetration [m] (= -dist, > 0 overlapping).
+    """
+
+    step: np.ndarray
+    time: np.ndarray
+    kind: np.ndarray
+    link: np.ndarray
+    other_link: np.ndarray
+    obstacle: np.ndarray
+    depth: np.ndarray
+
+    def of_kind(self, kind: int) -> np.ndarray:
+        return self.kind == kind
+
+    def summary(self, kind: int = ROBOT_OBSTACLE, obstacle_names=(), end_time: float = math.inf) -> dict:
+        """Counts, first contact and max penetration of one kind of contact up to end_time [s]."""
+        sel = (self.kind == kind) & (self.time <= end_time + 1e-12)
+        out = {
+            "count": int(sel.sum()),
+            "steps": int(np.unique(self.step[sel]).size),
+            "first_time": None,
+            "first_link": None,
+            "first_obstacle": None,
+            "max_penetration": 0.0,
+        }
+        if out["count"]:
+            i = int(np.flatnonzero(sel)[0])
+            out["first_time"] = float(self.time[i])
+            out["first_link"] = f"link{int(self.link[i])}"
+            if self.obstacle[i] >= 0:
+                names = list(obstacle_names)
+                k = int(self.obstacle[i])
+                out["first_obstacle"] = names[k] if k < len(names) else f"obstacle_{k}"
+            elif kind == ROBOT_SELF:
+                out["first_obstacle"] = f"link{int(self.other_link[i])}"
+            out["max_penetration"] = float(max(0.0, self.depth[sel].max()))
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """A simulated run; arrays (N, n) unless said otherwise; ``t`` (N,) [s]."""
+
+    t: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    qdd_ref: np.ndarray
+    ctrl: np.ndarray
+    actuator_force: np.ndarray
+    ee: np.ndarray  # (N, 3) attachment_site position [m]
+    contacts: ContactLog
+    duration: float  # trajectory duration [s] (the run may settle longer)
+    timestep: float
+
+
+class Simulator:
+    """A compiled scene and its data: the only place that steps MuJoCo.
+
+    Args:
+        model: the compiled scene (see :func:`sim.scene.scene_model`).
+        robot: the robot it was built from (joint order = MJCF joint order).
+    """
+
+    def __init__(self, model: mujoco.MjModel, robot: Robot):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.robot = robot
+        n = robot.n
+        if model.nu != n or model.nq != n:
+            raise SimulationError(f"scene has nq={model.nq}, nu={model.nu}; {robot.name} has {n} joints")
+        self.kp = model.actuator_gainprm[:, 0].copy()
+        self.kv = -model.actuator_biasprm[:, 2].copy()
+        self.site = model.site("attachment_site").id
+        self._classify_geoms()
+
+    def _classify_geoms(self) -> None:
+        m = self.model
+        self.geom_link = np.zeros(m.ngeom, dtype=int)  # 1-based link of robot geoms, else 0
+        self.geom_obstacle = np.full(m.ngeom, -1)
+        self.geom_floor = np.zeros(m.ngeom, dtype=bool)
+        for g in range(m.ngeom):
+            name = m.geom(g).name
+            body = m.body(m.geom_bodyid[g]).name
+            if name.startswith("obstacle_"):
+                self.geom_obstacle[g] = int(name.split("_")[1])
+            elif name == "floor":
+                self.geom_floor[g] = True
+            elif body.startswith("link"):
+                self.geom_link[g] = int(body[4:])
+
+    def reference(self, traj: Trajectory, t: np.ndarray):
+        q, qd, qdd = traj.at(t)
+        return q, qd, qdd
+
+    def run(self, traj: Trajectory, *, feedforward: bool = True, settle: float = 0.3) -> SimResult:
+        """Simulate the trajectory from rest at its start, then hold the end for ``settle`` [s].
+
+        Raises SimulationError on NaN or any MuJoCo warning (e.g. bad qacc), naming the time.
+        """
+        m, d = self.model, self.data
+        dt = m.opt.timestep
+        N = int(math.ceil((traj.duration + settle) / dt)) + 1
+        t = np.arange(N) * dt
+        q_ref, qd_ref, qdd_ref = self.reference(traj, t)
+        after = t > traj.duration
+        qd_ref[after] = 0.0
+        qdd_ref[after] = 0.0
+        ctrl = q_ref + (self.kv / self.kp) * qd_ref if feedforward else q_ref.copy()
+        lo, hi = m.actuator_ctrlrange.T
+        ctrl = np.clip(ctrl, lo, hi)
+
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = q_ref[0]
+        d.ctrl[:] = ctrl[0]
+        mujoco.mj_forward(m, d)
+        n = self.robot.n
+        qpos, qvel, qacc, force = (np.empty((N, n)) for _ in range(4))
+        ee = np.empty((N, 3))
+        c_step, c_g1, c_g2, c_dist = [], [], [], []
+        for k in range(N):
+            qpos[k] = d.qpos
+            qvel[k] = d.qvel
+            ee[k] = d.site_xpos[self.site]
+            d.ctrl[:] = ctrl[k]
+            mujoco.mj_step(m, d)
+            qacc[k] = d.qacc
+            force[k] = d.actuator_force
+            if d.ncon:
+                geoms = d.contact.geom
+                c_step.append(np.full(d.ncon, k))
+                c_g1.append(geoms[:, 0].copy())
+                c_g2.append(geoms[:, 1].copy())
+                c_dist.append(d.contact.dist.copy())
+            if k % 100 == 0 or k == N - 1:
+                self._check(k * dt)
+        contacts = self._contact_log(c_step, c_g1, c_g2, c_dist, dt)
+        return SimResult(t, qpos, qvel, qacc, q_ref, qd_ref, qdd_ref, ctrl, force, ee, contacts,
+                         traj.duration, dt)
+
+    def _check(self, time: float) -> None:
+        d = self.data
+        warned = {mujoco.mjtWarning(i).name: d.warning[i].number
+                  for i in range(len(d.warning)) if d.warning[i].number}
+        if warned or not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
+            raise SimulationError(
+                f"simulation diverged by t = {time:.3f} s (MuJoCo warnings: {warned or 'none'}; "
+                f"qpos finite: {bool(np.all(np.isfinite(d.qpos)))}); no result is reported"
+            )
+
+    def _contact_log(self, steps, g1, g2, dist, dt) -> ContactLog:
+        if not steps:
+            empty = np.empty(0, dtype=int)
+            return ContactLog(empty, np.empty(0), empty, empty, empty, empty, np.empty(0))
+        step = np.concatenate(steps)
+        a, b = np.concatenate(g1), np.concatenate(g2)
+        depth = -np.concatenate(dist)
+        la, lb = self.geom_link[a], self.geom_link[b]
+        oa, ob = self.geom_obstacle[a], self.geom_obstacle[b]
+        fa, fb = self.geom_floor[a], self.geom_floor[b]
+        kind = np.full(step.shape, OTHER)
+        robot_a, robot_b = la > 0, lb > 0
+        kind[(robot_a & (ob >= 0)) | (robot_b & (oa >= 0))] = ROBOT_OBSTACLE
+        kind[(robot_a & fb) | (robot_b & fa)] = ROBOT_FLOOR
+        kind[robot_a & robot_b] = ROBOT_SELF
+        link = np.where(robot_a, la, lb)
+        other = np.where(robot_a & robot_b, np.maximum(la, lb), 0)
+        link = np.where(robot_a & robot_b, np.minimum(la, lb), link)
+        obstacle = np.where(oa >= 0, oa, ob)
+        return ContactLog(step, step * dt, kind, link, other, obstacle, depth)
