@@ -9,8 +9,10 @@ from planners.errors import (
     ArmsimError,
     IKError,
     PlanningError,
+    RenderError,
     RobotFileError,
     ScenarioError,
+    SimulationError,
     TrajectoryError,
 )
 from planners.kinematics import fkine, jacobian
@@ -20,8 +22,10 @@ __all__ = [
     "ArmsimError",
     "IKError",
     "PlanningError",
+    "RenderError",
     "RobotFileError",
     "ScenarioError",
+    "SimulationError",
     "TrajectoryError",
     "Robot",
     "fkine",

@@ -86,7 +86,9 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
             np.savez_compressed(
                 tmp / name / "trajectory.npz",
                 t=traj.t, q=traj.q, qd=traj.qd, qdd=traj.qdd,
-                sim_t=sim.t, sim_q=sim.qpos, sim_qd=sim.qvel, sim_qdd=sim.qacc,
+                sim_t=sim.t, sim_q=sim.qpos, sim_qd=sim.qvel, sim_qdd=sim.qdd,
+                sim_qacc_mujoco=sim.qacc, sim_q_ref=sim.q_ref, sim_ctrl=sim.ctrl,
+                sim_actuator_force=sim.actuator_force, sim_ee=sim.ee,
                 ee=fkine(scenario.robot, traj.q)[:, :3, 3],
                 waypoint_times=traj.waypoint_times,
             )

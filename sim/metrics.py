@@ -61,7 +61,8 @@ def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> di
         },
         "peak_acceleration_rad_s2": {
             "planned": _list(np.abs(path.trajectory.qdd).max(axis=0)),
-            "tracked": _list(np.abs(sim.qacc).max(axis=0)),
+            "tracked": _list(np.abs(sim.qdd).max(axis=0)),
+            "mujoco_qacc": _list(np.abs(sim.qacc).max(axis=0)),
             "limit": _list(robot.max_acceleration),
         },
         "angular_displacement_rad": _list(np.diff(waypoints, axis=0)),

@@ -41,7 +41,7 @@ def velocity_plot(out: Path, sims, plans, scenario_name: str) -> None:
 
 
 def acceleration_plot(out: Path, sims, plans, scenario_name: str) -> None:
-    _per_joint(out, sims, plans, "qdd", "qacc", "[rad/s²]", f"{scenario_name}: joint acceleration")
+    _per_joint(out, sims, plans, "qdd", "qdd", "[rad/s²]", f"{scenario_name}: joint acceleration")
 
 
 def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name: str) -> None:

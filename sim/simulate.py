@@ -81,7 +81,8 @@ class SimResult:
     t: np.ndarray
     qpos: np.ndarray
     qvel: np.ndarray
-    qacc: np.ndarray
+    qacc: np.ndarray  # MuJoCo's d.qacc of each step's forward pass
+    qdd: np.ndarray  # realised acceleration (qvel[k+1] - qvel[k]) / dt (the tracked one)
     q_ref: np.ndarray
     qd_ref: np.ndarray
     qdd_ref: np.ndarray
@@ -174,17 +175,30 @@ class Simulator:
             if k % 100 == 0 or k == N - 1:
                 self._check(k * dt)
         contacts = self._contact_log(c_step, c_g1, c_g2, c_dist, dt)
-        return SimResult(t, qpos, qvel, qacc, q_ref, qd_ref, qdd_ref, ctrl, force, ee, contacts,
-                         traj.duration, dt)
+        # With the implicit integrator the velocity update includes the servo damping
+        # implicitly, so MuJoCo's qacc (explicit) differs from the acceleration the arm really
+        # had; the realised one is what "tracked acceleration" means here.
+        qdd = np.empty_like(qvel)
+        qdd[:-1] = np.diff(qvel, axis=0) / dt
+        qdd[-1] = (d.qvel - qvel[-1]) / dt
+        return SimResult(t, qpos, qvel, qacc, qdd, q_ref, qd_ref, qdd_ref, ctrl, force, ee,
+                         contacts, traj.duration, dt)
 
     def _check(self, time: float) -> None:
-        d = self.data
+        """NaN, any MuJoCo warning, a joint 20 deg past its range or faster than 50 rad/s all
+        mean the integration has blown up (the servos cannot do that)."""
+        d, m = self.data, self.model
         warned = {mujoco.mjtWarning(i).name: d.warning[i].number
                   for i in range(len(d.warning)) if d.warning[i].number}
-        if warned or not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
+        finite = bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        lo, hi = m.jnt_range.T
+        past = float(np.max(np.maximum(lo - d.qpos, d.qpos - hi))) if finite else math.inf
+        speed = float(np.max(np.abs(d.qvel))) if finite else math.inf
+        if warned or not finite or past > math.radians(20) or speed > 50.0:
             raise SimulationError(
                 f"simulation diverged by t = {time:.3f} s (MuJoCo warnings: {warned or 'none'}; "
-                f"qpos finite: {bool(np.all(np.isfinite(d.qpos)))}); no result is reported"
+                f"finite: {finite}; worst joint {past:.3g} rad past its range; peak speed "
+                f"{speed:.3g} rad/s); no result is reported"
             )
 
     def _contact_log(self, steps, g1, g2, dist, dt) -> ContactLog:

@@ -8,10 +8,9 @@ from planners.paths import plan, visiting_order
 from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
 
 
-@pytest.fixture(scope="module", params=[p.name for p in demo_scenarios()])
-def demo(request):
-    path = next(p for p in demo_scenarios() if p.name == request.param)
-    return load_scenario(path), plan(load_scenario(path))
+@pytest.fixture(params=["puma_shelf", "vx300_table"])
+def demo(request, demo_plans):
+    return demo_plans[request.param]
 
 
 def test_demo_shortest_collides_obstacle_path_clears(demo):
@@ -48,9 +47,10 @@ def test_dense_sampling_is_dense(demo):
     assert np.max(np.linalg.norm(np.diff(dense.ee, axis=0), axis=1)) <= 0.005 + 1e-9
 
 
-def test_deterministic():
-    path = demo_scenarios()[1]
-    a, b = plan(load_scenario(path)), plan(load_scenario(path))
+def test_deterministic(demo_plans):
+    path = next(p for p in demo_scenarios() if p.stem == "vx300_table")
+    a = demo_plans["vx300_table"][1]
+    b = plan(load_scenario(path))
     assert np.array_equal(a.obstacle.trajectory.q, b.obstacle.trajectory.q)
     assert a.obstacle.ee_path_length == b.obstacle.ee_path_length
 

@@ -1,0 +1,122 @@
+"""The CLI end to end on a tiny scenario, and its error handling."""
+
+import json
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim.cli import main
+
+TINY = """
+name = "tiny"
+robot = "vx300"
+interpolation = "joint"
+
+[[waypoints]]
+position = [0.35, -0.2, 0.2]
+
+[[waypoints]]
+position = [0.35, 0.2, 0.2]
+
+[[obstacles]]
+shape = "sphere"
+position = [0.35, 0.0, 0.2]
+size = [0.04]
+
+[planner]
+clearance = 0.01
+particles = 20
+iterations = 60
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cli")
+    scenario = root / "tiny.toml"
+    scenario.write_text(TINY)
+    out = root / "out"
+    rc = main(["run", str(scenario), "--out", str(out), "--width", "64", "--height", "48",
+               "--fps", "10", "--quiet"])
+    return rc, scenario, out
+
+
+def test_output_layout(tiny_run):
+    rc, _, out = tiny_run
+    assert rc == 0
+    for name in ["scene.xml", "metrics.json", "velocity.png", "acceleration.png",
+                 "angular_displacement.png", "ik_convergence.png", "paths_3d.png",
+                 "shortest.mp4", "obstacle.mp4", "comparison.mp4",
+                 "shortest/trajectory.npz", "obstacle/trajectory.npz"]:
+        assert (out / name).is_file(), name
+    model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    assert model.nu == 5 and model.geom("obstacle_0").id >= 0
+    data = np.load(out / "obstacle" / "trajectory.npz")
+    for key in ["t", "q", "qd", "qdd", "sim_t", "sim_q", "sim_qd", "sim_qdd", "ee", "waypoint_times"]:
+        assert key in data.files, key
+    assert data["q"].shape[1] == 5 and data["ee"].shape == (len(data["t"]), 3)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["schema_version"] == 1
+    assert metrics["paths"]["obstacle"]["contacts"]["robot_obstacle"]["count"] == 0
+    assert metrics["paths"]["shortest"]["min_planned_clearance_m"] < 0
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".out")]  # no leftovers
+
+
+def test_existing_output_not_clobbered(tiny_run, capsys):
+    _, scenario, out = tiny_run
+    before = (out / "metrics.json").read_text()
+    rc = main(["run", str(scenario), "--out", str(out), "--no-render", "--quiet"])
+    assert rc == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert (out / "metrics.json").read_text() == before
+
+
+def test_force_replaces_whole(tiny_run):
+    _, scenario, out = tiny_run
+    rc = main(["run", str(scenario), "--out", str(out), "--no-render", "--quiet", "--force"])
+    assert rc == 0
+    assert not (out / "shortest.mp4").exists()  # the old folder was replaced, not merged
+    assert (out / "metrics.json").exists()
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "sim", *args], capture_output=True, text=True)
+
+
+def test_bad_scenario_one_line_no_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY.replace("size = [0.04]", "size = [0.04, 1, 2]"))
+    res = _cli("run", str(bad), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    assert "Traceback" not in res.stderr
+    assert res.stderr.strip().count("\n") == 0
+    assert "obstacles[0].size: a sphere takes 1 value [r], got 3" in res.stderr
+    assert not (tmp_path / "o").exists()
+    debug = _cli("--debug", "run", str(bad), "--out", str(tmp_path / "o"))
+    assert "Traceback" in debug.stderr
+
+
+def test_unreachable_waypoint_message(tmp_path):
+    bad = tmp_path / "far.toml"
+    bad.write_text(TINY.replace("position = [0.35, 0.2, 0.2]", "position = [2.0, 0.0, 0.2]"))
+    res = _cli("run", str(bad), "--out", str(tmp_path / "o"), "--no-render")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "waypoint 1 at [2.0, 0.0, 0.2] is unreachable" in res.stderr
+
+
+def test_model_and_ik_commands(tmp_path):
+    out = tmp_path / "arm.xml"
+    assert main(["model", "puma560", "--out", str(out), "--quiet"]) == 0
+    assert mujoco.MjModel.from_xml_path(str(out)).nu == 6
+    res = _cli("ik", "puma560", "--xyz", "0.5", "0.2", "0.6", "--rpy", "0", "3.14159", "0")
+    assert res.returncode == 0 and "success    True" in res.stdout
+    res = _cli("ik", "ur5", "--xyz", "0.5", "0.2", "0.6")
+    assert res.returncode == 2 and "unknown robot 'ur5'" in res.stderr
+
+
+def test_missing_scenario_file(tmp_path):
+    res = _cli("run", str(tmp_path / "nope.toml"))
+    assert res.returncode == 2 and "no such scenario file" in res.stderr and "Traceback" not in res.stderr

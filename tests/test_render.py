@@ -1,0 +1,68 @@
+"""A short, low-resolution render: the MP4 decodes with the expected frames, size and content."""
+
+import numpy as np
+import pytest
+
+from planners import RenderError, get_robot
+from planners.geometry import Obstacle
+from planners.trajectory import joint_trajectory
+from sim.render import FrameRenderer, RenderOptions, frame_steps, side_by_side, write_video
+from sim.scene import scene_model
+from sim.simulate import Simulator
+
+
+def read_video(path):
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    return meta, np.stack([np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in gen])
+
+
+@pytest.fixture(scope="module")
+def run():
+    robot = get_robot("vx300")
+    model, _ = scene_model(robot, [Obstacle.make("sphere", [0.3, 0.2, 0.3], [0.05])])
+    W = np.array([robot.home, robot.home + [0.6, 0.2, -0.2, 0.3, 0.5]])
+    traj = joint_trajectory(W, [3.0] * 5, [10.0] * 5)
+    return model, Simulator(model, robot).run(traj, settle=0.0)
+
+
+def _renderer(model, options):
+    try:
+        return FrameRenderer(model, options)
+    except RenderError as exc:
+        pytest.skip(f"no GL backend could start here: {exc}")
+
+
+def test_mp4_decodes_with_expected_frames(run, tmp_path):
+    model, sim = run
+    options = RenderOptions(width=96, height=64, fps=10)
+    renderer = _renderer(model, options)
+    try:
+        frames = renderer.frames(sim, "obstacle")
+    finally:
+        renderer.close()
+    expected = len(frame_steps(sim, 10))
+    assert len(frames) == expected >= 5
+    path = tmp_path / "run.mp4"
+    write_video(path, frames, 10)
+    meta, video = read_video(path)
+    assert meta["codec"] == "h264"
+    assert video.shape == (expected, 64, 96, 3)
+    assert video.mean() > 20  # not all black
+    diffs = [np.abs(video[i + 1].astype(int) - video[i].astype(int)).mean() for i in range(len(video) - 1)]
+    assert np.mean(diffs) > 0.5  # the arm moves: frames differ
+
+    both = side_by_side(frames, frames[:3])
+    assert len(both) == expected and both[0].shape == (64, 192, 3)
+    np.testing.assert_array_equal(both[-1][:, 96:], frames[2])  # the short run holds its last frame
+
+
+def test_bad_render_options(run):
+    model, _ = run
+    with pytest.raises(RenderError, match="even"):
+        FrameRenderer(model, RenderOptions(width=95, height=64))
+    with pytest.raises(RenderError, match=r"camera 'top' does not exist. Available: \['overview', 'side'\]"):
+        FrameRenderer(model, RenderOptions(camera="top"))
