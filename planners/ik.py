@@ -77,13 +77,17 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _rotvec(R: np.ndarray) -> np.ndarray:
     """log map of rotations (..., 3, 3) -> rotation vectors (..., 3) [rad], robust at 0 and pi."""
-    v = 0.5 * np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1
-    )
-    s = np.sqrt(np.einsum("...i,...i->...", v, v))
-    c = 0.5 * (np.einsum("...ii->...", R) - 1.0)
+    vx = 0.5 * (R[..., 2, 1] - R[..., 1, 2])
+    vy = 0.5 * (R[..., 0, 2] - R[..., 2, 0])
+    vz = 0.5 * (R[..., 1, 0] - R[..., 0, 1])
+    s = np.sqrt(vx * vx + vy * vy + vz * vz)
+    c = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    scale = np.arctan2(s, c) / np.maximum(s, 1e-300)
+    out = np.stack([vx * scale, vy * scale, vz * scale], axis=-1)
+    if c.size == 0 or c.min() >= -0.99:
+        return out
+    v = np.stack([vx, vy, vz], axis=-1)
     theta = np.arctan2(s, c)
-    out = v * (theta / np.maximum(s, 1e-300))[..., None]
     near_pi = c < -0.99
     if np.any(near_pi):
         # sin(theta) is small there, so the skew part loses the axis; the symmetric part
@@ -192,6 +196,9 @@ class IKResult:
     history: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+LM_MARGIN = 0.01  # LM stops a target once its errors are this fraction of the tolerances
+
+
 def _lm_refine(
     problem: _Problem,
     q: np.ndarray,
@@ -243,7 +250,7 @@ def _lm_refine(
     for _ in range(max_iterations):
         pos_err = np.linalg.norm(e[..., :3], axis=-1)
         rot_err = np.linalg.norm(e[..., 3:], axis=-1)
-        done = (pos_err <= 0.01 * tol_p) & (rot_err <= 0.01 * tol_r)
+        done = (pos_err <= LM_MARGIN * tol_p) & (rot_err <= LM_MARGIN * tol_r)
         target_done = np.any(done, axis=1)
         if np.all(target_done):
             break

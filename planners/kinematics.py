@@ -42,6 +42,13 @@ def link_transforms(robot: Robot, q: np.ndarray) -> np.ndarray:
     return A
 
 
+_IDENTITY = np.eye(4)
+
+
+def _is_identity(T: np.ndarray) -> bool:
+    return T is _IDENTITY or bool(np.array_equal(T, _IDENTITY))
+
+
 def fkine_all(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Every DH frame in the world: q (m, n) -> (m, n + 1, 4, 4).
 
@@ -53,8 +60,9 @@ def fkine_all(robot: Robot, q: np.ndarray) -> np.ndarray:
     m = q2.shape[0]
     frames = np.empty((m, robot.n + 1, 4, 4))
     frames[:, 0] = robot.base
-    T = np.broadcast_to(robot.base, (m, 4, 4))
-    for i in range(robot.n):  # loop over joints (n <= 7), never over configurations
+    T = A[:, 0] if _is_identity(robot.base) else robot.base @ A[:, 0]
+    frames[:, 1] = T
+    for i in range(1, robot.n):  # loop over joints (n <= 7), never over configurations
         T = T @ A[:, i]
         frames[:, i + 1] = T
     return frames
