@@ -22,7 +22,9 @@ header("fkine: 10,000 configurations of the 6-DOF Puma 560")
 robot = get_robot("puma560")
 q = np.random.default_rng(0).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(10_000, 6))
 ours = best_of(lambda: fkine(robot, q), repeat=10)
-print(f"armsim fkine (vectorised)          {1e3 * ours:8.2f} ms   ({1e9 * ours / len(q):6.0f} ns/config)")
+print(
+    f"armsim fkine (vectorised)          {1e3 * ours:8.2f} ms   ({1e9 * ours / len(q):6.0f} ns/config)"
+)
 
 model, _ = scene_model(robot)
 data = mujoco.MjData(model)
@@ -42,7 +44,9 @@ try:
     puma = rtb.models.DH.Puma560()
     sub = q[:1000]
     rt = best_of(lambda: puma.fkine(sub), repeat=3) * len(q) / len(sub)
-    print(f"roboticstoolbox DHRobot.fkine      {1e3 * rt:8.2f} ms   ratio {rt / ours:6.1f}x ours (1,000 timed, scaled)")
+    print(
+        f"roboticstoolbox DHRobot.fkine      {1e3 * rt:8.2f} ms   ratio {rt / ours:6.1f}x ours (1,000 timed, scaled)"
+    )
     T_rtb = np.array(puma.fkine(sub).A)
     print(f"max |ours - toolbox| over 1,000    {np.abs(fkine(robot, sub) - T_rtb).max():.2e}")
 except ImportError:

@@ -52,17 +52,21 @@ for name in ("puma560", "vx300"):
         qs.append(res.q)
     pe, oe = errors(robot, np.array(qs), T)
     med = np.median(times)
-    print(f"PSO+LM, single    success {rate(pe, oe, 1e-6, 1e-6):6.2f} % at 1e-6 m/1e-6 rad   "
-          f"median {1e3 * med:6.2f} ms  p90 {1e3 * np.percentile(times, 90):6.2f} ms  "
-          f"max err {pe.max():.1e} m")
+    print(
+        f"PSO+LM, single    success {rate(pe, oe, 1e-6, 1e-6):6.2f} % at 1e-6 m/1e-6 rad   "
+        f"median {1e3 * med:6.2f} ms  p90 {1e3 * np.percentile(times, 90):6.2f} ms  "
+        f"max err {pe.max():.1e} m"
+    )
 
     # 2. Batch: all targets in one vectorised call.
     t0 = time.perf_counter()
     batch = solve_ik_batch(robot, T, weights=W, seed=0)
     tb = time.perf_counter() - t0
     pe_b, oe_b = errors(robot, np.stack([r.q for r in batch]), T)
-    print(f"PSO+LM, batch     success {rate(pe_b, oe_b, 1e-6, 1e-6):6.2f} %   amortised {1e3 * tb / N:6.3f} ms/target "
-          f"({med / (tb / N):.1f}x faster than single)")
+    print(
+        f"PSO+LM, batch     success {rate(pe_b, oe_b, 1e-6, 1e-6):6.2f} %   amortised {1e3 * tb / N:6.3f} ms/target "
+        f"({med / (tb / N):.1f}x faster than single)"
+    )
 
     # 3. Pure PSO (the paper's method alone), batched, paper parameters.
     opts = IKOptions(refine=False, stall_iterations=None, **PAPER)
@@ -73,17 +77,23 @@ for name in ("puma560", "vx300"):
     hist = np.stack([r.history["position_error"] for r in pure])
     reach_mm = np.argmax(hist <= 1e-3, axis=1).astype(float)
     reach_mm[~(hist <= 1e-3).any(axis=1)] = np.nan
-    print(f"pure PSO {PAPER['particles']}x{PAPER['max_iterations']}  success {rate(pe_p, oe_p, 1e-3, 1e-2):6.2f} % at 1 mm/0.01 rad, "
-          f"{rate(pe_p, oe_p, 1e-6, 1e-6):5.2f} % at 1e-6   median pos err {np.median(pe_p):.1e} m   "
-          f"iterations to 1 mm: median {np.nanmedian(reach_mm):.0f}   {1e3 * tp / N:6.2f} ms/target (batched)")
+    print(
+        f"pure PSO {PAPER['particles']}x{PAPER['max_iterations']}  success {rate(pe_p, oe_p, 1e-3, 1e-2):6.2f} % at 1 mm/0.01 rad, "
+        f"{rate(pe_p, oe_p, 1e-6, 1e-6):5.2f} % at 1e-6   median pos err {np.median(pe_p):.1e} m   "
+        f"iterations to 1 mm: median {np.nanmedian(reach_mm):.0f}   {1e3 * tp / N:6.2f} ms/target (batched)"
+    )
     curve = np.median(hist, axis=0)
-    print("  median position error [m] of the global best at iteration " +
-          ", ".join(f"{i}: {curve[i]:.1e}" for i in (0, 10, 50, 100, 200, 500) if i < len(curve)))
+    print(
+        "  median position error [m] of the global best at iteration "
+        + ", ".join(f"{i}: {curve[i]:.1e}" for i in (0, 10, 50, 100, 200, 500) if i < len(curve))
+    )
     pos_only = solve_ik_batch(robot, T, weights=[1, 1, 1, 0, 0, 0], seed=0, options=opts)
     hist_p = np.stack([r.history["position_error"] for r in pos_only])
     ok_p = hist_p[:, -1] <= 1e-3
-    print(f"  position-only pure PSO (the paper's Table 1 curve): {100 * ok_p.mean():.1f} % within 1 mm; median error at "
-          + ", ".join(f"{i}: {np.median(hist_p[:, i]):.1e}" for i in (0, 50, 100, 200, 500)))
+    print(
+        f"  position-only pure PSO (the paper's Table 1 curve): {100 * ok_p.mean():.1f} % within 1 mm; median error at "
+        + ", ".join(f"{i}: {np.median(hist_p[:, i]):.1e}" for i in (0, 50, 100, 200, 500))
+    )
 
     # 4. pyswarms on the identical objective (same particles and iterations), a subset.
     try:
@@ -93,12 +103,16 @@ for name in ("puma560", "vx300"):
         t_ps, q_ps = [], []
         t_ours = []
         for k in range(N_SLOW):
-            def f(X, k=k):
+
+            def f(X, k=k, problem=problem):
                 return problem.fitness_of(problem.tool(X[None], np.array([k]))[0])[0]
 
-            opt = ps.single.GlobalBestPSO(n_particles=PAPER["particles"], dimensions=robot.n,
-                                          options={"c1": 2.0, "c2": 2.0, "w": 0.65},
-                                          bounds=(robot.qlim[:, 0], robot.qlim[:, 1]))
+            opt = ps.single.GlobalBestPSO(
+                n_particles=PAPER["particles"],
+                dimensions=robot.n,
+                options={"c1": 2.0, "c2": 2.0, "w": 0.65},
+                bounds=(robot.qlim[:, 0], robot.qlim[:, 1]),
+            )
             t0 = time.perf_counter()
             _, pos = opt.optimize(f, iters=PAPER["max_iterations"], verbose=False)
             t_ps.append(time.perf_counter() - t0)
@@ -107,9 +121,11 @@ for name in ("puma560", "vx300"):
             solve_ik(robot, T[k], weights=W, seed=k, options=opts)
             t_ours.append(time.perf_counter() - t0)
         pe_s, oe_s = errors(robot, np.array(q_ps), T[:N_SLOW])
-        print(f"pyswarms {PAPER['particles']}x{PAPER['max_iterations']}  success {rate(pe_s, oe_s, 1e-3, 1e-2):6.2f} % at 1 mm/0.01 rad "
-              f"({N_SLOW} targets)   median {1e3 * np.median(t_ps):7.1f} ms/target; our pure PSO single "
-              f"{1e3 * np.median(t_ours):7.1f} ms -> ratio {np.median(t_ps) / np.median(t_ours):.2f}x")
+        print(
+            f"pyswarms {PAPER['particles']}x{PAPER['max_iterations']}  success {rate(pe_s, oe_s, 1e-3, 1e-2):6.2f} % at 1 mm/0.01 rad "
+            f"({N_SLOW} targets)   median {1e3 * np.median(t_ps):7.1f} ms/target; our pure PSO single "
+            f"{1e3 * np.median(t_ours):7.1f} ms -> ratio {np.median(t_ps) / np.median(t_ours):.2f}x"
+        )
     except ImportError:
         print("pyswarms not installed (pip install -e '.[bench]'): skipped")
 
@@ -117,8 +133,10 @@ for name in ("puma560", "vx300"):
     try:
         import roboticstoolbox as rtb
 
-        links = [rtb.RevoluteDH(a=a, alpha=al, d=d, offset=off, qlim=lim)
-                 for (a, al, d, off), lim in zip(robot.dh, robot.qlim, strict=True)]
+        links = [
+            rtb.RevoluteDH(a=a, alpha=al, d=d, offset=off, qlim=lim)
+            for (a, al, d, off), lim in zip(robot.dh, robot.qlim, strict=True)
+        ]
         arm = rtb.DHRobot(links, name=name)
         t_rt, q_rt, ok_rt = [], [], []
         for k in range(N):
@@ -129,9 +147,11 @@ for name in ("puma560", "vx300"):
             ok_rt.append(sol.success)
         pe_r, oe_r = errors(robot, np.array(q_rt), T)
         within = robot.within_limits(np.array(q_rt), tol=1e-9)
-        print(f"rtb ikine_LM      success {rate(pe_r, oe_r, 1e-6, 1e-6):6.2f} % at 1e-6 (its own flag: {100 * np.mean(ok_rt):.1f} %, "
-              f"within limits {100 * within.mean():.1f} %, its successes' worst error {pe_r[np.array(ok_rt)].max():.1e} m)   "
-              f"median {1e3 * np.median(t_rt):6.2f} ms -> ours/rtb {med / np.median(t_rt):.2f}x")
+        print(
+            f"rtb ikine_LM      success {rate(pe_r, oe_r, 1e-6, 1e-6):6.2f} % at 1e-6 (its own flag: {100 * np.mean(ok_rt):.1f} %, "
+            f"within limits {100 * within.mean():.1f} %, its successes' worst error {pe_r[np.array(ok_rt)].max():.1e} m)   "
+            f"median {1e3 * np.median(t_rt):6.2f} ms -> ours/rtb {med / np.median(t_rt):.2f}x"
+        )
     except ImportError:
         print("roboticstoolbox not installed (pip install -e '.[bench]'): skipped")
     print()

@@ -19,6 +19,7 @@ Only obstacles are checked here (no floor, no self-collision): the simulation me
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Sequence
 
 import numpy as np
@@ -52,7 +53,9 @@ def segment_segment_distance(p1, q1, p2, q2) -> np.ndarray:
     tiny = 1e-300
     denom = a * e - b * b
     # s on the infinite lines, clamped; parallel lines (denom ~ 0) take s = 0.
-    s = np.where(denom > 1e-14 * a * e, np.clip((b * f - c * e) / np.maximum(denom, tiny), 0, 1), 0.0)
+    s = np.where(
+        denom > 1e-14 * a * e, np.clip((b * f - c * e) / np.maximum(denom, tiny), 0, 1), 0.0
+    )
     t = (b * s + f) / np.maximum(e, tiny)
     # t outside [0, 1]: clamp it and recompute s for that t.
     t_c = np.clip(t, 0.0, 1.0)
@@ -86,6 +89,14 @@ def cylinder_sdf(p: np.ndarray, radius: np.ndarray, half_length: np.ndarray) -> 
     w0, w1 = rho - radius, np.abs(p[..., 2]) - half_length
     o0, o1 = np.maximum(w0, 0.0), np.maximum(w1, 0.0)
     return np.sqrt(o0 * o0 + o1 * o1) + np.minimum(np.maximum(w0, w1), 0.0)
+
+
+def _box_sdf_sized(p: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    return box_sdf(p, sizes)
+
+
+def _cylinder_sdf_sized(p: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    return cylinder_sdf(p, sizes[..., 0], sizes[..., 1])
 
 
 def _min_along_segment(sdf, a, b, iterations: int) -> np.ndarray:
@@ -135,8 +146,9 @@ class CollisionModel:
         size = np.stack([o.size for o in obs])
         return np.array(idx), pos, rot, size
 
-    def segment_distances(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray,
-                          cutoff: float | None = None) -> np.ndarray:
+    def segment_distances(
+        self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, cutoff: float | None = None
+    ) -> np.ndarray:
         """Capsules with endpoints p0, p1 (m, C, 3) and radii (C,) -> (m, C, O) distances [m].
 
         With ``cutoff`` [m], box and cylinder pairs whose bounding-sphere lower bound exceeds it
@@ -156,17 +168,19 @@ class CollisionModel:
                 out[..., idx] = point_segment_distance(pos, a, b) - r - size[:, 0]
             elif shape == "capsule":
                 axis = rot[:, :, 2] * size[:, 1:2]
-                out[..., idx] = segment_segment_distance(a, b, pos - axis, pos + axis) - r - size[:, 0]
+                out[..., idx] = (
+                    segment_segment_distance(a, b, pos - axis, pos + axis) - r - size[:, 0]
+                )
             else:
                 # Into each obstacle's frame: x_local = R^T (x - c).
                 la = np.einsum("oji,mcoj->mcoi", rot, a - pos)
                 lb = np.einsum("oji,mcoj->mcoi", rot, b - pos)
                 if shape == "box":
                     bound = np.linalg.norm(size, axis=-1)
-                    sdf = box_sdf
+                    sdf = _box_sdf_sized
                 else:
                     bound = np.hypot(size[:, 0], size[:, 1])
-                    sdf = lambda x, sz: cylinder_sdf(x, sz[..., 0], sz[..., 1])  # noqa: E731
+                    sdf = _cylinder_sdf_sized
                 # Broad phase: bounding spheres give a lower bound of the distance; pairs whose
                 # bound already exceeds the cutoff keep it, the rest are solved exactly.
                 mid = 0.5 * (la + lb)
@@ -181,8 +195,12 @@ class CollisionModel:
                     sizes = np.broadcast_to(size, lower.shape + (size.shape[-1],))[near]
                     rr = np.broadcast_to(r, lower.shape)[near]
                     block = lower.copy()
-                    block[near] = _min_along_segment(lambda x: sdf(x, sizes), la[near], lb[near],
-                                                     self.iterations) - rr
+                    block[near] = (
+                        _min_along_segment(
+                            partial(sdf, sizes=sizes), la[near], lb[near], self.iterations
+                        )
+                        - rr
+                    )
                 out[..., idx] = block
         return out
 

@@ -214,7 +214,6 @@ def _lm_refine(
     q (b, K, n): K starts per target -> refined q (b, K, n), fitness (b, K), iterations (b,).
     A target stops once one of its starts is within 1 % of both tolerances.
     """
-    robot = problem.robot
     b, K, n = q.shape
     sw = np.sqrt(problem.weights)
     R_inv = problem.target_inv[idx][:, None, :3, :3]  # (b, 1, 3, 3)
@@ -494,13 +493,19 @@ def track_ik(
     """
     targets = np.asarray(targets, dtype=float)
     w = _check_weights(weights, robot)
-    problem = _Problem(robot, invert_transform(targets), w, _rotation_mode(w),
-                       bool(np.array_equal(robot.tool, np.eye(4))))
+    problem = _Problem(
+        robot,
+        invert_transform(targets),
+        w,
+        _rotation_mode(w),
+        bool(np.array_equal(robot.tool, np.eye(4))),
+    )
     lower, upper = robot.qlim[:, 0], robot.qlim[:, 1]
     B = targets.shape[0]
     q = np.clip(np.asarray(q_start, dtype=float).reshape(B, 1, robot.n), lower, upper)
-    q, _, _ = _lm_refine(problem, q, np.arange(B), lower, upper, tol_position, tol_orientation,
-                         iterations)
+    q, _, _ = _lm_refine(
+        problem, q, np.arange(B), lower, upper, tol_position, tol_orientation, iterations
+    )
     E, _ = problem.tool(q, np.arange(B))
     e = problem.error(E)[:, 0]
     return q[:, 0], np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)

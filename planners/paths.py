@@ -11,9 +11,10 @@ rest-to-rest quintic is a straight line in joint space whatever its timing, so a
 whole-arm geometry is a joint polyline that is evaluated for every particle at once with one
 ``fkine`` and one distance call (a Cartesian candidate would need sequential IK per sample per
 particle). Fitness = end-effector path length [m] + TIME_WEIGHT x the polyline's stop-mode
-duration [s] + 10 x (mean clearance violation [m]) + 1000 x (worst violation [m]); a candidate is accepted only if its final, densely sampled trajectory
-keeps the clearance everywhere; otherwise one more via point is tried, up to
-``max_via_points``, and then :class:`PlanningError` names the segment and the best clearance.
+duration [s] + 10 x (mean clearance violation [m]) + 1000 x (worst violation [m]); a candidate
+is accepted only if its final, densely sampled trajectory keeps the clearance everywhere;
+otherwise one more via point is tried, up to ``max_via_points``, and then
+:class:`PlanningError` names the segment and the best clearance.
 
 Dense sampling: every 1 ms, subdivided further wherever the end effector would move more than
 5 mm between samples.
@@ -35,12 +36,12 @@ from planners.pso import PSOOptions, pso
 from planners.robots import Robot
 from planners.scenario import Scenario
 from planners.trajectory import (
+    A_PEAK,
+    V_PEAK,
     Trajectory,
     assemble,
     cartesian_trajectory,
     joint_trajectory,
-    A_PEAK,
-    V_PEAK,
     path_length,
 )
 
@@ -64,8 +65,13 @@ class DenseCheck:
         return float(self.clearance.min()) if self.clearance.size else float("inf")
 
 
-def dense_check(robot: Robot, collision: CollisionModel, traj: Trajectory,
-                dt: float = DENSE_DT, ee_step: float = DENSE_EE_STEP) -> DenseCheck:
+def dense_check(
+    robot: Robot,
+    collision: CollisionModel,
+    traj: Trajectory,
+    dt: float = DENSE_DT,
+    ee_step: float = DENSE_EE_STEP,
+) -> DenseCheck:
     """Sample every dt, subdivide where the end effector moves more than ee_step, and measure."""
     t = traj.sample(dt).t
     q = traj.at(t)[0]
@@ -148,13 +154,18 @@ def _solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tu
     seed = scenario.planner.seed
     results = []
     q_prev = robot.home
-    for rank, i in enumerate(order):
+    for i in order:
         wp = scenario.waypoints[i]
         weights = default_weights(robot) if wp.rpy is not None else np.array([1.0, 1, 1, 0, 0, 0])
         best, best_clear = None, -np.inf
         for attempt in range(12):  # other seeds find other IK branches
-            res = solve_ik(robot, wp.pose, q0=q_prev if attempt == 0 else None, weights=weights,
-                           seed=seed * 1000 + 17 * i + attempt)
+            res = solve_ik(
+                robot,
+                wp.pose,
+                q0=q_prev if attempt == 0 else None,
+                weights=weights,
+                seed=seed * 1000 + 17 * i + attempt,
+            )
             if not res.success:
                 if attempt == 0 or best is None:
                     best = best or res
@@ -206,8 +217,9 @@ def _segment_clearances(dense: DenseCheck, waypoint_times: np.ndarray) -> np.nda
     return out
 
 
-def _polyline_fitness(robot: Robot, collision: CollisionModel, q_a, q_b, n_via: int,
-                      clearance: float, samples: int):
+def _polyline_fitness(
+    robot: Robot, collision: CollisionModel, q_a, q_b, n_via: int, clearance: float, samples: int
+):
     """PSO fitness over flattened via points X (P, n_via * n) -> (P,)."""
     n = robot.n
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
@@ -215,8 +227,14 @@ def _polyline_fitness(robot: Robot, collision: CollisionModel, q_a, q_b, n_via: 
 
     def fitness(X: np.ndarray) -> np.ndarray:
         P = X.shape[0]
-        nodes = np.concatenate([np.broadcast_to(q_a, (P, 1, n)), X.reshape(P, n_via, n),
-                                np.broadcast_to(q_b, (P, 1, n))], axis=1)  # (P, V+2, n)
+        nodes = np.concatenate(
+            [
+                np.broadcast_to(q_a, (P, 1, n)),
+                X.reshape(P, n_via, n),
+                np.broadcast_to(q_b, (P, 1, n)),
+            ],
+            axis=1,
+        )  # (P, V+2, n)
         a, b = nodes[:, :-1], nodes[:, 1:]
         q = a[:, :, None, :] + s[None, None, :, None] * (b - a)[:, :, None, :]  # (P, V+1, S, n)
         q = np.concatenate([q.reshape(P, -1, n), np.broadcast_to(q_b, (P, 1, n))], axis=1)
@@ -228,14 +246,24 @@ def _polyline_fitness(robot: Robot, collision: CollisionModel, q_a, q_b, n_via: 
         seg_t = np.maximum(V_PEAK * dq / vmax, np.sqrt(A_PEAK * dq / amax)).max(axis=-1)
         d = collision.clearance(flat, cutoff=clearance).reshape(P, -1)
         violation = np.maximum(clearance - d, 0.0)
-        return (length + TIME_WEIGHT * seg_t.sum(axis=1) + 10.0 * violation.mean(axis=1)
-                + 1000.0 * violation.max(axis=1))
+        return (
+            length
+            + TIME_WEIGHT * seg_t.sum(axis=1)
+            + 10.0 * violation.mean(axis=1)
+            + 1000.0 * violation.max(axis=1)
+        )
 
     return fitness
 
 
-def _avoid_segment(scenario: Scenario, collision: CollisionModel, coarse: CollisionModel,
-                   q_a: np.ndarray, q_b: np.ndarray, k: int) -> tuple[Trajectory, np.ndarray, float]:
+def _avoid_segment(
+    scenario: Scenario,
+    collision: CollisionModel,
+    coarse: CollisionModel,
+    q_a: np.ndarray,
+    q_b: np.ndarray,
+    k: int,
+) -> tuple[Trajectory, np.ndarray, float]:
     robot = scenario.robot
     pl = scenario.planner
     n = robot.n
@@ -247,19 +275,31 @@ def _avoid_segment(scenario: Scenario, collision: CollisionModel, coarse: Collis
         frac = np.arange(1, n_via + 1) / (n_via + 1)
         line = (q_a + frac[:, None] * (q_b - q_a)).reshape(-1)
         rng = np.random.default_rng([pl.seed, k, n_via])
-        init = np.clip(line + rng.normal(0.0, 0.3, (max(2, pl.particles // 4), line.size)), lower, upper)
+        init = np.clip(
+            line + rng.normal(0.0, 0.3, (max(2, pl.particles // 4), line.size)), lower, upper
+        )
         init[0] = line
         for samples in (24, 64):
             fit = _polyline_fitness(robot, coarse, q_a, q_b, n_via, pl.clearance, samples)
-            res = pso(fit, lower, upper,
-                      PSOOptions(particles=pl.particles, max_iterations=pl.iterations,
-                                 stall_iterations=40, stall_tol=1e-6),
-                      seed=rng, init=init)
+            res = pso(
+                fit,
+                lower,
+                upper,
+                PSOOptions(
+                    particles=pl.particles,
+                    max_iterations=pl.iterations,
+                    stall_iterations=40,
+                    stall_tol=1e-6,
+                ),
+                seed=rng,
+                init=init,
+            )
             vias = res.position.reshape(n_via, n)
             nodes = np.vstack([q_a, vias, q_b])
             for via in dict.fromkeys((scenario.via, "stop")):  # continuous first if asked
-                traj = joint_trajectory(nodes, robot.max_velocity, robot.max_acceleration,
-                                        via=via, dt=DENSE_DT)
+                traj = joint_trajectory(
+                    nodes, robot.max_velocity, robot.max_acceleration, via=via, dt=DENSE_DT
+                )
                 check = dense_check(robot, collision, traj)
                 best_clear = max(best_clear, check.min_clearance)
                 if check.min_clearance >= pl.clearance:
@@ -301,14 +341,23 @@ def plan(scenario: Scenario) -> PlanResult:
     shortest_traj = _shortest_trajectory(scenario, order, q_wp)
     q_wp = shortest_traj.q_waypoints  # Cartesian tracking may end on the same pose, other bits
     K = len(order) - 1
-    shortest = _summarise("shortest", robot, collision, shortest_traj, q_wp, [np.empty((0, robot.n))] * K,
-                          np.arange(K + 1))
+    shortest = _summarise(
+        "shortest",
+        robot,
+        collision,
+        shortest_traj,
+        q_wp,
+        [np.empty((0, robot.n))] * K,
+        np.arange(K + 1),
+    )
 
     pieces, vias, wp_index = [], [], [0]
     for k in range(K):
         seg = shortest_traj.segments[k]
         if shortest.segment_clearance[k] >= scenario.planner.clearance:
-            piece = assemble([seg], q_wp[k : k + 2], DENSE_DT, shortest_traj.kind, shortest_traj.via)
+            piece = assemble(
+                [seg], q_wp[k : k + 2], DENSE_DT, shortest_traj.kind, shortest_traj.via
+            )
             v = np.empty((0, robot.n))
         else:
             piece, v, _ = _avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
@@ -318,9 +367,18 @@ def plan(scenario: Scenario) -> PlanResult:
     segments = [s for p in pieces for s in p.segments]
     nodes = [q_wp[0]] + [row for p in pieces for row in p.q_waypoints[1:]]
     kinds = {p.kind for p in pieces}
-    obstacle_traj = assemble(segments, np.stack(nodes), DENSE_DT,
-                             kinds.pop() if len(kinds) == 1 else "mixed", scenario.via)
-    obstacle = _summarise("obstacle", robot, collision, obstacle_traj, q_wp, vias, np.array(wp_index))
+    obstacle_traj = assemble(
+        segments,
+        np.stack(nodes),
+        DENSE_DT,
+        kinds.pop() if len(kinds) == 1 else "mixed",
+        scenario.via,
+    )
+    obstacle = _summarise(
+        "obstacle", robot, collision, obstacle_traj, q_wp, vias, np.array(wp_index)
+    )
     if obstacle.min_clearance < scenario.planner.clearance:  # cannot happen: each piece was checked
-        raise PlanningError(f"{scenario.source}: internal: obstacle path clearance {obstacle.min_clearance:.4f} m")
+        raise PlanningError(
+            f"{scenario.source}: internal: obstacle path clearance {obstacle.min_clearance:.4f} m"
+        )
     return PlanResult(scenario, order, ik, shortest, obstacle, time.perf_counter() - t0)

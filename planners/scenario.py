@@ -66,7 +66,18 @@ class Scenario:
         return replace(self, planner=replace(self.planner, seed=int(seed)))
 
 
-_TOP = {"name", "robot", "interpolation", "via", "order", "waypoints", "obstacles", "limits", "planner", "description"}
+_TOP = {
+    "name",
+    "robot",
+    "interpolation",
+    "via",
+    "order",
+    "waypoints",
+    "obstacles",
+    "limits",
+    "planner",
+    "description",
+}
 _CHOICES = {
     "interpolation": ("cartesian", "joint"),
     "via": ("stop", "continuous"),
@@ -81,7 +92,9 @@ class _Checker:
     def fail(self, key: str, msg: str) -> ScenarioError:
         return ScenarioError(f"{self.source}: {key}: {msg}")
 
-    def keys(self, table: Any, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
+    def keys(
+        self, table: Any, key: str, allowed: set[str], required: set[str] = frozenset()
+    ) -> dict:
         if not isinstance(table, dict):
             raise self.fail(key, f"expected a table, got {type(table).__name__}")
         unknown = sorted(set(table) - allowed)
@@ -93,7 +106,9 @@ class _Checker:
         return table
 
     def vector(self, value: Any, key: str, size: int | None = None) -> np.ndarray:
-        if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        if not isinstance(value, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
             raise self.fail(key, f"expected a list of numbers, got {value!r}")
         arr = np.array(value, dtype=float)
         if size is not None and arr.size != size:
@@ -111,13 +126,17 @@ class _Checker:
         return value
 
 
-def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
+def scenario_from_dict(
+    data: dict, source: str = "<scenario>", base_dir: Path | None = None
+) -> Scenario:
     """Validate a parsed TOML table into a :class:`Scenario` (robot paths relative to base_dir)."""
     ck = _Checker(source)
     ck.keys(data, "scenario", _TOP, {"name", "robot", "waypoints"})
     name = data["name"]
     if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in "_-" for ch in name):
-        raise ck.fail("name", f"expected letters, digits, '_' and '-' (used as a folder name), got {name!r}")
+        raise ck.fail(
+            "name", f"expected letters, digits, '_' and '-' (used as a folder name), got {name!r}"
+        )
     robot_spec = data["robot"]
     if not isinstance(robot_spec, str):
         raise ck.fail("robot", f"expected a built-in name or a path, got {robot_spec!r}")
@@ -154,8 +173,16 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir: Path | 
             raise ck.fail(f"{key}.shape", f"expected one of {sorted(SHAPES)}, got {shape!r}")
         size = ck.vector(ob["size"], f"{key}.size")
         if size.size != SHAPES[shape]:
-            what = {"sphere": "[r]", "box": "[hx, hy, hz]", "capsule": "[r, half_length]", "cylinder": "[r, half_length]"}[shape]
-            raise ck.fail(f"{key}.size", f"a {shape} takes {SHAPES[shape]} value{'s' * (SHAPES[shape] > 1)} {what}, got {size.size}")
+            what = {
+                "sphere": "[r]",
+                "box": "[hx, hy, hz]",
+                "capsule": "[r, half_length]",
+                "cylinder": "[r, half_length]",
+            }[shape]
+            raise ck.fail(
+                f"{key}.size",
+                f"a {shape} takes {SHAPES[shape]} value{'s' * (SHAPES[shape] > 1)} {what}, got {size.size}",
+            )
         if np.any(size <= 0):
             raise ck.fail(f"{key}.size", f"every value must be > 0, got {size.tolist()}")
         position = ck.vector(ob["position"], f"{key}.position", 3)
@@ -180,14 +207,32 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir: Path | 
     planner = PlannerSettings(
         clearance=float(ck.number(pl.get("clearance", 0.02), "planner.clearance", 0.0, 1.0)),
         seed=int(ck.number(pl.get("seed", 0), "planner.seed", 0, 2**63 - 1, integer=True)),
-        particles=int(ck.number(pl.get("particles", 40), "planner.particles", 2, 10_000, integer=True)),
-        iterations=int(ck.number(pl.get("iterations", 200), "planner.iterations", 1, 100_000, integer=True)),
-        max_via_points=int(ck.number(pl.get("max_via_points", 2), "planner.max_via_points", 1, 4, integer=True)),
+        particles=int(
+            ck.number(pl.get("particles", 40), "planner.particles", 2, 10_000, integer=True)
+        ),
+        iterations=int(
+            ck.number(pl.get("iterations", 200), "planner.iterations", 1, 100_000, integer=True)
+        ),
+        max_via_points=int(
+            ck.number(pl.get("max_via_points", 2), "planner.max_via_points", 1, 4, integer=True)
+        ),
     )
     if choices["order"] == "shortest" and len(waypoints) > 10:
-        raise ck.fail("order", f"'shortest' tries every order of the middle waypoints: at most 10 waypoints, got {len(waypoints)}")
-    return Scenario(name, robot, tuple(waypoints), tuple(obstacles), choices["interpolation"],
-                    choices["via"], choices["order"], planner, source)
+        raise ck.fail(
+            "order",
+            f"'shortest' tries every order of the middle waypoints: at most 10 waypoints, got {len(waypoints)}",
+        )
+    return Scenario(
+        name,
+        robot,
+        tuple(waypoints),
+        tuple(obstacles),
+        choices["interpolation"],
+        choices["via"],
+        choices["order"],
+        planner,
+        source,
+    )
 
 
 def load_scenario(path: str | Path) -> Scenario:

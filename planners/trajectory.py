@@ -136,7 +136,9 @@ class QuinticSegment:
         return peak_v, peak_a
 
 
-def rest_to_rest_duration(dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray) -> float:
+def rest_to_rest_duration(
+    dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray
+) -> float:
     """Shortest T [s] of a rest-to-rest quintic moving by dq (n,) [rad] within the limits."""
     dq = np.abs(np.asarray(dq, float))
     t_v = V_PEAK * dq / max_velocity
@@ -178,7 +180,9 @@ def _tight_duration(q0, q1, v0, v1, vmax, amax, step) -> float:
     return T
 
 
-def via_velocities(waypoints: np.ndarray, durations: np.ndarray, max_velocity: np.ndarray) -> np.ndarray:
+def via_velocities(
+    waypoints: np.ndarray, durations: np.ndarray, max_velocity: np.ndarray
+) -> np.ndarray:
     """The ``continuous`` rule (module docstring): (K+1, n) velocities, zero at both ends."""
     slopes = np.diff(waypoints, axis=0) / durations[:, None]  # (K, n)
     v = np.zeros_like(waypoints)
@@ -288,7 +292,9 @@ def cartesian_segment(
         guess = prev + velocity
         q, pe, oe = track_ik(robot, targets[k : k + 1], guess[None], weights=weights)
         if pe[0] > 1e-6 or oe[0] > 1e-6:
-            q, pe, oe = track_ik(robot, targets[k : k + 1], prev[None], weights=weights, iterations=100)
+            q, pe, oe = track_ik(
+                robot, targets[k : k + 1], prev[None], weights=weights, iterations=100
+            )
         if pe[0] > 1e-6 or oe[0] > 1e-6:
             raise TrajectoryError(
                 f"{label}: the straight line leaves the arm's reach at s = {s_grid[k]:.3f} "
@@ -313,7 +319,9 @@ def cartesian_segment(
     acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
     T = float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
     T = _round_up(T * (1 + 1e-6), step)
-    return CartesianSegment(T_start, np.asarray(T_end, float), s_grid, q_grid, spline, T, np.asarray(weights, float))
+    return CartesianSegment(
+        T_start, np.asarray(T_end, float), s_grid, q_grid, spline, T, np.asarray(weights, float)
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -385,7 +393,9 @@ class Trajectory:
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, qd, qdd at times t (N,) [s] (clamped to [0, duration]) -> each (N, n)."""
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
-        seg = np.clip(np.searchsorted(self.waypoint_times, t, side="right") - 1, 0, len(self.segments) - 1)
+        seg = np.clip(
+            np.searchsorted(self.waypoint_times, t, side="right") - 1, 0, len(self.segments) - 1
+        )
         n = self.q_waypoints.shape[1]
         q, qd, qdd = (np.empty((len(t), n)) for _ in range(3))
         for k, segment in enumerate(self.segments):  # a handful of segments
@@ -413,8 +423,12 @@ class Trajectory:
         return fkine(robot, self.q)[:, :3, 3]
 
     def limits_report(self, max_velocity, max_acceleration) -> LimitsReport:
-        return LimitsReport(np.abs(self.qd).max(axis=0), np.abs(self.qdd).max(axis=0),
-                            np.asarray(max_velocity, float), np.asarray(max_acceleration, float))
+        return LimitsReport(
+            np.abs(self.qd).max(axis=0),
+            np.abs(self.qdd).max(axis=0),
+            np.asarray(max_velocity, float),
+            np.asarray(max_acceleration, float),
+        )
 
 
 def path_length(points: np.ndarray) -> float:
@@ -422,15 +436,39 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
-def assemble(segments, q_waypoints, dt: float = 0.001, kind: str = "joint", via: str = "stop") -> Trajectory:
+def assemble(
+    segments, q_waypoints, dt: float = 0.001, kind: str = "joint", via: str = "stop"
+) -> Trajectory:
     """A :class:`Trajectory` from segments laid end to end, sampled every dt [s]."""
     durations = np.array([s.duration for s in segments])
     times = np.concatenate([[0.0], np.cumsum(durations)])
-    stub = Trajectory(tuple(segments), np.asarray(q_waypoints, float), times, durations, dt,
-                      np.empty(0), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)), kind, via)
+    stub = Trajectory(
+        tuple(segments),
+        np.asarray(q_waypoints, float),
+        times,
+        durations,
+        dt,
+        np.empty(0),
+        np.empty((0, 0)),
+        np.empty((0, 0)),
+        np.empty((0, 0)),
+        kind,
+        via,
+    )
     samples = stub.sample(dt)
-    return Trajectory(stub.segments, stub.q_waypoints, times, durations, dt,
-                      samples.t, samples.q, samples.qd, samples.qdd, kind, via)
+    return Trajectory(
+        stub.segments,
+        stub.q_waypoints,
+        times,
+        durations,
+        dt,
+        samples.t,
+        samples.q,
+        samples.qd,
+        samples.qdd,
+        kind,
+        via,
+    )
 
 
 def concatenate(trajectories: Sequence[Trajectory], via: str | None = None) -> Trajectory:
@@ -442,19 +480,31 @@ def concatenate(trajectories: Sequence[Trajectory], via: str | None = None) -> T
         segments.extend(tr.segments)
         waypoints.extend(tr.q_waypoints[1:])
     kinds = {tr.kind for tr in trajectories}
-    return assemble(segments, np.stack(waypoints), trajectories[0].dt,
-                     kinds.pop() if len(kinds) == 1 else "mixed", via or trajectories[0].via)
+    return assemble(
+        segments,
+        np.stack(waypoints),
+        trajectories[0].dt,
+        kinds.pop() if len(kinds) == 1 else "mixed",
+        via or trajectories[0].via,
+    )
 
 
 def _check_waypoints(q_waypoints, max_velocity, max_acceleration) -> tuple[np.ndarray, ...]:
     W = np.asarray(q_waypoints, dtype=float)
     if W.ndim != 2 or W.shape[0] < 2:
-        raise TrajectoryError(f"waypoints: expected (K+1 >= 2, n) joint vectors, got shape {W.shape}")
+        raise TrajectoryError(
+            f"waypoints: expected (K+1 >= 2, n) joint vectors, got shape {W.shape}"
+        )
     if not np.all(np.isfinite(W)):
         raise TrajectoryError("waypoints: every value must be finite")
     vmax = np.broadcast_to(np.asarray(max_velocity, float), W.shape[1:])
     amax = np.broadcast_to(np.asarray(max_acceleration, float), W.shape[1:])
-    if np.any(~np.isfinite(vmax)) or np.any(vmax <= 0) or np.any(~np.isfinite(amax)) or np.any(amax <= 0):
+    if (
+        np.any(~np.isfinite(vmax))
+        or np.any(vmax <= 0)
+        or np.any(~np.isfinite(amax))
+        or np.any(amax <= 0)
+    ):
         raise TrajectoryError("limits: max velocity and acceleration must be finite and > 0")
     return W, vmax, amax
 
@@ -479,9 +529,13 @@ def joint_trajectory(
     if via not in ("stop", "continuous"):
         raise TrajectoryError(f"via: expected 'stop' or 'continuous', got {via!r}")
     K = W.shape[0] - 1
-    rest = np.array([max(rest_to_rest_duration(W[k + 1] - W[k], vmax, amax), 1e-3) for k in range(K)])
+    rest = np.array(
+        [max(rest_to_rest_duration(W[k + 1] - W[k], vmax, amax), 1e-3) for k in range(K)]
+    )
     if via == "stop":
-        segments = [QuinticSegment.make(W[k], W[k + 1], _round_up(rest[k], round_to)) for k in range(K)]
+        segments = [
+            QuinticSegment.make(W[k], W[k + 1], _round_up(rest[k], round_to)) for k in range(K)
+        ]
     else:
         V = via_velocities(W, rest, vmax)
         segments = []
@@ -522,15 +576,25 @@ def cartesian_trajectory(
     amax = np.broadcast_to(np.asarray(max_acceleration, float), (robot.n,))
     segments, waypoints = [], [np.asarray(q_start, float)]
     for k, T_end in enumerate(poses):
-        seg = cartesian_segment(robot, waypoints[-1], np.asarray(T_end, float), weights=w,
-                                max_velocity=vmax, max_acceleration=amax, spacing=spacing,
-                                step=round_to, label=f"segment {k + 1}")
+        seg = cartesian_segment(
+            robot,
+            waypoints[-1],
+            np.asarray(T_end, float),
+            weights=w,
+            max_velocity=vmax,
+            max_acceleration=amax,
+            spacing=spacing,
+            step=round_to,
+            label=f"segment {k + 1}",
+        )
         segments.append(seg)
         waypoints.append(seg.q_grid[-1])
     traj = assemble(segments, np.stack(waypoints), dt, "cartesian", "stop")
     # Polish the dense samples with IK on the exact line (one batched LM from the spline).
     poses_dense = np.empty((len(traj.t), 4, 4))
-    seg_idx = np.clip(np.searchsorted(traj.waypoint_times, traj.t, side="right") - 1, 0, len(segments) - 1)
+    seg_idx = np.clip(
+        np.searchsorted(traj.waypoint_times, traj.t, side="right") - 1, 0, len(segments) - 1
+    )
     for k, seg in enumerate(segments):
         mask = seg_idx == k
         poses_dense[mask] = seg.poses(traj.t[mask] - traj.waypoint_times[k])
@@ -539,9 +603,22 @@ def cartesian_trajectory(
     q, pe, oe = track_ik(robot, poses_dense, traj.q, weights=w, iterations=10)
     if np.max(pe) > 1e-6 or np.max(oe) > 1e-6:
         k = int(np.argmax(pe + oe))
-        raise TrajectoryError(f"IK on the dense samples failed at t = {traj.t[k]:.3f} s ({pe[k]:.2e} m)")
-    return Trajectory(traj.segments, traj.q_waypoints, traj.waypoint_times, traj.segment_durations,
-                      dt, traj.t, q, traj.qd, traj.qdd, "cartesian", "stop")
+        raise TrajectoryError(
+            f"IK on the dense samples failed at t = {traj.t[k]:.3f} s ({pe[k]:.2e} m)"
+        )
+    return Trajectory(
+        traj.segments,
+        traj.q_waypoints,
+        traj.waypoint_times,
+        traj.segment_durations,
+        dt,
+        traj.t,
+        q,
+        traj.qd,
+        traj.qdd,
+        "cartesian",
+        "stop",
+    )
 
 
 __all__ = [

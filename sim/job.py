@@ -85,10 +85,19 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
             traj = planned.trajectory
             np.savez_compressed(
                 tmp / name / "trajectory.npz",
-                t=traj.t, q=traj.q, qd=traj.qd, qdd=traj.qdd,
-                sim_t=sim.t, sim_q=sim.qpos, sim_qd=sim.qvel, sim_qdd=sim.qdd,
-                sim_qacc_mujoco=sim.qacc, sim_q_ref=sim.q_ref, sim_ctrl=sim.ctrl,
-                sim_actuator_force=sim.actuator_force, sim_ee=sim.ee,
+                t=traj.t,
+                q=traj.q,
+                qd=traj.qd,
+                qdd=traj.qdd,
+                sim_t=sim.t,
+                sim_q=sim.qpos,
+                sim_qd=sim.qvel,
+                sim_qdd=sim.qdd,
+                sim_qacc_mujoco=sim.qacc,
+                sim_q_ref=sim.q_ref,
+                sim_ctrl=sim.ctrl,
+                sim_actuator_force=sim.actuator_force,
+                sim_ee=sim.ee,
                 ee=fkine(scenario.robot, traj.q)[:, :3, 3],
                 waypoint_times=traj.waypoint_times,
             )
@@ -96,8 +105,12 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
         t0 = time.perf_counter()
         plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name)
         plots.acceleration_plot(tmp / "acceleration.png", sims, plans, scenario.name)
-        plots.angular_displacement_plot(tmp / "angular_displacement.png", plans,
-                                        [len(v) for v in result.obstacle.via_points], scenario.name)
+        plots.angular_displacement_plot(
+            tmp / "angular_displacement.png",
+            plans,
+            [len(v) for v in result.obstacle.via_points],
+            scenario.name,
+        )
         plots.ik_convergence_plot(tmp / "ik_convergence.png", result.order, study, scenario.name)
         plots.paths_3d_plot(tmp / "paths_3d.png", plans, scenario, scenario.name)
         timing["plots"] = time.perf_counter() - t0
@@ -126,8 +139,13 @@ def _render(model, sims, folder: Path, options: JobOptions) -> None:
         from sim.render import frame_steps
 
         total = sum(len(frame_steps(s, ro.fps)) for s in sims.values())
-        bar = tqdm(total=total, desc=f"render {folder.name.split('.')[1]}", unit="frame",
-                   leave=False, disable=None)  # None: silent when stderr is not a terminal
+        bar = tqdm(
+            total=total,
+            desc=f"render {folder.name.split('.')[1]}",
+            unit="frame",
+            leave=False,
+            disable=None,
+        )  # None: silent when stderr is not a terminal
         progress = bar.update
     try:
         frames = {name: renderer.frames(sims[name], name, progress=progress) for name in PATHS}
@@ -137,9 +155,14 @@ def _render(model, sims, folder: Path, options: JobOptions) -> None:
             bar.close()
     for name in PATHS:
         write_video(folder / f"{name}.mp4", frames[name], ro.fps)
-    write_video(folder / "comparison.mp4",
-                side_by_side(label(frames["shortest"], "shortest path"),
-                             label(frames["obstacle"], "obstacle-avoiding path")), ro.fps)
+    write_video(
+        folder / "comparison.mp4",
+        side_by_side(
+            label(frames["shortest"], "shortest path"),
+            label(frames["obstacle"], "obstacle-avoiding path"),
+        ),
+        ro.fps,
+    )
 
 
 def _move_into_place(tmp: Path, out: Path, force: bool) -> None:
@@ -165,14 +188,19 @@ def run_cli(args) -> int:
     if len(set(names)) != len(names):
         raise ArmsimError(f"two scenarios share a name ({names}); each needs its own output folder")
     if args.out is None:
-        outs = [REPO / "renders" / s.name if not args.scenarios else Path("renders") / s.name for s in scenarios]
+        outs = [
+            REPO / "renders" / s.name if not args.scenarios else Path("renders") / s.name
+            for s in scenarios
+        ]
     elif len(scenarios) == 1:
         outs = [Path(args.out)]
     else:
         outs = [Path(args.out) / s.name for s in scenarios]
     for out in outs:
         if out.exists() and not args.force:
-            raise OutputExistsError(f"{out} exists; pass --force to replace it (nothing was written)")
+            raise OutputExistsError(
+                f"{out} exists; pass --force to replace it (nothing was written)"
+            )
     options = JobOptions(
         render=not args.no_render,
         force=args.force,

@@ -112,7 +112,12 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
             "seed": sc.planner.seed,
             "waypoints": [_list(w.position) for w in sc.waypoints],
             "obstacles": [
-                {"name": o.name, "shape": o.shape, "position": _list(o.position), "size": _list(o.size)}
+                {
+                    "name": o.name,
+                    "shape": o.shape,
+                    "position": _list(o.position),
+                    "size": _list(o.size),
+                }
                 for o in sc.obstacles
             ],
         },
@@ -150,12 +155,16 @@ def table(metrics: dict) -> str:
         segs = " ".join(f"{d:8.4f}" for d in p["segment_durations_s"])
         c = p["contacts"]["robot_obstacle"]
         contact = f"{c['count']}" + (
-            f" (first at {c['first_time']:.3f} s: {c['first_link']} / {c['first_obstacle']})" if c["count"] else ""
+            f" (first at {c['first_time']:.3f} s: {c['first_link']} / {c['first_obstacle']})"
+            if c["count"]
+            else ""
         )
         lines.append(
             f"  {name:9} {segs}  {p['total_time_s']:8.4f}  {100 * p['ee_path_length_m']['planned']:13.4f}"
             f"  {p['min_planned_clearance_m']:13.4f}  {contact}"
         )
     o = metrics["overheads"]
-    lines.append(f"  obstacle / shortest: distance x{o['path_length_ratio']:.3f}, time x{o['time_ratio']:.3f}")
+    lines.append(
+        f"  obstacle / shortest: distance x{o['path_length_ratio']:.3f}, time x{o['time_ratio']:.3f}"
+    )
     return "\n".join(lines)

@@ -183,7 +183,7 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
     for i in range(robot.n - 1):
         root.contact.add("exclude", body1=f"link{i + 1}", body2=f"link{i + 2}")
     with_caps = sorted({c.link for c in caps})
-    for i, j in zip(with_caps, with_caps[1:]):
+    for i, j in zip(with_caps[:-1], with_caps[1:], strict=True):
         if j > i + 1:
             root.contact.add("exclude", body1=f"link{i}", body2=f"link{j}")
 

@@ -16,16 +16,31 @@ from planners.geometry import Obstacle  # noqa: E402
 COLOURS = {"shortest": "black", "obstacle": "tab:blue"}
 
 
-def _per_joint(out: Path, sims, plans, attr_plan: str, attr_sim: str, ylabel: str, title: str) -> None:
+def _per_joint(
+    out: Path, sims, plans, attr_plan: str, attr_sim: str, ylabel: str, title: str
+) -> None:
     n = sims["shortest"].qpos.shape[1]
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.7 * n + 1), sharex=True)
     for j, ax in enumerate(np.atleast_1d(axes)):
         for name in ("shortest", "obstacle"):
             traj, sim = plans[name].trajectory, sims[name]
-            ax.plot(traj.t, getattr(traj, attr_plan)[:, j], "--", color=COLOURS[name], lw=1.2,
-                    label=f"{name} planned")
-            ax.plot(sim.t, getattr(sim, attr_sim)[:, j], "-", color=COLOURS[name], lw=0.8, alpha=0.6,
-                    label=f"{name} tracked")
+            ax.plot(
+                traj.t,
+                getattr(traj, attr_plan)[:, j],
+                "--",
+                color=COLOURS[name],
+                lw=1.2,
+                label=f"{name} planned",
+            )
+            ax.plot(
+                sim.t,
+                getattr(sim, attr_sim)[:, j],
+                "-",
+                color=COLOURS[name],
+                lw=0.8,
+                alpha=0.6,
+                label=f"{name} tracked",
+            )
         ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=4, fontsize=7, loc="upper right")
@@ -62,8 +77,13 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
         x = np.arange(len(disp))
         cmap = plt.get_cmap("viridis")
         for j in range(n):
-            ax.bar(x + (j - (n - 1) / 2) * width, disp[:, j], width, color=cmap(j / max(n - 1, 1)),
-                   label=f"joint {j + 1}")
+            ax.bar(
+                x + (j - (n - 1) / 2) * width,
+                disp[:, j],
+                width,
+                color=cmap(j / max(n - 1, 1)),
+                label=f"joint {j + 1}",
+            )
         ax.set_xticks(x, labels, fontsize=8)
         ax.axhline(0, color="grey", lw=0.6)
         ax.set_ylabel("angular displacement [deg]")
@@ -108,7 +128,9 @@ def _draw_obstacle(ax, ob: Obstacle) -> None:
         c = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
         faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
         world = c @ ob.rotation.T + ob.position
-        ax.add_collection3d(Poly3DCollection([world[f] for f in faces], facecolor="red", alpha=0.35))
+        ax.add_collection3d(
+            Poly3DCollection([world[f] for f in faces], facecolor="red", alpha=0.35)
+        )
         return
     else:
         r, hl = ob.size
@@ -133,8 +155,14 @@ def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
         ax.text(*(wp.position + [0, 0, 0.02]), str(i + 1), fontsize=9)
     pts = np.vstack([plans["shortest"].dense.ee, plans["obstacle"].dense.ee])
     centre, span = pts.mean(axis=0), max(np.ptp(pts, axis=0).max(), 0.1) * 0.6
-    ax.set(xlim=(centre[0] - span, centre[0] + span), ylim=(centre[1] - span, centre[1] + span),
-           zlim=(centre[2] - span, centre[2] + span), xlabel="x [m]", ylabel="y [m]", zlabel="z [m]")
+    ax.set(
+        xlim=(centre[0] - span, centre[0] + span),
+        ylim=(centre[1] - span, centre[1] + span),
+        zlim=(centre[2] - span, centre[2] + span),
+        xlabel="x [m]",
+        ylabel="y [m]",
+        zlabel="z [m]",
+    )
     ax.legend(fontsize=8)
     ax.set_title(f"{scenario_name}: end-effector paths")
     fig.tight_layout()

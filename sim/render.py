@@ -34,7 +34,9 @@ class RenderOptions:
 
     def validate(self, model: mujoco.MjModel) -> None:
         if self.width < 16 or self.height < 16 or self.width % 2 or self.height % 2:
-            raise RenderError(f"resolution must be even and >= 16 px, got {self.width}x{self.height}")
+            raise RenderError(
+                f"resolution must be even and >= 16 px, got {self.width}x{self.height}"
+            )
         if not 1 <= self.fps <= 240:
             raise RenderError(f"fps must be in [1, 240], got {self.fps}")
         names = [model.camera(i).name for i in range(model.ncam)]
@@ -55,7 +57,10 @@ class FrameRenderer:
 
     def __init__(self, model: mujoco.MjModel, options: RenderOptions):
         options.validate(model)
-        if model.vis.global_.offwidth < options.width or model.vis.global_.offheight < options.height:
+        if (
+            model.vis.global_.offwidth < options.width
+            or model.vis.global_.offheight < options.height
+        ):
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, options.width)
             model.vis.global_.offheight = max(model.vis.global_.offheight, options.height)
         try:
@@ -73,7 +78,9 @@ class FrameRenderer:
         self.opt = mujoco.MjvOption()
         self.opt.flags[mujoco.mjtVisFlag.mjVIS_CONTACTPOINT] = True
         self.opt.geomgroup[:] = [1, 1, 1, 0, 0, 0]  # world, obstacles, visual; not collision/sites
-        self.obstacle_geoms = [g for g in range(model.ngeom) if model.geom(g).name.startswith("obstacle_")]
+        self.obstacle_geoms = [
+            g for g in range(model.ngeom) if model.geom(g).name.startswith("obstacle_")
+        ]
         self.base_rgba = model.geom_rgba.copy()
         model.vis.scale.contactwidth = 0.04
         model.vis.scale.contactheight = 0.01
@@ -81,8 +88,13 @@ class FrameRenderer:
     def close(self) -> None:
         self.renderer.close()
 
-    def frames(self, result: SimResult, name: str, n_frames: int | None = None,
-               progress: Callable[[int], None] | None = None) -> list[np.ndarray]:
+    def frames(
+        self,
+        result: SimResult,
+        name: str,
+        n_frames: int | None = None,
+        progress: Callable[[int], None] | None = None,
+    ) -> list[np.ndarray]:
         """Render a run; with ``n_frames`` longer than the run, the last frame is held."""
         m, d = self.model, self.data
         steps = frame_steps(result, self.options.fps)
@@ -116,7 +128,9 @@ class FrameRenderer:
             if scene.ngeom >= scene.maxgeom:
                 break
             g = scene.geoms[scene.ngeom]
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9), rgba)
+            mujoco.mjv_initGeom(
+                g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9), rgba
+            )
             mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, 3.0, a, b)  # lines: no shadow pass
             g.category = mujoco.mjtCatBit.mjCAT_DECOR
             scene.ngeom += 1

@@ -49,7 +49,9 @@ class ContactLog:
     def of_kind(self, kind: int) -> np.ndarray:
         return self.kind == kind
 
-    def summary(self, kind: int = ROBOT_OBSTACLE, obstacle_names=(), end_time: float = math.inf) -> dict:
+    def summary(
+        self, kind: int = ROBOT_OBSTACLE, obstacle_names=(), end_time: float = math.inf
+    ) -> dict:
         """Counts, first contact and max penetration of one kind of contact up to end_time [s]."""
         sel = (self.kind == kind) & (self.time <= end_time + 1e-12)
         out = {
@@ -108,7 +110,9 @@ class Simulator:
         self.robot = robot
         n = robot.n
         if model.nu != n or model.nq != n:
-            raise SimulationError(f"scene has nq={model.nq}, nu={model.nu}; {robot.name} has {n} joints")
+            raise SimulationError(
+                f"scene has nq={model.nq}, nu={model.nu}; {robot.name} has {n} joints"
+            )
         self.kp = model.actuator_gainprm[:, 0].copy()
         self.kv = -model.actuator_biasprm[:, 2].copy()
         self.site = model.site("attachment_site").id
@@ -181,15 +185,32 @@ class Simulator:
         qdd = np.empty_like(qvel)
         qdd[:-1] = np.diff(qvel, axis=0) / dt
         qdd[-1] = (d.qvel - qvel[-1]) / dt
-        return SimResult(t, qpos, qvel, qacc, qdd, q_ref, qd_ref, qdd_ref, ctrl, force, ee,
-                         contacts, traj.duration, dt)
+        return SimResult(
+            t,
+            qpos,
+            qvel,
+            qacc,
+            qdd,
+            q_ref,
+            qd_ref,
+            qdd_ref,
+            ctrl,
+            force,
+            ee,
+            contacts,
+            traj.duration,
+            dt,
+        )
 
     def _check(self, time: float) -> None:
         """NaN, any MuJoCo warning, a joint 20 deg past its range or faster than 50 rad/s all
         mean the integration has blown up (the servos cannot do that)."""
         d, m = self.data, self.model
-        warned = {mujoco.mjtWarning(i).name: d.warning[i].number
-                  for i in range(len(d.warning)) if d.warning[i].number}
+        warned = {
+            mujoco.mjtWarning(i).name: d.warning[i].number
+            for i in range(len(d.warning))
+            if d.warning[i].number
+        }
         finite = bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
         lo, hi = m.jnt_range.T
         past = float(np.max(np.maximum(lo - d.qpos, d.qpos - hi))) if finite else math.inf

@@ -39,23 +39,57 @@ def tiny_run(tmp_path_factory):
     scenario = root / "tiny.toml"
     scenario.write_text(TINY)
     out = root / "out"
-    rc = main(["run", str(scenario), "--out", str(out), "--width", "64", "--height", "48",
-               "--fps", "10", "--quiet"])
+    rc = main(
+        [
+            "run",
+            str(scenario),
+            "--out",
+            str(out),
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--fps",
+            "10",
+            "--quiet",
+        ]
+    )
     return rc, scenario, out
 
 
 def test_output_layout(tiny_run):
     rc, _, out = tiny_run
     assert rc == 0
-    for name in ["scene.xml", "metrics.json", "velocity.png", "acceleration.png",
-                 "angular_displacement.png", "ik_convergence.png", "paths_3d.png",
-                 "shortest.mp4", "obstacle.mp4", "comparison.mp4",
-                 "shortest/trajectory.npz", "obstacle/trajectory.npz"]:
+    for name in [
+        "scene.xml",
+        "metrics.json",
+        "velocity.png",
+        "acceleration.png",
+        "angular_displacement.png",
+        "ik_convergence.png",
+        "paths_3d.png",
+        "shortest.mp4",
+        "obstacle.mp4",
+        "comparison.mp4",
+        "shortest/trajectory.npz",
+        "obstacle/trajectory.npz",
+    ]:
         assert (out / name).is_file(), name
     model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
     assert model.nu == 5 and model.geom("obstacle_0").id >= 0
     data = np.load(out / "obstacle" / "trajectory.npz")
-    for key in ["t", "q", "qd", "qdd", "sim_t", "sim_q", "sim_qd", "sim_qdd", "ee", "waypoint_times"]:
+    for key in [
+        "t",
+        "q",
+        "qd",
+        "qdd",
+        "sim_t",
+        "sim_q",
+        "sim_qd",
+        "sim_qdd",
+        "ee",
+        "waypoint_times",
+    ]:
         assert key in data.files, key
     assert data["q"].shape[1] == 5 and data["ee"].shape == (len(data["t"]), 3)
     metrics = json.loads((out / "metrics.json").read_text())
@@ -119,4 +153,8 @@ def test_model_and_ik_commands(tmp_path):
 
 def test_missing_scenario_file(tmp_path):
     res = _cli("run", str(tmp_path / "nope.toml"))
-    assert res.returncode == 2 and "no such scenario file" in res.stderr and "Traceback" not in res.stderr
+    assert (
+        res.returncode == 2
+        and "no such scenario file" in res.stderr
+        and "Traceback" not in res.stderr
+    )

@@ -1,3 +1,5 @@
+from functools import partial
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -37,7 +39,9 @@ def test_segment_segment_parallel_and_degenerate():
     assert segment_segment_distance(a, [1.0, 0, 0], [0.0, 1, 0], [1.0, 1, 0]) == 1.0
     assert segment_segment_distance(a, [1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0]) == 1.0
     assert segment_segment_distance(a, a, [0.0, 0, 2], [0.0, 0, 2]) == 2.0
-    assert abs(point_segment_distance(np.array([0.5, 3.0, 0]), a, np.array([1.0, 0, 0])) - 3.0) < 1e-15
+    assert (
+        abs(point_segment_distance(np.array([0.5, 3.0, 0]), a, np.array([1.0, 0, 0])) - 3.0) < 1e-15
+    )
 
 
 def test_sdfs_closed_forms():
@@ -58,8 +62,10 @@ def _brute_capsule_obstacle(a, b, r, sdf, n=4001):
 def test_box_and_cylinder_match_dense_search():
     rng = np.random.default_rng(0)
     robot = get_robot("puma560")
-    obs = [Obstacle.make("box", [0.3, 0.1, 0.5], [0.05, 0.1, 0.15], euler=[0.3, -0.2, 0.8]),
-           Obstacle.make("cylinder", [0.2, -0.3, 0.4], [0.06, 0.12], euler=[0.5, 0.1, 0.0])]
+    obs = [
+        Obstacle.make("box", [0.3, 0.1, 0.5], [0.05, 0.1, 0.15], euler=[0.3, -0.2, 0.8]),
+        Obstacle.make("cylinder", [0.2, -0.3, 0.4], [0.06, 0.12], euler=[0.5, 0.1, 0.0]),
+    ]
     cm = CollisionModel.make(robot, obs)
     q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(30, robot.n))
     D = cm.distances(q)
@@ -69,18 +75,22 @@ def test_box_and_cylinder_match_dense_search():
             for o, ob in enumerate(obs):
                 a = ob.rotation.T @ (p0[k, c] - ob.position)
                 b = ob.rotation.T @ (p1[k, c] - ob.position)
+                size = ob.size
                 if ob.shape == "box":
-                    brute = _brute_capsule_obstacle(a, b, radii[c], lambda x: box_sdf(x, ob.size))
+                    sdf = partial(box_sdf, half=size)
                 else:
-                    brute = _brute_capsule_obstacle(a, b, radii[c], lambda x: cylinder_sdf(x, *ob.size))
+                    sdf = partial(cylinder_sdf, radius=size[0], half_length=size[1])
+                brute = _brute_capsule_obstacle(a, b, radii[c], sdf)
                 assert D[k, c, o] <= brute + 1e-12
                 assert brute - D[k, c, o] < 1e-6
 
 
 def test_cutoff_keeps_everything_below_it_exact():
     robot = get_robot("vx300")
-    obs = [Obstacle.make("box", [0.3, 0.0, 0.3], [0.05, 0.05, 0.05]),
-           Obstacle.make("cylinder", [0.0, 0.3, 0.3], [0.04, 0.1])]
+    obs = [
+        Obstacle.make("box", [0.3, 0.0, 0.3], [0.05, 0.05, 0.05]),
+        Obstacle.make("cylinder", [0.0, 0.3, 0.3], [0.04, 0.1]),
+    ]
     cm = CollisionModel.make(robot, obs)
     q = np.random.default_rng(1).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(200, robot.n))
     exact = cm.distances(q)

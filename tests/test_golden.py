@@ -74,5 +74,7 @@ if __name__ == "__main__" and "--update" in sys.argv:
 
     sims = demo_sims.__wrapped__(demo_plans.__wrapped__())
     for name in DEMOS:
-        (GOLDEN / f"{name}.json").write_text(json.dumps(golden_subset(_metrics(sims, name)), indent=2) + "\n")
+        (GOLDEN / f"{name}.json").write_text(
+            json.dumps(golden_subset(_metrics(sims, name)), indent=2) + "\n"
+        )
         print(f"updated {GOLDEN / name}.json")

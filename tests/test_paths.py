@@ -26,7 +26,8 @@ def test_demo_shortest_collides_obstacle_path_clears(demo):
         if result.shortest.segment_clearance[k] >= scenario.planner.clearance:
             assert len(result.obstacle.via_points[k]) == 0
             assert result.obstacle.segment_durations[k] == pytest.approx(
-                result.shortest.segment_durations[k], rel=1e-12)
+                result.shortest.segment_durations[k], rel=1e-12
+            )
         else:
             assert len(result.obstacle.via_points[k]) >= 1
 
@@ -69,7 +70,9 @@ def _two_point(robot="vx300", **extra):
 
 def test_waypoint_in_collision_reported_before_search():
     sc = _two_point(obstacles=[{"shape": "sphere", "position": [0.35, 0.2, 0.2], "size": [0.05]}])
-    with pytest.raises(PlanningError, match=r"waypoint 1 at \[0.35, 0.2, 0.2\] is in collision.*obstacle_0"):
+    with pytest.raises(
+        PlanningError, match=r"waypoint 1 at \[0.35, 0.2, 0.2\] is in collision.*obstacle_0"
+    ):
         plan(sc)
 
 
@@ -82,17 +85,26 @@ def test_unreachable_waypoint_named():
 def test_search_that_fails_raises_naming_the_segment():
     # A search starved of particles and iterations cannot get round the ball: it must say so
     # (naming the segment and the best clearance), never hand back a colliding path.
-    sc = _two_point(obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.08]}],
-                    planner={"particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1})
+    sc = _two_point(
+        obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.08]}],
+        planner={"particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1},
+    )
     with pytest.raises(PlanningError, match=r"segment 1 \(waypoint 0 -> 1\).*best clearance"):
         plan(sc)
 
 
 def test_order_shortest():
     data = {
-        "name": "t", "robot": "puma560", "order": "shortest",
-        "waypoints": [{"position": [0, 0, 0]}, {"position": [3, 0, 0]}, {"position": [1, 0, 0]},
-                      {"position": [2, 0, 0]}, {"position": [4, 0, 0]}],
+        "name": "t",
+        "robot": "puma560",
+        "order": "shortest",
+        "waypoints": [
+            {"position": [0, 0, 0]},
+            {"position": [3, 0, 0]},
+            {"position": [1, 0, 0]},
+            {"position": [2, 0, 0]},
+            {"position": [4, 0, 0]},
+        ],
     }
     assert visiting_order(scenario_from_dict(data)) == (0, 2, 3, 1, 4)
 
@@ -103,8 +115,10 @@ def test_property_clear_path_or_planning_error(frac, radius, seed):
     robot = get_robot("vx300")
     a, b = np.array([0.35, -0.2, 0.2]), np.array([0.35, 0.2, 0.2])
     centre = a + frac * (b - a)
-    sc = _two_point(obstacles=[{"shape": "sphere", "position": centre.tolist(), "size": [radius]}],
-                    planner={"particles": 20, "iterations": 60, "clearance": 0.01, "seed": seed})
+    sc = _two_point(
+        obstacles=[{"shape": "sphere", "position": centre.tolist(), "size": [radius]}],
+        planner={"particles": 20, "iterations": 60, "clearance": 0.01, "seed": seed},
+    )
     try:
         result = plan(sc)
     except PlanningError:

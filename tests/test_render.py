@@ -52,7 +52,10 @@ def test_mp4_decodes_with_expected_frames(run, tmp_path):
     assert meta["codec"] == "h264"
     assert video.shape == (expected, 64, 96, 3)
     assert video.mean() > 20  # not all black
-    diffs = [np.abs(video[i + 1].astype(int) - video[i].astype(int)).mean() for i in range(len(video) - 1)]
+    diffs = [
+        np.abs(video[i + 1].astype(int) - video[i].astype(int)).mean()
+        for i in range(len(video) - 1)
+    ]
     assert np.mean(diffs) > 0.5  # the arm moves: frames differ
 
     both = side_by_side(frames, frames[:3])
@@ -64,5 +67,7 @@ def test_bad_render_options(run):
     model, _ = run
     with pytest.raises(RenderError, match="even"):
         FrameRenderer(model, RenderOptions(width=95, height=64))
-    with pytest.raises(RenderError, match=r"camera 'top' does not exist. Available: \['overview', 'side'\]"):
+    with pytest.raises(
+        RenderError, match=r"camera 'top' does not exist. Available: \['overview', 'side'\]"
+    ):
         FrameRenderer(model, RenderOptions(camera="top"))

@@ -7,7 +7,10 @@ from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
 BASE = {
     "name": "t",
     "robot": "puma560",
-    "waypoints": [{"position": [0.5, 0.0, 0.5]}, {"position": [0.5, 0.2, 0.5], "rpy": [0, 3.14, 0]}],
+    "waypoints": [
+        {"position": [0.5, 0.0, 0.5]},
+        {"position": [0.5, 0.2, 0.5], "rpy": [0, 3.14, 0]},
+    ],
     "obstacles": [{"shape": "sphere", "position": [0.5, 0.1, 0.5], "size": [0.05]}],
 }
 
@@ -37,17 +40,39 @@ def test_defaults_and_limits_override():
 @pytest.mark.parametrize(
     "data, message",
     [
-        (_with(obstacles=[{"shape": "sphere", "position": [0, 0, 0], "size": [1, 2, 3]}]),
-         r"obstacles\[0\]\.size: a sphere takes 1 value \[r\], got 3"),
-        (_with(obstacles=[{"shape": "cone", "position": [0, 0, 0], "size": [1]}]), r"obstacles\[0\]\.shape"),
-        (_with(obstacles=[{"shape": "box", "position": [0, 0], "size": [1, 1, 1]}]),
-         r"obstacles\[0\]\.position: expected 3 values, got 2"),
-        (_with(obstacles=[{"shape": "box", "position": [0, 0, 0], "size": [1, -1, 1]}]), r"size: every value must be > 0"),
-        (_with(obstacles=[{"shape": "sphere", "position": [0, 0, 0], "size": [1], "euler": [0, 0, 1]}]),
-         r"a sphere takes no orientation"),
+        (
+            _with(obstacles=[{"shape": "sphere", "position": [0, 0, 0], "size": [1, 2, 3]}]),
+            r"obstacles\[0\]\.size: a sphere takes 1 value \[r\], got 3",
+        ),
+        (
+            _with(obstacles=[{"shape": "cone", "position": [0, 0, 0], "size": [1]}]),
+            r"obstacles\[0\]\.shape",
+        ),
+        (
+            _with(obstacles=[{"shape": "box", "position": [0, 0], "size": [1, 1, 1]}]),
+            r"obstacles\[0\]\.position: expected 3 values, got 2",
+        ),
+        (
+            _with(obstacles=[{"shape": "box", "position": [0, 0, 0], "size": [1, -1, 1]}]),
+            r"size: every value must be > 0",
+        ),
+        (
+            _with(
+                obstacles=[
+                    {"shape": "sphere", "position": [0, 0, 0], "size": [1], "euler": [0, 0, 1]}
+                ]
+            ),
+            r"a sphere takes no orientation",
+        ),
         (_with(waypoints=[{"position": [0, 0, 0]}]), r"waypoints: expected at least 2"),
-        (_with(waypoints=[{"position": [0, 0, 0]}, {"position": [0, 0, "x"]}]), r"waypoints\[1\]\.position"),
-        (_with(waypoints=[{"position": [0, 0, 0]}, {"pos": [0, 0, 0]}]), r"waypoints\[1\]: unknown keys \['pos'\]"),
+        (
+            _with(waypoints=[{"position": [0, 0, 0]}, {"position": [0, 0, "x"]}]),
+            r"waypoints\[1\]\.position",
+        ),
+        (
+            _with(waypoints=[{"position": [0, 0, 0]}, {"pos": [0, 0, 0]}]),
+            r"waypoints\[1\]: unknown keys \['pos'\]",
+        ),
         (_with(robot="ur5"), r"robot: unknown robot 'ur5'"),
         (_with(interpolation="spline"), r"interpolation: expected one of \['cartesian', 'joint'\]"),
         (_with(limits={"max_velocity": [1, 1]}), r"limits.max_velocity: expected 6 values, got 2"),

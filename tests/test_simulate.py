@@ -24,7 +24,9 @@ def test_obstacle_path_never_touches_an_obstacle(demo_sims, name):
 @pytest.mark.parametrize("name", DEMOS)
 def test_shortest_path_hits_and_says_where(demo_sims, name):
     scenario, result, model, sims = demo_sims[name]
-    summary = sims["shortest"].contacts.summary(ROBOT_OBSTACLE, [o.name for o in scenario.obstacles])
+    summary = sims["shortest"].contacts.summary(
+        ROBOT_OBSTACLE, [o.name for o in scenario.obstacles]
+    )
     assert summary["count"] > 0 and summary["steps"] > 0
     assert 0.0 < summary["first_time"] < result.shortest.total_time
     assert summary["first_link"].startswith("link")

@@ -38,7 +38,9 @@ def test_boundary_conditions(q0, q1, v0, v1, a0, a1, T):
 
 
 def test_derivatives_are_finite_differences():
-    seg = QuinticSegment.make([0.2, -1.0], [1.5, 0.3], 1.3, [0.1, 0.0], [-0.2, 0.4], [0.5, 0], [0, 1])
+    seg = QuinticSegment.make(
+        [0.2, -1.0], [1.5, 0.3], 1.3, [0.1, 0.0], [-0.2, 0.4], [0.5, 0], [0, 1]
+    )
     t = np.linspace(0.01, 1.29, 50)
     h = 1e-6
     qp, qdp, qddp = seg.evaluate(t + h)
@@ -122,7 +124,9 @@ def test_trajectory_fields_and_sampling():
     W = np.array([r.home, r.home + 0.3, r.home - 0.2])
     tr = joint_trajectory(W, r.max_velocity, r.max_acceleration)
     assert tr.segment_durations.shape == (2,)
-    np.testing.assert_allclose(tr.waypoint_times, [0, tr.segment_durations[0], tr.segment_durations.sum()])
+    np.testing.assert_allclose(
+        tr.waypoint_times, [0, tr.segment_durations[0], tr.segment_durations.sum()]
+    )
     np.testing.assert_allclose(tr.angular_displacement(), [[0.3] * 6, [-0.5] * 6])
     assert tr.t[0] == 0.0 and tr.t[-1] == pytest.approx(tr.duration)
     assert np.all(np.diff(tr.t) > 0)
@@ -130,7 +134,9 @@ def test_trajectory_fields_and_sampling():
     q, qd, qdd = tr.at(s.t)
     np.testing.assert_array_equal(q, s.q)
     # Each segment's duration is the rest-to-rest formula.
-    assert tr.segment_durations[0] == pytest.approx(rest_to_rest_duration(W[1] - W[0], r.max_velocity, r.max_acceleration))
+    assert tr.segment_durations[0] == pytest.approx(
+        rest_to_rest_duration(W[1] - W[0], r.max_velocity, r.max_acceleration)
+    )
     ee = tr.ee_path(r)
     assert ee.shape == (len(tr.t), 3) and path_length(ee) > 0
 

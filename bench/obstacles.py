@@ -1,0 +1,152 @@
+"""Obstacle avoidance: our PSO via-point search beside OMPL's RRTConnect + path simplification
+in joint space, with our whole-arm distance as OMPL's validity checker at the same clearance.
+
+Scenes: every colliding segment of the two demos, plus randomised vx300 scenes (a ball on the
+straight joint-space line between two random collision-free configurations). For each, in one
+run: planning time, success, and end-effector path length of the resulting joint path. Both
+results are re-checked densely with our exact distances.
+
+Run: ``python bench/obstacles.py``
+"""
+
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from _util import header  # noqa: E402
+
+from planners import PlanningError, fkine, get_robot  # noqa: E402
+from planners.collision import CollisionModel  # noqa: E402
+from planners.geometry import Obstacle  # noqa: E402
+from planners.paths import _avoid_segment, plan  # noqa: E402
+from planners.scenario import PlannerSettings, Scenario, demo_scenarios, load_scenario  # noqa: E402
+
+try:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_WARN)
+    ou.RNG.setSeed(1)
+except ImportError:
+    og = None
+
+
+def polyline_length(robot, nodes, per_segment=200):
+    pts = [nodes[0]]
+    for a, b in zip(nodes[:-1], nodes[1:], strict=True):
+        s = np.linspace(0, 1, per_segment)[1:, None]
+        pts.extend(a + s * (b - a))
+    ee = fkine(robot, np.array(pts))[:, :3, 3]
+    return float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))), np.array(pts)
+
+
+def ompl_plan(robot, collision, q_a, q_b, clearance, budget=10.0):
+    n = robot.n
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for j in range(n):
+        bounds.setLow(j, float(robot.qlim[j, 0]))
+        bounds.setHigh(j, float(robot.qlim[j, 1]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+
+    def valid(state):
+        q = np.array([state[j] for j in range(n)])
+        return bool(collision.clearance(q[None], cutoff=clearance)[0] >= clearance)
+
+    ss.setStateValidityChecker(valid)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(0.002)  # fraction of the space's extent
+    start, goal = space.allocState(), space.allocState()
+    for j in range(n):
+        start[j], goal[j] = float(q_a[j]), float(q_b[j])
+    ss.setStartAndGoalStates(start, goal)
+    ss.setPlanner(og.RRTConnect(si))
+    t0 = time.perf_counter()
+    solved = ss.solve(budget)
+    if not solved or not ss.haveExactSolutionPath():
+        return None, time.perf_counter() - t0
+    ss.simplifySolution()
+    path = ss.getSolutionPath()
+    nodes = np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
+    return nodes, time.perf_counter() - t0
+
+
+def cases():
+    for path in demo_scenarios():
+        sc = load_scenario(path)
+        res = plan(sc)
+        for k in np.flatnonzero(res.shortest.segment_clearance < sc.planner.clearance):
+            q = res.shortest.q_waypoints
+            yield f"{sc.name} seg {k + 1}", sc, q[k], q[k + 1], int(k)
+    robot = get_robot("vx300")
+    rng = np.random.default_rng(7)
+    made = 0
+    while made < 6:
+        qa, qb = rng.uniform(robot.qlim[:, 0] * 0.5, robot.qlim[:, 1] * 0.5, size=(2, 5))
+        mid = fkine(robot, 0.5 * (qa + qb))[:3, 3]
+        if mid[2] < 0.15:
+            continue
+        obs = (Obstacle.make("sphere", mid, [0.05], name="obstacle_0"),)
+        cm = CollisionModel.make(robot, obs)
+        if cm.clearance(np.stack([qa, qb])).min() < 0.03:
+            continue
+        sc = Scenario(
+            f"random{made}",
+            robot,
+            (),
+            obs,
+            "joint",
+            "stop",
+            "given",
+            PlannerSettings(clearance=0.01, seed=made),
+            "<random>",
+        )
+        made += 1
+        yield f"random {made}", sc, qa, qb, 0
+
+
+header("obstacle avoidance: PSO via points (ours) vs OMPL RRTConnect + simplify")
+print(
+    f"{'scene':<18} {'ours [s]':>8} {'len [m]':>8} {'clear':>7} | {'ompl [s]':>8} {'len [m]':>8} {'clear':>7} | time ratio  length ratio"
+)
+rows = []
+for label, sc, qa, qb, k in cases():
+    robot = sc.robot
+    collision = CollisionModel.make(robot, sc.obstacles)
+    coarse = CollisionModel.make(robot, sc.obstacles, iterations=20)
+    t0 = time.perf_counter()
+    try:
+        traj, vias, clear = _avoid_segment(sc, collision, coarse, qa, qb, k)
+        ours_t = time.perf_counter() - t0
+        ours_len, _ = polyline_length(robot, traj.q_waypoints)
+        ours_ok = True
+    except PlanningError:
+        ours_t, ours_len, clear, ours_ok = time.perf_counter() - t0, np.nan, np.nan, False
+    line = f"{label:<18} {ours_t:8.2f} {ours_len:8.3f} {clear:7.4f} |"
+    if og is not None:
+        nodes, ompl_t = ompl_plan(robot, collision, qa, qb, sc.planner.clearance)
+        if nodes is None:
+            line += f" {ompl_t:8.2f}   failed         |"
+            rows.append((ours_ok, False, ours_t, ompl_t, ours_len, np.nan))
+        else:
+            ompl_len, dense = polyline_length(robot, nodes)
+            ompl_clear = collision.clearance(dense).min()
+            line += f" {ompl_t:8.2f} {ompl_len:8.3f} {ompl_clear:7.4f} | {ours_t / ompl_t:9.2f}x {ours_len / ompl_len:11.3f}x"
+            rows.append((ours_ok, True, ours_t, ompl_t, ours_len, ompl_len))
+    print(line)
+if rows:
+    r = np.array(rows, dtype=float)
+    both = (r[:, 0] == 1) & (r[:, 1] == 1)
+    print(
+        f"\nsuccess: ours {int(r[:, 0].sum())}/{len(r)}, OMPL {int(r[:, 1].sum())}/{len(r)}; where both succeed: "
+        f"median time ratio ours/OMPL {np.median(r[both, 2] / r[both, 3]):.2f}x, "
+        f"median path length ratio ours/OMPL {np.median(r[both, 4] / r[both, 5]):.3f}x"
+    )
+sys.stdout.flush()
+os._exit(0)  # OMPL's nanobind module reports false "leaks" at interpreter exit

@@ -1,0 +1,68 @@
+"""Simulation and rendering overheads: our Simulator loop (recording, contacts, checks) against
+a bare ``mj_step`` loop with the same controls on the same scene; our frame renderer (trace,
+contact highlighting) against a bare ``mujoco.Renderer`` loop over the same states.
+
+Run: ``python bench/simulation.py`` (EGL; on a machine without GPU, Mesa's llvmpipe)
+"""
+
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+from _util import header  # noqa: E402
+
+from planners.paths import plan  # noqa: E402
+from planners.scenario import demo_scenarios, load_scenario  # noqa: E402
+from sim.render import FrameRenderer, RenderOptions, frame_steps  # noqa: E402
+from sim.scene import scene_xml  # noqa: E402
+from sim.simulate import Simulator  # noqa: E402
+
+header("simulation steps/s and render frames/s, ours vs bare MuJoCo")
+for path in demo_scenarios():
+    sc = load_scenario(path)
+    result = plan(sc)
+    model = mujoco.MjModel.from_xml_string(scene_xml(sc.robot, sc.obstacles))
+    sim = Simulator(model, sc.robot)
+    for name in ("shortest", "obstacle"):
+        traj = getattr(result, name).trajectory
+        t0 = time.perf_counter()
+        res = sim.run(traj)
+        ours = time.perf_counter() - t0
+        data = mujoco.MjData(model)
+        data.qpos[:] = res.q_ref[0]
+        t0 = time.perf_counter()
+        for k in range(len(res.t)):
+            data.ctrl[:] = res.ctrl[k]
+            mujoco.mj_step(model, data)
+        bare = time.perf_counter() - t0
+        n = len(res.t)
+        print(
+            f"{sc.name:12} {name:9} steps {n:5d}: ours {n / ours:9.0f} steps/s, bare mj_step {n / bare:9.0f} "
+            f"steps/s -> overhead x{ours / bare:.2f} ({ours / res.t[-1]:.3f} s per simulated s)"
+        )
+    # Rendering, on the obstacle path.
+    opts = RenderOptions()
+    fr = FrameRenderer(model, opts)
+    t0 = time.perf_counter()
+    frames = fr.frames(res, "obstacle")
+    ours = time.perf_counter() - t0
+    fr.close()
+    renderer = mujoco.Renderer(model, opts.height, opts.width)
+    data = mujoco.MjData(model)
+    t0 = time.perf_counter()
+    for k in frame_steps(res, opts.fps):
+        data.qpos[:] = res.qpos[k]
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=opts.camera)
+        renderer.render()
+    bare = time.perf_counter() - t0
+    renderer.close()
+    print(
+        f"{sc.name:12} render    {len(frames)} frames {opts.width}x{opts.height}: ours {len(frames) / ours:5.1f} fps, "
+        f"bare Renderer {len(frames) / bare:5.1f} fps -> overhead x{ours / bare:.2f}"
+    )
