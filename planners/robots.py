@@ -11,7 +11,6 @@ Each row of ``Robot.dh`` is ``[a (m), alpha (rad), d (m), offset (rad)]``.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -19,6 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from planners.errors import RobotFileError
+from planners.toml_io import read_toml
 from planners.transforms import pose
 
 
@@ -260,13 +260,7 @@ def load_robot(spec: str | Path) -> Robot:
     path = Path(spec)
     if path.suffix != ".toml" and not path.exists():
         return get_robot(str(spec))
-    if not path.is_file():
-        raise RobotFileError(f"{path}: no such robot file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotFileError(f"{path}: not valid TOML: {exc}") from None
-    return robot_from_dict(data, source=str(path))
+    return robot_from_dict(read_toml(path, RobotFileError, "robot"), source=str(path))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -8,7 +8,6 @@ See the README for the format; ``assets/scenarios/`` holds the demos.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import numpy as np
 from planners.errors import ArmsimError, ScenarioError
 from planners.geometry import SHAPES, Obstacle
 from planners.robots import Robot, load_robot
+from planners.toml_io import read_toml
 from planners.transforms import pose
 
 DEMO_DIR = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
@@ -238,12 +238,7 @@ def scenario_from_dict(
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, ScenarioError, "scenario")
     return scenario_from_dict(data, source=str(path), base_dir=path.parent)
 
 
