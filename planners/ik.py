@@ -290,8 +290,8 @@ class IKOptions:
     """Solver settings. PSO defaults favour speed when refinement follows; with
     ``refine=False`` use the paper's ranges (e.g. 50 particles, 500+ iterations)."""
 
-    particles: int = 24
-    max_iterations: int = 5
+    particles: int = 16
+    max_iterations: int = 3
     w_max: float = 0.9
     w_min: float = 0.4
     c1: float = 2.0
@@ -394,7 +394,13 @@ def solve_ik_batch(
             # Rounds grow (K0, K0, 4 K0, 16 K0, then 64 at most): most targets converge from
             # the swarm's best few; the few whose in-limits basin is small get many restarts.
             K = min(K0 * 4 ** max(0, r - 1), max(K0, 64))
-            if used + K <= pools.shape[1]:
+            if r == 0 and q0 is not None:
+                # q0 itself always starts the first round: its own basin (the branch the path
+                # is on) is explored whatever the swarm found, so continuity does not hang on
+                # the seed.
+                starts = np.concatenate([q0[pending, None], pools[pending, : K - 1]], axis=1)
+                used += K - 1
+            elif used + K <= pools.shape[1]:
                 starts = pools[pending, used : used + K]
                 used += K
             else:  # personal bests used up: random restarts, as a random-restart LM would

@@ -47,6 +47,8 @@ from planners.trajectory import (
 
 DENSE_DT = 0.001  # [s]
 DENSE_EE_STEP = 0.005  # [m]
+SEARCH_MARGIN = 0.005  # [m] extra clearance the via-point search aims for
+LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first via-point search
 TIME_WEIGHT = 0.25  # [m/s]: one second of motion costs as much as 25 cm of end-effector path
 
 
@@ -204,7 +206,9 @@ def _shortest_trajectory(scenario: Scenario, order, q_wp: np.ndarray) -> Traject
     weights = default_weights(robot) if full else np.array([1.0, 1, 1, 0, 0, 0])
     poses = [w.pose if full else fkine(robot, q) for w, q in zip(wps[1:], q_wp[1:], strict=True)]
     try:
-        return cartesian_trajectory(robot, q_wp[0], poses, vmax, amax, weights=weights, dt=DENSE_DT)
+        return cartesian_trajectory(
+            robot, q_wp[0], poses, vmax, amax, weights=weights, dt=DENSE_DT, fallback_q=q_wp[1:]
+        )
     except TrajectoryError as exc:
         raise PlanningError(f"{scenario.source}: shortest (Cartesian) path: {exc}") from None
 
@@ -269,18 +273,32 @@ def _avoid_segment(
     n = robot.n
     best_clear = -np.inf
     for n_via in range(1, pl.max_via_points + 1):
-        lower = np.tile(robot.qlim[:, 0], n_via)
-        upper = np.tile(robot.qlim[:, 1], n_via)
         # Warm starts: the straight joint line's evenly spaced points, nudged apart.
         frac = np.arange(1, n_via + 1) / (n_via + 1)
         line = (q_a + frac[:, None] * (q_b - q_a)).reshape(-1)
         rng = np.random.default_rng([pl.seed, k, n_via])
+        full_lo = np.tile(robot.qlim[:, 0], n_via)
+        full_hi = np.tile(robot.qlim[:, 1], n_via)
         init = np.clip(
-            line + rng.normal(0.0, 0.3, (max(2, pl.particles // 4), line.size)), lower, upper
+            line + rng.normal(0.0, 0.3, (max(2, pl.particles // 4), line.size)), full_lo, full_hi
         )
         init[0] = line
-        for samples in (24, 64):
-            fit = _polyline_fitness(robot, coarse, q_a, q_b, n_via, pl.clearance, samples)
+        # First a box around the straight joint line (a detour rarely needs joints far outside
+        # the range the segment already spans: a smaller box converges far more consistently),
+        # sampled coarsely; then the whole joint range, sampled densely.
+        lo_local = np.tile(np.minimum(q_a, q_b) - LOCAL_MARGIN, n_via)
+        hi_local = np.tile(np.maximum(q_a, q_b) + LOCAL_MARGIN, n_via)
+        boxes = [
+            (np.maximum(full_lo, lo_local), np.minimum(full_hi, hi_local), 24),
+            (full_lo, full_hi, 64),
+        ]
+        for lower, upper, samples in boxes:
+            # The search keeps a little extra clearance: its samples are coarser than the final
+            # dense check, and an optimum that grazes the limit at the samples dips below it
+            # between them.
+            fit = _polyline_fitness(
+                robot, coarse, q_a, q_b, n_via, pl.clearance + SEARCH_MARGIN, samples
+            )
             res = pso(
                 fit,
                 lower,
@@ -292,7 +310,7 @@ def _avoid_segment(
                     stall_tol=1e-6,
                 ),
                 seed=rng,
-                init=init,
+                init=np.clip(init, lower, upper),
             )
             vias = res.position.reshape(n_via, n)
             nodes = np.vstack([q_a, vias, q_b])

@@ -371,7 +371,8 @@ class Trajectory:
         segment_durations: (K,) [s] (the paper's Table 2 "Path 1..4").
         dt: sample spacing [s].
         t, q, qd, qdd: dense samples (see :class:`Samples`).
-        kind: ``"joint"`` or ``"cartesian"``; ``via``: ``"stop"`` or ``"continuous"``.
+        kind: ``"joint"``, ``"cartesian"`` or ``"mixed"``; ``via``: ``"stop"`` or ``"continuous"``.
+        notes: anything done differently from what was asked (Cartesian fallbacks).
     """
 
     segments: tuple
@@ -385,6 +386,7 @@ class Trajectory:
     qdd: np.ndarray = field(repr=False)
     kind: str = "joint"
     via: str = "stop"
+    notes: tuple[str, ...] = ()  # what had to be done differently (e.g. a Cartesian fallback)
 
     @property
     def duration(self) -> float:
@@ -565,47 +567,75 @@ def cartesian_trajectory(
     dt: float = 0.001,
     spacing: float = 0.002,
     round_to: float | None = None,
+    fallback_q: Sequence[np.ndarray] | None = None,
 ) -> Trajectory:
     """Straight end-effector lines from fkine(q_start) through ``poses`` (each (4, 4)), stopping
     at each; the dense samples are solved exactly by IK (warm-started from the spline), so every
-    sample lies on its line to the IK tolerance."""
+    sample lies on its line to the IK tolerance.
+
+    Args:
+        fallback_q: optional joint solutions (one per pose). A line that cannot be followed from
+            the arm's current branch (it leaves the reach, hits a joint limit or needs a branch
+            jump) then becomes a joint quintic to ``fallback_q[k]``, and the trajectory's
+            ``notes`` say so; without it such a line raises TrajectoryError.
+    """
     from planners.ik import default_weights, track_ik
 
     w = default_weights(robot) if weights is None else np.asarray(weights, float)
     vmax = np.broadcast_to(np.asarray(max_velocity, float), (robot.n,))
     amax = np.broadcast_to(np.asarray(max_acceleration, float), (robot.n,))
-    segments, waypoints = [], [np.asarray(q_start, float)]
+    segments, waypoints, notes = [], [np.asarray(q_start, float)], []
     for k, T_end in enumerate(poses):
-        seg = cartesian_segment(
-            robot,
-            waypoints[-1],
-            np.asarray(T_end, float),
-            weights=w,
-            max_velocity=vmax,
-            max_acceleration=amax,
-            spacing=spacing,
-            step=round_to,
-            label=f"segment {k + 1}",
-        )
+        try:
+            seg = cartesian_segment(
+                robot,
+                waypoints[-1],
+                np.asarray(T_end, float),
+                weights=w,
+                max_velocity=vmax,
+                max_acceleration=amax,
+                spacing=spacing,
+                step=round_to,
+                label=f"segment {k + 1}",
+            )
+            end = seg.q_grid[-1]
+        except TrajectoryError as exc:
+            if fallback_q is None:
+                raise
+            end = np.asarray(fallback_q[k], float)
+            T = max(rest_to_rest_duration(end - waypoints[-1], vmax, amax), 1e-3)
+            seg = QuinticSegment.make(waypoints[-1], end, _round_up(T, round_to))
+            notes.append(f"{exc}; joint interpolation used for segment {k + 1}")
         segments.append(seg)
-        waypoints.append(seg.q_grid[-1])
+        waypoints.append(end)
     traj = assemble(segments, np.stack(waypoints), dt, "cartesian", "stop")
     # Polish the dense samples with IK on the exact line (one batched LM from the spline).
-    poses_dense = np.empty((len(traj.t), 4, 4))
     seg_idx = np.clip(
         np.searchsorted(traj.waypoint_times, traj.t, side="right") - 1, 0, len(segments) - 1
     )
-    for k, seg in enumerate(segments):
-        mask = seg_idx == k
-        poses_dense[mask] = seg.poses(traj.t[mask] - traj.waypoint_times[k])
-        if not np.any(w[3:]):
-            poses_dense[mask, :3, :3] = fkine(robot, traj.q[mask])[:, :3, :3]
-    q, pe, oe = track_ik(robot, poses_dense, traj.q, weights=w, iterations=10)
-    if np.max(pe) > 1e-6 or np.max(oe) > 1e-6:
-        k = int(np.argmax(pe + oe))
-        raise TrajectoryError(
-            f"IK on the dense samples failed at t = {traj.t[k]:.3f} s ({pe[k]:.2e} m)"
-        )
+    on_line = np.isin(
+        seg_idx, [k for k, s in enumerate(segments) if isinstance(s, CartesianSegment)]
+    )
+    q = traj.q.copy()
+    if np.any(on_line):
+        poses_dense = np.empty((int(on_line.sum()), 4, 4))
+        idx = seg_idx[on_line]
+        t_line = traj.t[on_line]
+        for k, seg in enumerate(segments):
+            mask = idx == k
+            if not np.any(mask):
+                continue
+            poses_dense[mask] = seg.poses(t_line[mask] - traj.waypoint_times[k])
+            if not np.any(w[3:]):
+                poses_dense[mask, :3, :3] = fkine(robot, traj.q[on_line][mask])[:, :3, :3]
+        q_line, pe, oe = track_ik(robot, poses_dense, traj.q[on_line], weights=w, iterations=10)
+        if np.max(pe) > 1e-6 or np.max(oe) > 1e-6:
+            k = int(np.argmax(pe + oe))
+            raise TrajectoryError(
+                f"IK on the dense samples failed at t = {t_line[k]:.3f} s ({pe[k]:.2e} m)"
+            )
+        q[on_line] = q_line
+    kind = "cartesian" if not notes else "mixed"
     return Trajectory(
         traj.segments,
         traj.q_waypoints,
@@ -616,8 +646,9 @@ def cartesian_trajectory(
         q,
         traj.qd,
         traj.qdd,
-        "cartesian",
+        kind,
         "stop",
+        tuple(notes),
     )
 
 

@@ -44,6 +44,7 @@ def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> di
         "min_planned_clearance_m": float(path.min_clearance),
         "segment_min_clearance_m": _list(path.segment_clearance),
         "via_points": [_list(v) for v in path.via_points],
+        "notes": list(path.trajectory.notes),
         "contacts": {
             "robot_obstacle": sim.contacts.summary(ROBOT_OBSTACLE, obstacle_names),
             "robot_floor": sim.contacts.summary(ROBOT_FLOOR),
@@ -163,6 +164,9 @@ def table(metrics: dict) -> str:
             f"  {name:9} {segs}  {p['total_time_s']:8.4f}  {100 * p['ee_path_length_m']['planned']:13.4f}"
             f"  {p['min_planned_clearance_m']:13.4f}  {contact}"
         )
+    for name in ("shortest", "obstacle"):
+        for note in paths[name]["notes"]:
+            lines.append(f"  note ({name}): {note}")
     o = metrics["overheads"]
     lines.append(
         f"  obstacle / shortest: distance x{o['path_length_ratio']:.3f}, time x{o['time_ratio']:.3f}"

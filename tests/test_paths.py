@@ -125,3 +125,30 @@ def test_property_clear_path_or_planning_error(frac, radius, seed):
         return
     assert np.all(result.obstacle.dense.clearance >= 0.01)
     assert robot.within_limits(result.obstacle.dense.q).all()
+
+
+def test_obstacle_path_robust_to_the_seed(demo_plans):
+    scenario, reference = demo_plans["vx300_table"]
+    lengths = [reference.obstacle.ee_path_length]
+    for seed in (1, 2):
+        result = plan(scenario.with_seed(seed))
+        assert result.obstacle.min_clearance >= scenario.planner.clearance
+        np.testing.assert_allclose(
+            result.shortest.q_waypoints, reference.shortest.q_waypoints, atol=1e-5
+        )
+        lengths.append(result.obstacle.ee_path_length)
+    assert max(lengths) / min(lengths) < 1.1, lengths
+
+
+def test_cartesian_fallback_is_reported():
+    from planners.trajectory import cartesian_trajectory
+
+    robot = get_robot("vx300")
+    far = fkine(robot, robot.home)
+    far[:3, 3] = [0.9, 0.0, 0.3]  # beyond reach along the line
+    q_end = robot.home + 0.3
+    traj = cartesian_trajectory(
+        robot, robot.home, [far], robot.max_velocity, robot.max_acceleration, fallback_q=[q_end]
+    )
+    assert traj.kind == "mixed" and "joint interpolation used for segment 1" in traj.notes[0]
+    np.testing.assert_allclose(traj.q[-1], q_end, atol=1e-12)
