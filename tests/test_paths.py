@@ -133,8 +133,15 @@ def test_obstacle_path_robust_to_the_seed(demo_plans):
     for seed in (1, 2):
         result = plan(scenario.with_seed(seed))
         assert result.obstacle.min_clearance >= scenario.planner.clearance
+        # The same poses (the 5-DOF arm's wrist roll about the approach axis is free, so the
+        # joints themselves may differ there), and the same shortest path length.
         np.testing.assert_allclose(
-            result.shortest.q_waypoints, reference.shortest.q_waypoints, atol=1e-5
+            fkine(scenario.robot, result.shortest.q_waypoints)[:, :3, 3],
+            fkine(scenario.robot, reference.shortest.q_waypoints)[:, :3, 3],
+            atol=1e-6,
+        )
+        assert result.shortest.ee_path_length == pytest.approx(
+            reference.shortest.ee_path_length, rel=1e-6
         )
         lengths.append(result.obstacle.ee_path_length)
     assert max(lengths) / min(lengths) < 1.1, lengths
