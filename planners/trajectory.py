@@ -107,33 +107,61 @@ class QuinticSegment:
         return _polyval(self.normalised, self.duration, np.asarray(tau, float))[3]
 
     def peaks(self) -> tuple[np.ndarray, np.ndarray]:
-        """Exact max |qd| and max |qdd| per joint over [0, T] (n,), from the derivative roots."""
-        c, T = self.coeffs, self.duration
-        n = c.shape[1]
-        # qdd(t) = 2c2 + 6c3 t + 12c4 t^2 + 20c5 t^3: roots are candidate |qd| extrema.
-        cubic = np.stack([20 * c[5], 12 * c[4], 6 * c[3], 2 * c[2]], axis=1)  # (n, 4) high first
-        quad = np.stack([60 * c[5], 24 * c[4], 6 * c[3]], axis=1)
-        cand_v = [np.zeros(n), np.full(n, T)]
-        cand_a = [np.zeros(n), np.full(n, T)]
-        for j in range(n):  # n <= 7 joints, a few segments: not a hot path
-            for roots, out in ((np.roots(cubic[j]), cand_v), (np.roots(quad[j]), cand_a)):
-                real = roots[np.abs(roots.imag) < 1e-9].real
-                real = real[(real > 0) & (real < T)]
-                for r in real:
-                    col = np.full(n, np.nan)
-                    col[j] = r
-                    out.append(col)
-        tv = np.stack(cand_v)  # (m, n), NaN where not a candidate for that joint
-        ta = np.stack(cand_a)
-        peak_v = np.zeros(n)
-        peak_a = np.zeros(n)
-        for times, peak, which in ((tv, peak_v, 1), (ta, peak_a, 2)):
-            for row in times:
-                ok = ~np.isnan(row)
-                vals = _polyval(self.normalised, T, np.where(ok, row, 0.0))[which]  # (n, n)
-                diag = np.abs(np.diagonal(vals))
-                peak[ok] = np.maximum(peak[ok], diag[ok])
+        """Exact max |qd| and max |qdd| per joint over [0, T] (n,), from the derivative roots
+        (vectorised over joints)."""
+        b, T = self.normalised, self.duration
+        # In u = t / T: qd T = b1 + 2 b2 u + 3 b3 u^2 + 4 b4 u^3 + 5 b5 u^4, whose extrema are
+        # the roots of qdd T^2 = 2 b2 + 6 b3 u + 12 b4 u^2 + 20 b5 u^3; likewise qdd and jerk.
+        vel = np.stack([b[1], 2 * b[2], 3 * b[3], 4 * b[4], 5 * b[5]], axis=1)  # (n, 5) low first
+        acc = np.stack([2 * b[2], 6 * b[3], 12 * b[4], 20 * b[5]], axis=1)
+        jerk = np.stack([6 * b[3], 24 * b[4], 60 * b[5]], axis=1)
+        peak_v = _peak_abs(vel, _unit_roots(acc)) / T
+        peak_a = _peak_abs(acc, _unit_roots(jerk)) / T**2
         return peak_v, peak_a
+
+
+def _unit_roots(c: np.ndarray) -> np.ndarray:
+    """Real roots in [0, 1] of polynomials c (n, d+1) (low degree first, d <= 3), as (n, d)
+    with NaN where there is none; vectorised (companion eigenvalues for cubics, the quadratic
+    formula below that)."""
+    n, d1 = c.shape
+    out = np.full((n, 3), np.nan)
+    scale = np.maximum(np.abs(c).max(axis=1), 1e-300)
+    lead3 = np.abs(c[:, 3]) > 1e-12 * scale if d1 == 4 else np.zeros(n, dtype=bool)
+    if np.any(lead3):
+        cc = c[lead3] / c[lead3, 3:4]
+        comp = np.zeros((cc.shape[0], 3, 3))
+        comp[:, 1, 0] = comp[:, 2, 1] = 1.0
+        comp[:, :, 2] = -cc[:, :3]
+        ev = np.linalg.eigvals(comp)
+        real = np.abs(ev.imag) <= 1e-9 * np.maximum(1.0, np.abs(ev.real))
+        out[lead3] = np.where(real, ev.real, np.nan)
+    rest = ~lead3
+    if np.any(rest):
+        a0, a1 = c[rest, 0], c[rest, 1]
+        a2 = c[rest, 2] if d1 > 2 else np.zeros_like(a0)
+        s = scale[rest]
+        quad = np.abs(a2) > 1e-12 * s
+        disc = a1 * a1 - 4 * a2 * a0
+        sq = np.sqrt(np.where(quad & (disc >= 0), disc, np.nan))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r1 = np.where(
+                quad, (-a1 + sq) / (2 * a2), np.where(np.abs(a1) > 1e-12 * s, -a0 / a1, np.nan)
+            )
+            r2 = np.where(quad, (-a1 - sq) / (2 * a2), np.nan)
+        out[rest, 0], out[rest, 1] = r1, r2
+    return np.where((out >= 0.0) & (out <= 1.0), out, np.nan)
+
+
+def _peak_abs(c: np.ndarray, roots: np.ndarray) -> np.ndarray:
+    """max |p(u)| over u in {0, 1, roots} for polynomials c (n, d+1) -> (n,)."""
+    u = np.concatenate(
+        [np.zeros((len(c), 1)), np.ones((len(c), 1)), np.nan_to_num(roots, nan=0.0)], 1
+    )
+    val = np.zeros_like(u)
+    for k in range(c.shape[1] - 1, -1, -1):  # Horner over the degree (<= 4), not over joints
+        val = val * u + c[:, k : k + 1]
+    return np.abs(val).max(axis=1)
 
 
 def rest_to_rest_duration(

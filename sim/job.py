@@ -29,7 +29,6 @@ from sim.scene import scene_xml
 from sim.simulate import Simulator
 
 PATHS = ("shortest", "obstacle")
-REPO = Path(__file__).resolve().parent.parent
 
 
 class OutputExistsError(ArmsimError):
@@ -188,10 +187,7 @@ def run_cli(args) -> int:
     if len(set(names)) != len(names):
         raise ArmsimError(f"two scenarios share a name ({names}); each needs its own output folder")
     if args.out is None:
-        outs = [
-            REPO / "renders" / s.name if not args.scenarios else Path("renders") / s.name
-            for s in scenarios
-        ]
+        outs = [Path("renders") / s.name for s in scenarios]
     elif len(scenarios) == 1:
         outs = [Path(args.out)]
     else:
