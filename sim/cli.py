@@ -118,10 +118,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _import_mujoco() -> None:
+    """MuJoCo picks its GL backend when imported: a backend that cannot load (MUJOCO_GL=osmesa
+    without OSMesa, say) breaks the import itself, so say that in one line."""
+    import os
+
+    try:
+        import mujoco  # noqa: F401
+        from dm_control import mjcf  # noqa: F401  (dm_control loads its own GL bindings)
+    except Exception as exc:
+        from planners.errors import RenderError
+
+        raise RenderError(
+            f"cannot import mujoco / dm_control with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} "
+            f"({type(exc).__name__}: {exc}); use MUJOCO_GL=egl (armsim's default when unset)"
+        ) from None
+
+
 def main(argv: list[str] | None = None) -> int:
+    import warnings
+
+    warnings.filterwarnings("ignore", module="glfw")  # GLFW's "no DISPLAY" noise; we report it
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command in ("run", "model"):
+            _import_mujoco()
         return int(args.func(args))
     except ArmsimError as exc:
         if args.debug:

@@ -44,6 +44,26 @@ class RenderOptions:
             raise RenderError(f"camera {self.camera!r} does not exist. Available: {names}")
 
 
+def check_backend() -> None:
+    """Start (and close) a tiny off-screen context, so a missing GL backend is reported before
+    any planning or simulation work rather than after it."""
+    import os
+
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>"
+    )
+    try:
+        renderer = mujoco.Renderer(model, 16, 16)
+        renderer.update_scene(mujoco.MjData(model))
+        renderer.render()
+        renderer.close()
+    except Exception as exc:
+        raise RenderError(
+            f"cannot start off-screen rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
+            f"{exc}. Install an EGL driver (e.g. Mesa's libegl1) or rerun with --no-render"
+        ) from None
+
+
 def frame_steps(result: SimResult, fps: int, duration: float | None = None) -> np.ndarray:
     """Indices of the simulation steps shown at each video frame (t = f / fps)."""
     duration = result.t[-1] if duration is None else duration

@@ -116,8 +116,26 @@ def test_force_replaces_whole(tiny_run):
     assert (out / "metrics.json").exists()
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "sim", *args], capture_output=True, text=True)
+def _cli(*args, env=None):
+    import os
+
+    full = dict(os.environ, **(env or {}))
+    return subprocess.run(
+        [sys.executable, "-m", "sim", *args], capture_output=True, text=True, env=full
+    )
+
+
+@pytest.mark.parametrize("backend", ["osmesa", "glfw"])
+def test_missing_render_backend_fails_fast_in_one_line(tmp_path, backend):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text(TINY)
+    res = _cli(
+        "run", str(scenario), "--out", str(tmp_path / "o"), "--quiet", env={"MUJOCO_GL": backend}
+    )
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr
+    assert f"MUJOCO_GL='{backend}'" in res.stderr
+    assert not (tmp_path / "o").exists()  # reported before any planning
 
 
 def test_bad_scenario_one_line_no_traceback(tmp_path):
