@@ -246,34 +246,34 @@ def _lm_refine(
     e, J = residual_and_jac(q)
     cost = np.einsum("...k,k->...", e * e, problem.weights)
     counts = np.zeros(b, dtype=int)
+    eye = np.eye(n)
+    tol_p2, tol_r2 = (LM_MARGIN * tol_p) ** 2, (LM_MARGIN * tol_r) ** 2
     for _ in range(max_iterations):
-        pos_err = np.linalg.norm(e[..., :3], axis=-1)
-        rot_err = np.linalg.norm(e[..., 3:], axis=-1)
-        done = (pos_err <= LM_MARGIN * tol_p) & (rot_err <= LM_MARGIN * tol_r)
-        target_done = np.any(done, axis=1)
-        if np.all(target_done):
+        e2 = e * e
+        done = (e2[..., :3].sum(axis=-1) <= tol_p2) & (e2[..., 3:].sum(axis=-1) <= tol_r2)
+        target_done = done.any(axis=1)
+        if target_done.all():
             break
         counts += ~target_done
         Jw_ = J * sw[:, None]
-        ew = e * sw
         H = np.swapaxes(Jw_, -1, -2) @ Jw_
-        g = np.einsum("...kn,...k->...n", Jw_, ew)
+        g = np.einsum("...kn,...k->...n", Jw_, e * sw)
         diag = np.einsum("...ii->...i", H)
-        A = H + (lam[..., None] * (diag + 1e-9))[..., None] * np.eye(n)
+        A = H + (lam[..., None] * (diag + 1e-9))[..., None] * eye
         step = -np.linalg.solve(A, g[..., None])[..., 0]
-        q_new = np.clip(q + step, lower, upper)
-        blocked = q_new != q + step
-        if np.any(blocked):
+        q_try = q + step
+        q_new = np.clip(q_try, lower, upper)
+        blocked = q_new != q_try
+        if blocked.any():
             # Joints that hit a limit stay there; the others re-solve with them fixed
             # (an active-set step, so a limit does not stall the free joints).
-            fixed_step = q_new - q
+            fixed_step = np.where(blocked, q_new - q, 0.0)
             free = ~blocked
-            A2 = np.where(free[..., :, None] & free[..., None, :], A, 0.0)
-            A2 = A2 + np.where(blocked, 1.0, 0.0)[..., None] * np.eye(n)
-            rhs = -(g + np.einsum("...ij,...j->...i", A, np.where(blocked, fixed_step, 0.0)))
-            rhs = np.where(blocked, fixed_step, rhs)
-            step2 = np.linalg.solve(A2, rhs[..., None])[..., 0]
-            q_new = np.clip(q + step2, lower, upper)
+            A2 = (
+                np.where(free[..., :, None] & free[..., None, :], A, 0.0) + blocked[..., None] * eye
+            )
+            rhs = np.where(blocked, fixed_step, -(g + np.einsum("...ij,...j->...i", A, fixed_step)))
+            q_new = np.clip(q + np.linalg.solve(A2, rhs[..., None])[..., 0], lower, upper)
         e_new, J_new = residual_and_jac(q_new)
         cost_new = np.einsum("...k,k->...", e_new * e_new, problem.weights)
         accept = (cost_new < cost) & ~done
@@ -379,9 +379,18 @@ def solve_ik_batch(
         return cand[r, pick], ok[r, pick], fit[r, pick], pos_err[r, pick], rot_err[r, pick]
 
     q_best = np.stack([run.position for run in runs])
-    q_best, ok_best, fit_best, pe_best, re_best = evaluate(q_best[:, None, :], rows)
     lm_its = np.zeros(B, dtype=int)
-    if options.refine:
+    refine = options.refine and options.refine_rounds > 0
+    if refine:
+        # The first LM round starts from the swarm's best (it can only improve on it) and
+        # fills every target's result, so the swarm's best need not be evaluated here.
+        ok_best = np.zeros(B, dtype=bool)
+        fit_best = np.full(B, np.inf)
+        pe_best = np.full(B, np.nan)
+        re_best = np.full(B, np.nan)
+    else:
+        q_best, ok_best, fit_best, pe_best, re_best = evaluate(q_best[:, None, :], rows)
+    if refine:
         K0 = max(1, options.refine_starts)
         pools = np.stack(
             [run.swarm_best[np.argsort(run.swarm_fitness, kind="stable")] for run in runs]
