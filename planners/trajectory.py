@@ -30,7 +30,7 @@ from scipy.interpolate import CubicSpline
 from planners.errors import TrajectoryError
 from planners.kinematics import fkine
 from planners.robots import Robot
-from planners.transforms import make_transform, matrix_to_quat, quat_to_matrix, slerp
+from planners.transforms import matrix_to_quat, quat_to_matrix, slerp
 
 V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
 A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
@@ -692,7 +692,6 @@ __all__ = [
     "ctraj",
     "joint_trajectory",
     "jtraj",
-    "make_transform",
     "path_length",
     "quintic_coefficients",
     "quintic_scaling",

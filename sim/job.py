@@ -24,7 +24,14 @@ from planners.paths import PlanResult, plan
 from planners.scenario import Scenario, demo_scenarios, load_scenario
 from sim import plots
 from sim.metrics import scenario_metrics, table
-from sim.render import FrameRenderer, RenderOptions, label, side_by_side, write_video
+from sim.render import (
+    FrameRenderer,
+    RenderOptions,
+    frame_steps,
+    label,
+    side_by_side,
+    write_video,
+)
 from sim.scene import scene_xml
 from sim.simulate import Simulator
 
@@ -76,8 +83,6 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         (tmp / "scene.xml").write_text(xml)
-        from planners.kinematics import fkine
-
         for name in PATHS:
             planned, sim = getattr(result, name), sims[name]
             (tmp / name).mkdir()
@@ -97,7 +102,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
                 sim_ctrl=sim.ctrl,
                 sim_actuator_force=sim.actuator_force,
                 sim_ee=sim.ee,
-                ee=fkine(scenario.robot, traj.q)[:, :3, 3],
+                ee=traj.ee_path(scenario.robot),
                 waypoint_times=traj.waypoint_times,
             )
         plans = {name: getattr(result, name) for name in PATHS}
@@ -115,7 +120,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
         timing["plots"] = time.perf_counter() - t0
         if options.render:
             t0 = time.perf_counter()
-            _render(model, sims, tmp, options)
+            _render(model, sims, tmp, options, scenario.name)
             timing["render"] = time.perf_counter() - t0
         metrics = scenario_metrics(result, sims, study, timing)
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -127,7 +132,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     return metrics
 
 
-def _render(model, sims, folder: Path, options: JobOptions) -> None:
+def _render(model, sims, folder: Path, options: JobOptions, name: str) -> None:
     ro = options.render_options
     renderer = FrameRenderer(model, ro)
     progress = None
@@ -135,25 +140,23 @@ def _render(model, sims, folder: Path, options: JobOptions) -> None:
     if not options.quiet:
         from tqdm import tqdm
 
-        from sim.render import frame_steps
-
         total = sum(len(frame_steps(s, ro.fps)) for s in sims.values())
         bar = tqdm(
             total=total,
-            desc=f"render {folder.name.split('.')[1]}",
+            desc=f"render {name}",
             unit="frame",
             leave=False,
             disable=None,
         )  # None: silent when stderr is not a terminal
         progress = bar.update
     try:
-        frames = {name: renderer.frames(sims[name], name, progress=progress) for name in PATHS}
+        frames = {path: renderer.frames(sims[path], path, progress=progress) for path in PATHS}
     finally:
         renderer.close()
         if bar is not None:
             bar.close()
-    for name in PATHS:
-        write_video(folder / f"{name}.mp4", frames[name], ro.fps)
+    for path in PATHS:
+        write_video(folder / f"{path}.mp4", frames[path], ro.fps)
     write_video(
         folder / "comparison.mp4",
         side_by_side(
