@@ -18,7 +18,7 @@ Only obstacles are checked here (no floor, no self-collision): the simulation me
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
 from typing import Sequence
 
@@ -131,20 +131,26 @@ class CollisionModel:
     robot: Robot
     obstacles: tuple[Obstacle, ...]
     iterations: int = 60
+    groups: dict = field(init=False, repr=False)  # shape -> (indices, positions, rotations, sizes)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        groups = {}
+        for shape in ("sphere", "capsule", "cylinder", "box"):
+            idx = [k for k, o in enumerate(self.obstacles) if o.shape == shape]
+            if idx:
+                obs = [self.obstacles[k] for k in idx]
+                groups[shape] = (
+                    np.array(idx),
+                    np.stack([o.position for o in obs]),
+                    np.stack([o.rotation for o in obs]),
+                    np.stack([o.size for o in obs]),
+                )
+        object.__setattr__(self, "groups", groups)  # packed once, not per query
 
     @staticmethod
     def make(robot: Robot, obstacles: Sequence[Obstacle], iterations: int = 60) -> CollisionModel:
         return CollisionModel(robot, tuple(obstacles), iterations)
-
-    def _group(self, shape: str):
-        idx = [k for k, o in enumerate(self.obstacles) if o.shape == shape]
-        if not idx:
-            return None
-        obs = [self.obstacles[k] for k in idx]
-        pos = np.stack([o.position for o in obs])
-        rot = np.stack([o.rotation for o in obs])
-        size = np.stack([o.size for o in obs])
-        return np.array(idx), pos, rot, size
 
     def segment_distances(
         self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, cutoff: float | None = None
@@ -160,7 +166,7 @@ class CollisionModel:
         a, b = p0[..., None, :], p1[..., None, :]  # (m, C, 1, 3)
         r = radii[None, :, None]
         for shape in ("sphere", "capsule", "cylinder", "box"):  # at most 4 groups
-            group = self._group(shape)
+            group = self.groups.get(shape)
             if group is None:
                 continue
             idx, pos, rot, size = group
