@@ -139,3 +139,42 @@ def test_no_contact_at_home(scene):
     mujoco.mj_forward(model, data)
     pairs = [(model.geom(c.geom[0]).name, model.geom(c.geom[1]).name) for c in data.contact]
     assert not [p for p in pairs if not any(n.startswith("obstacle_") for n in p)], pairs
+
+
+ARM_TOML = """
+name = "tilted3"
+dh = [[0.0, 1.5707963267948966, 0.3, 0.0], [0.25, 0.0, 0.0, 0.4], [0.2, -0.5, 0.05, 0.0]]
+qlim = [[-3.0, 3.0], [-2.0, 2.0], [-2.5, 2.5]]
+max_velocity = [1.0, 1.0, 1.0]
+max_acceleration = [2.0, 2.0, 2.0]
+link_radii = [0.04, 0.03, 0.02]
+base = {position = [0.1, -0.2, 0.05], rpy = [0.1, -0.2, 0.3]}
+tool = {position = [0.0, 0.02, 0.1], rpy = [0.3, 0.0, -0.4]}
+"""
+
+
+def test_user_robot_with_base_and_tool_agrees_with_fkine(tmp_path):
+    from planners import load_robot
+    from sim.cli import main
+
+    path = tmp_path / "arm.toml"
+    path.write_text(ARM_TOML)
+    robot = load_robot(path)
+    out = tmp_path / "arm.xml"
+    assert main(["model", str(path), "--out", str(out), "--quiet"]) == 0
+    model = mujoco.MjModel.from_xml_path(str(out))
+    data = mujoco.MjData(model)
+    q = np.random.default_rng(1).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(200, 3))
+    T = fkine(robot, q)
+    site = model.site("attachment_site").id
+    for k in range(len(q)):
+        data.qpos[:] = q[k]
+        mujoco.mj_kinematics(model, data)
+        np.testing.assert_allclose(data.site_xpos[site], T[k, :3, 3], atol=1e-12)
+        np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), T[k, :3, :3], atol=1e-12)
+    # Density-derived masses for a robot file without link masses; it must still hold its pose.
+    assert np.all(model.body_mass[1:] > 0)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    for _ in range(1000):
+        mujoco.mj_step(model, data)
+    assert np.abs(data.qpos - robot.home).max() < 1e-3
