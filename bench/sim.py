@@ -2,7 +2,7 @@
 a bare ``mj_step`` loop with the same controls on the same scene; our frame renderer (trace,
 contact highlighting) against a bare ``mujoco.Renderer`` loop over the same states.
 
-Run: ``python bench/simulation.py`` (EGL; on a machine without GPU, Mesa's llvmpipe)
+Run: ``python bench/sim.py`` (EGL; on a machine without GPU, Mesa's llvmpipe)
 """
 
 import os
@@ -10,7 +10,11 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+# Run as a script, this file's folder comes first on sys.path and "sim" would be this file:
+# put the project root first and the bench folder (for _util) last.
+HERE = Path(__file__).resolve().parent
+sys.path[:] = [str(HERE.parent)] + [p for p in sys.path if Path(p or ".").resolve() != HERE]
+sys.path.append(str(HERE))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
