@@ -15,7 +15,8 @@ Via points:
   adjacent segments' average slopes dq/T (rest-to-rest times), or 0 where the two slopes differ
   in sign or one is zero (Craig's heuristic, as in the toolbox's ``mstraj``); it is clipped to
   v_max; accelerations at vias are 0. Each segment's duration is then the smallest that keeps
-  the segment's **exact** peaks (roots of qdd and jerk) within the limits.
+  the segment's **exact** peaks (roots of qdd and jerk) within the limits; where no duration
+  can, the via velocities at its ends are halved (down to a stop) and the neighbours re-timed.
 """
 
 from __future__ import annotations
@@ -569,9 +570,20 @@ def joint_trajectory(
     else:
         V = via_velocities(W, rest, vmax)
         segments = []
-        for k in range(K):
-            T = _tight_duration(W[k], W[k + 1], V[k], V[k + 1], vmax, amax, round_to)
+        k = 0
+        while k < K:
+            try:
+                T = _tight_duration(W[k], W[k + 1], V[k], V[k + 1], vmax, amax, round_to)
+            except TrajectoryError:
+                # No duration fits these boundary velocities: halve the via velocities at the
+                # segment's ends (to zero, a stop, in the end) and redo from the first segment
+                # that shares them.
+                V[k : k + 2] = np.where(np.abs(V[k : k + 2]) > 1e-9, 0.5 * V[k : k + 2], 0.0)
+                k = max(k - 1, 0)
+                segments = segments[:k]
+                continue
             segments.append(QuinticSegment.make(W[k], W[k + 1], T, V[k], V[k + 1]))
+            k += 1
     return assemble(segments, W, dt, "joint", via)
 
 

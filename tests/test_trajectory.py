@@ -228,3 +228,26 @@ def test_cartesian_ee_velocity_eq7():
     ee = fkine(r, tr.q)[:, :3, 3]
     fd = np.gradient(ee, tau, axis=0)
     np.testing.assert_allclose(fd[2:-2], v[2:-2], atol=2e-5)
+
+
+def test_continuous_falls_back_towards_stop_where_no_duration_fits(monkeypatch):
+    import planners.trajectory as tr
+
+    real = tr._tight_duration
+    calls = []
+
+    def picky(q0, q1, v0, v1, vmax, amax, step):
+        calls.append((np.abs(v0).max(), np.abs(v1).max()))
+        if max(np.abs(v0).max(), np.abs(v1).max()) > 0.15:  # pretend: no duration fits these
+            raise TrajectoryError("no duration keeps this segment within the limits")
+        return real(q0, q1, v0, v1, vmax, amax, step)
+
+    monkeypatch.setattr(tr, "_tight_duration", picky)
+    W = np.array([[0.0, 0.0], [0.5, 0.3], [1.0, 0.6], [1.5, 0.9]])
+    traj = joint_trajectory(W, [1.0, 1.0], [2.0, 2.0], via="continuous")
+    _, qd, _ = traj.at(traj.waypoint_times)
+    assert np.abs(qd).max() <= 0.15  # the via velocities were halved until they fitted
+    assert np.abs(qd[1:-1]).max() > 0  # but not all the way to a stop
+    assert traj.limits_report([1.0, 1.0], [2.0, 2.0]).ok
+    q, _, _ = traj.at(traj.waypoint_times)
+    np.testing.assert_allclose(q, W, atol=1e-12)
