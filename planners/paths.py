@@ -75,8 +75,8 @@ def dense_check(
     ee_step: float = DENSE_EE_STEP,
 ) -> DenseCheck:
     """Sample every dt, subdivide where the end effector moves more than ee_step, and measure."""
-    t = traj.sample(dt).t
-    q = traj.at(t)[0]
+    samples = traj.sample(dt)
+    t, q = samples.t, samples.q
     ee = fkine(robot, q)[:, :3, 3]
     steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
     splits = np.ceil(steps / ee_step).astype(int)

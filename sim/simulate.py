@@ -133,10 +133,6 @@ class Simulator:
             elif body.startswith("link"):
                 self.geom_link[g] = int(body[4:])
 
-    def reference(self, traj: Trajectory, t: np.ndarray):
-        q, qd, qdd = traj.at(t)
-        return q, qd, qdd
-
     def run(self, traj: Trajectory, *, feedforward: bool = True, settle: float = 0.3) -> SimResult:
         """Simulate the trajectory from rest at its start, then hold the end for ``settle`` [s].
 
@@ -146,7 +142,7 @@ class Simulator:
         dt = m.opt.timestep
         N = int(math.ceil((traj.duration + settle) / dt)) + 1
         t = np.arange(N) * dt
-        q_ref, qd_ref, qdd_ref = self.reference(traj, t)
+        q_ref, qd_ref, qdd_ref = traj.at(t)
         after = t > traj.duration
         qd_ref[after] = 0.0
         qdd_ref[after] = 0.0
