@@ -32,7 +32,7 @@ for path in demo_scenarios():
     result = plan(sc)
     model = mujoco.MjModel.from_xml_string(scene_xml(sc.robot, sc.obstacles))
     sim = Simulator(model, sc.robot)
-    for name in ("shortest", "obstacle"):
+    for name in ("shortest", "avoiding"):
         traj = getattr(result, name).trajectory
         t0 = time.perf_counter()
         res = sim.run(traj)
@@ -53,7 +53,7 @@ for path in demo_scenarios():
     opts = RenderOptions()
     fr = FrameRenderer(model, opts)
     t0 = time.perf_counter()
-    frames = fr.frames(res, "obstacle")
+    frames = fr.frames(res, "avoiding")
     ours = time.perf_counter() - t0
     fr.close()
     renderer = mujoco.Renderer(model, opts.height, opts.width)

@@ -1,7 +1,15 @@
-"""Whole-arm signed distances to obstacles, vectorised over configurations x capsules x obstacles.
+"""Whole-arm signed distances in the simulator's world, vectorised over configurations.
 
-The arm is the capsules of :func:`planners.geometry.arm_capsules` (the same ones the MJCF uses).
-Distances are signed: > 0 separated (the gap), < 0 overlapping.
+The arm is the capsules of :func:`planners.geometry.arm_capsules` (the same ones the MJCF uses);
+what collides with what (the floor, which link pairs, the obstacles) is
+:mod:`planners.geometry`'s one description, which the MJCF is written from too. Distances are
+signed: > 0 separated (the gap), < 0 overlapping.
+
+* obstacles: every capsule against every obstacle, (m, C, O);
+* floor: every capsule whose bits collide with the floor's, against the plane
+  z = FLOOR_HEIGHT: ``min(z_0, z_1) - r - FLOOR_HEIGHT``, exact (MuJoCo's planes are infinite);
+* self: every capsule pair MuJoCo collides (not excluded, different links), segment-segment
+  distance minus both radii, exact.
 
 Exactness by obstacle shape:
 
@@ -13,7 +21,9 @@ Exactness by obstacle shape:
   the deepest point of the axis inside the solid, which is how deep the capsule's axis reaches,
   not MuJoCo's penetration depth (a minimum translation); its sign is exact.
 
-Only obstacles are checked here (no floor, no self-collision): the simulation measures those.
+A configuration is free when every obstacle distance >= the clearance, every floor distance >=
+the floor margin and every self distance >= the self margin (:class:`Margins`); the smallest of
+those differences is its ``slack`` (>= 0 free).
 """
 
 from __future__ import annotations
@@ -24,7 +34,14 @@ from typing import Sequence
 
 import numpy as np
 
-from planners.geometry import Obstacle, capsule_segments
+from planners.geometry import (
+    FLOOR_HEIGHT,
+    Obstacle,
+    arm_capsules,
+    capsule_segments,
+    floor_capsules,
+    self_collision_pairs,
+)
 from planners.kinematics import fkine_all
 from planners.robots import Robot
 
@@ -121,20 +138,105 @@ def _min_along_segment(sdf, a, b, iterations: int) -> np.ndarray:
     return np.minimum(np.minimum(f1, f2), ends)
 
 
+@dataclass(frozen=True)
+class Margins:
+    """How far the arm keeps from each kind of thing [m]: ``obstacle`` (the scenario's
+    ``planner.clearance``), ``floor`` (``planner.floor_margin``), ``self`` (between link
+    capsules that can collide, ``planner.self_margin``)."""
+
+    obstacle: float = 0.02
+    floor: float = 0.01
+    self: float = 0.01
+
+    def widened(self, extra: float) -> Margins:
+        return Margins(self.obstacle + extra, self.floor + extra, self.self + extra)
+
+
+@dataclass(frozen=True, eq=False)
+class WorldDistances:
+    """Smallest signed distance per configuration and kind, each (m,) [m] (+inf where there is
+    nothing of that kind), and where the smallest is: ``obstacle_index`` (m,) obstacle and
+    ``obstacle_link`` (m,) the 1-based link nearest it, ``floor_link`` (m,) link nearest the
+    floor, ``self_links`` (m, 2) the link pair."""
+
+    obstacle: np.ndarray
+    floor: np.ndarray
+    self: np.ndarray
+    obstacle_index: np.ndarray
+    obstacle_link: np.ndarray
+    floor_link: np.ndarray
+    self_links: np.ndarray
+
+    def slack(self, margins: Margins) -> np.ndarray:
+        """(m,) min over kinds of distance - margin [m]: >= 0 means free."""
+        return np.minimum(
+            np.minimum(self.obstacle - margins.obstacle, self.floor - margins.floor),
+            self.self - margins.self,
+        )
+
+    def describe(self, i: int, margins: Margins, obstacle_names=()) -> str:
+        """What configuration i comes too close to, in words (the tightest kind first), e.g.
+        ``link4 0.0031 m from obstacle_0 (clearance 0.02 m)``."""
+        parts = []
+        if self.obstacle[i] < margins.obstacle:
+            k = int(self.obstacle_index[i])
+            name = obstacle_names[k] if k < len(obstacle_names) else f"obstacle_{k}"
+            parts.append(
+                (
+                    self.obstacle[i] - margins.obstacle,
+                    f"link{int(self.obstacle_link[i])} {self.obstacle[i]:.4f} m from {name} "
+                    f"(clearance {margins.obstacle} m)",
+                )
+            )
+        if self.floor[i] < margins.floor:
+            parts.append(
+                (
+                    self.floor[i] - margins.floor,
+                    f"link{int(self.floor_link[i])} "
+                    f"{self.floor[i]:.4f} m above the floor (floor_margin {margins.floor} m)",
+                )
+            )
+        if self.self[i] < margins.self:
+            a, b = self.self_links[i]
+            parts.append(
+                (
+                    self.self[i] - margins.self,
+                    f"link{int(a)} {self.self[i]:.4f} m from "
+                    f"link{int(b)} (self_margin {margins.self} m)",
+                )
+            )
+        return "; ".join(text for _, text in sorted(parts)) or "nothing"
+
+
 @dataclass(frozen=True, eq=False)
 class CollisionModel:
-    """Obstacles packed by shape for the vectorised distance queries.
+    """The arm's world (obstacles packed by shape, the floor, the self-collision pairs) for
+    vectorised distance queries.
 
-    Use :meth:`distances` for the full (m, C, O) array or :meth:`clearance` for the minimum.
+    Use :meth:`distances` for the full (m, C, O) obstacle array, :meth:`clearance` for its
+    minimum, :meth:`world` for every kind and :meth:`slack` for the free test.
+
+    Attributes:
+        floor: whether the floor plane z = FLOOR_HEIGHT is part of the world (scenes have one).
     """
 
     robot: Robot
     obstacles: tuple[Obstacle, ...]
     iterations: int = 60
+    floor: bool = True
     groups: dict = field(init=False, repr=False)  # shape -> (indices, positions, rotations, sizes)
+    self_pairs: np.ndarray = field(init=False, repr=False)  # (P, 2) capsule indices
+    floor_caps: np.ndarray = field(init=False, repr=False)  # (F,) capsule indices
+    cap_links: np.ndarray = field(init=False, repr=False)  # (C,) 1-based link of each capsule
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(self, "self_pairs", self_collision_pairs(self.robot))
+        caps = floor_capsules(self.robot) if self.floor else np.empty(0, dtype=int)
+        object.__setattr__(self, "floor_caps", caps)
+        object.__setattr__(
+            self, "cap_links", np.array([c.link for c in arm_capsules(self.robot)], dtype=int)
+        )
         groups = {}
         for shape in ("sphere", "capsule", "cylinder", "box"):
             idx = [k for k, o in enumerate(self.obstacles) if o.shape == shape]
@@ -149,8 +251,10 @@ class CollisionModel:
         object.__setattr__(self, "groups", groups)  # packed once, not per query
 
     @staticmethod
-    def make(robot: Robot, obstacles: Sequence[Obstacle], iterations: int = 60) -> CollisionModel:
-        return CollisionModel(robot, tuple(obstacles), iterations)
+    def make(
+        robot: Robot, obstacles: Sequence[Obstacle], iterations: int = 60, floor: bool = True
+    ) -> CollisionModel:
+        return CollisionModel(robot, tuple(obstacles), iterations, floor)
 
     def segment_distances(
         self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, cutoff: float | None = None
@@ -209,6 +313,54 @@ class CollisionModel:
                     )
                 out[..., idx] = block
         return out
+
+    def floor_distances(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Capsules (m, C, 3) -> (m, F) signed distances to the floor plane [m]."""
+        k = self.floor_caps
+        return np.minimum(p0[:, k, 2], p1[:, k, 2]) - radii[k] - FLOOR_HEIGHT
+
+    def self_distances(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Capsules (m, C, 3) -> (m, P) signed distances between the self-collision pairs [m]."""
+        i, j = self.self_pairs[:, 0], self.self_pairs[:, 1]
+        return segment_segment_distance(p0[:, i], p1[:, i], p0[:, j], p1[:, j]) - (
+            radii[i] + radii[j]
+        )
+
+    def world(self, q: np.ndarray, cutoff: float | None = None) -> WorldDistances:
+        """Smallest distance per kind for q (m, n); obstacle distances exact below ``cutoff``."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        p0, p1, radii = capsule_segments(self.robot, fkine_all(self.robot, q))
+        m = q.shape[0]
+
+        def smallest(d):
+            if d.shape[1] == 0:
+                return np.full(m, np.inf), np.zeros(m, dtype=int)
+            arg = np.argmin(d, axis=1)
+            return d[np.arange(m), arg], arg
+
+        if self.obstacles:
+            d = self.segment_distances(p0, p1, radii, cutoff)
+            obstacle, arg = smallest(d.reshape(m, -1))
+            obstacle_index = arg % len(self.obstacles)
+            obstacle_link = self.cap_links[arg // len(self.obstacles)]
+        else:
+            obstacle, obstacle_index = np.full(m, np.inf), np.zeros(m, dtype=int)
+            obstacle_link = np.zeros(m, dtype=int)
+        floor, f_arg = smallest(self.floor_distances(p0, p1, radii))
+        self_d, s_arg = smallest(self.self_distances(p0, p1, radii))
+        floor_link = self.cap_links[self.floor_caps][f_arg] if self.floor_caps.size else f_arg
+        self_links = (
+            self.cap_links[self.self_pairs[s_arg]]
+            if self.self_pairs.size
+            else np.zeros((m, 2), dtype=int)
+        )
+        return WorldDistances(
+            obstacle, floor, self_d, obstacle_index, obstacle_link, floor_link, self_links
+        )
+
+    def slack(self, q: np.ndarray, margins: Margins, cutoff: float | None = None) -> np.ndarray:
+        """(m,) min over every kind of distance - margin [m] for q (m, n): >= 0 means free."""
+        return self.world(q, cutoff).slack(margins)
 
     def distances(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
         """Signed distance of every arm capsule to every obstacle: q (m, n) -> (m, C, O) [m]."""

@@ -22,7 +22,15 @@ class TrajectoryError(ArmsimError):
 
 
 class PlanningError(ArmsimError):
-    """No acceptable path: unreachable waypoint, waypoint in collision, or no free path."""
+    """No acceptable path: unreachable waypoint, waypoint in collision, or no free path.
+
+    ``segment`` (0-based) and ``endpoints`` ((2, n) joint configurations) say which segment
+    found no free path, when that was the cause (else None)."""
+
+    def __init__(self, message: str, *, segment: int | None = None, endpoints=None):
+        super().__init__(message)
+        self.segment = segment
+        self.endpoints = endpoints
 
 
 class SimulationError(ArmsimError):

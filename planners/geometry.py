@@ -81,6 +81,64 @@ def capsule_segments(robot: Robot, frames: np.ndarray) -> tuple[np.ndarray, np.n
     return p0, p1, np.array([c.radius for c in caps])
 
 
+# ---------------------------------------------------------------------------------------------
+# What collides with what: the one description the planner (planners.collision) and the MJCF
+# (sim.mjcf, sim.scene) both use. MuJoCo collides two geoms when
+# (contype_a & conaffinity_b) or (contype_b & conaffinity_a), unless their bodies are excluded.
+
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 7  # robot links touch robot, floor and obstacles
+BASE_CONAFFINITY = 5  # link 1 touches robot and obstacles, not the floor it is bolted to
+FLOOR_CONTYPE, FLOOR_CONAFFINITY = 2, 0
+OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 4, 0
+FLOOR_HEIGHT = 0.0  # [m] the floor plane z = FLOOR_HEIGHT of every scene (world frame)
+
+
+def link_collision_bits(link: int) -> tuple[int, int]:
+    """(contype, conaffinity) of link ``link``'s (1-based) collision capsules."""
+    return ROBOT_CONTYPE, BASE_CONAFFINITY if link == 1 else ROBOT_CONAFFINITY
+
+
+def bits_collide(a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """MuJoCo's contype/conaffinity test for two geoms' (contype, conaffinity)."""
+    return bool((a[0] & b[1]) or (b[0] & a[1]))
+
+
+def excluded_link_pairs(robot: Robot) -> tuple[tuple[int, int], ...]:
+    """Link pairs (1-based, i < j) written as ``<exclude>`` in the MJCF: adjacent links, which
+    touch at their joint, and the two links on either side of links that carry no capsule (a
+    wrist), which meet at the same frame origin."""
+    pairs = [(i, i + 1) for i in range(1, robot.n)]
+    with_caps = sorted({c.link for c in arm_capsules(robot)})
+    pairs += [(i, j) for i, j in zip(with_caps[:-1], with_caps[1:], strict=True) if j > i + 1]
+    return tuple(pairs)
+
+
+def self_collision_pairs(robot: Robot) -> np.ndarray:
+    """Indices (P, 2) into :func:`arm_capsules` of the capsule pairs MuJoCo collides (different
+    links, bits that collide, links not excluded)."""
+    caps = arm_capsules(robot)
+    excluded = set(excluded_link_pairs(robot))
+    pairs = [
+        (i, j)
+        for i in range(len(caps))
+        for j in range(i + 1, len(caps))
+        if caps[i].link != caps[j].link
+        and (min(caps[i].link, caps[j].link), max(caps[i].link, caps[j].link)) not in excluded
+        and bits_collide(link_collision_bits(caps[i].link), link_collision_bits(caps[j].link))
+    ]
+    return np.array(pairs, dtype=int).reshape(-1, 2)
+
+
+def floor_capsules(robot: Robot) -> np.ndarray:
+    """Indices (F,) into :func:`arm_capsules` of the capsules that collide with the floor."""
+    floor = (FLOOR_CONTYPE, FLOOR_CONAFFINITY)
+    caps = arm_capsules(robot)
+    return np.array(
+        [k for k, c in enumerate(caps) if bits_collide(link_collision_bits(c.link), floor)],
+        dtype=int,
+    )
+
+
 SHAPES = {"sphere": 1, "box": 3, "capsule": 2, "cylinder": 2}
 
 

@@ -103,6 +103,13 @@ def jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
     return J[0] if single else J
 
 
+def reach(robot: Robot) -> float:
+    """An upper bound [m] of the tool's distance from the base origin over every configuration:
+    each DH link moves its frame by |(a cos, a sin, d)| = sqrt(a^2 + d^2), the tool by its own
+    offset."""
+    return float(np.sum(np.hypot(robot.a, robot.d)) + np.linalg.norm(robot.tool[:3, 3]))
+
+
 def position_error(T_a: np.ndarray, T_b: np.ndarray) -> np.ndarray:
     """Distance [m] between the origins of poses (..., 4, 4)."""
     return np.linalg.norm(np.asarray(T_a)[..., :3, 3] - np.asarray(T_b)[..., :3, 3], axis=-1)

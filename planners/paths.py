@@ -1,18 +1,22 @@
 """The paper's two paths: the shortest path through the waypoints, and an obstacle-avoiding
-path found by PSO via points (Tables 2 and 3), both checked against the whole arm.
+path found by PSO via points (Tables 2 and 3), both checked against the whole arm in the
+simulator's world: obstacles, the floor and the arm's own links (:mod:`planners.collision`).
 
 Shortest path: IK at every waypoint (warm-started along the sequence, retried on other seeds
-until the solution keeps the clearance), then straight Cartesian lines (IK per point) or joint
-quintics between the solutions, timed from the joint limits.
+until the solution keeps every margin), then straight Cartesian lines (IK per point) or joint
+quintics between the solutions, timed from the joint limits. It ignores obstacles by
+definition (the paper's contrast), so it may collide.
 
-Obstacle-avoiding path: every segment whose dense samples come closer than the clearance is
-replaced by quintics through PSO-found **joint-space** via points. Joint space, because a
+Avoiding path: every segment whose dense samples come closer than a margin (the clearance to
+an obstacle, the floor margin, the self margin) is replaced by quintics through PSO-found
+**joint-space** via points, inside the joint range. Joint space, because a
 rest-to-rest quintic is a straight line in joint space whatever its timing, so a candidate's
 whole-arm geometry is a joint polyline that is evaluated for every particle at once with one
 ``fkine`` and one distance call (a Cartesian candidate would need sequential IK per sample per
 particle). Fitness = end-effector path length [m] + TIME_WEIGHT x the polyline's stop-mode
-duration [s] + 10 x (mean clearance violation [m]) + 1000 x (worst violation [m]); a candidate
-is accepted only if its final, densely sampled trajectory keeps the clearance everywhere;
+duration [s] + 10 x (mean margin violation [m]) + 1000 x (worst violation [m]); a candidate
+is accepted only if its final, densely sampled trajectory keeps every margin everywhere and no
+sample leaves the joint range;
 otherwise one more via point is tried, up to ``max_via_points``, and then
 :class:`PlanningError` names the segment and the best clearance.
 
@@ -24,14 +28,14 @@ from __future__ import annotations
 
 import itertools
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from planners.collision import CollisionModel
+from planners.collision import CollisionModel, Margins, WorldDistances
 from planners.errors import PlanningError, TrajectoryError
 from planners.ik import IKResult, default_weights, solve_ik
-from planners.kinematics import fkine
+from planners.kinematics import fkine, reach
 from planners.pso import PSOOptions, pso
 from planners.robots import Robot
 from planners.scenario import Scenario
@@ -41,6 +45,7 @@ from planners.trajectory import (
     Trajectory,
     assemble,
     cartesian_trajectory,
+    concatenate,
     joint_trajectory,
     path_length,
 )
@@ -50,27 +55,54 @@ DENSE_EE_STEP = 0.005  # [m]
 SEARCH_MARGIN = 0.005  # [m] extra clearance the via-point search aims for
 LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first via-point search
 TIME_WEIGHT = 0.25  # [m/s]: one second of motion costs as much as 25 cm of end-effector path
+JOINT_RANGE_TOL = 1e-9  # [rad] a planned sample may lie this far outside the joint range
+PATH_NAMES = ("shortest", "avoiding")
+
+
+def margins_of(scenario: Scenario) -> Margins:
+    """The scenario's margins (obstacle clearance, floor, self) [m]."""
+    pl = scenario.planner
+    return Margins(pl.clearance, pl.floor_margin, pl.self_margin)
 
 
 @dataclass(frozen=True, eq=False)
 class DenseCheck:
-    """Dense samples of a trajectory with their clearance: ``t`` (N,), ``q`` (N, n), ``ee``
-    (N, 3), ``clearance`` (N,) [m]."""
+    """Dense samples of a trajectory with their distances: ``t`` (N,), ``q`` (N, n), ``ee``
+    (N, 3); ``world`` the smallest obstacle / floor / self distance per sample [m];
+    ``slack`` (N,) min over kinds of distance - margin [m] (>= 0 free); ``range_violation``
+    (N,) how far the sample lies outside the joint range [rad] (0 inside)."""
 
     t: np.ndarray
     q: np.ndarray
     ee: np.ndarray
-    clearance: np.ndarray
+    world: WorldDistances
+    slack: np.ndarray
+    range_violation: np.ndarray
+
+    @property
+    def clearance(self) -> np.ndarray:
+        """(N,) smallest obstacle distance per sample [m]."""
+        return self.world.obstacle
 
     @property
     def min_clearance(self) -> float:
         return float(self.clearance.min()) if self.clearance.size else float("inf")
+
+    @property
+    def min_slack(self) -> float:
+        return float(self.slack.min()) if self.slack.size else float("inf")
+
+    @property
+    def free(self) -> bool:
+        """Every sample keeps every margin and lies in the joint range."""
+        return self.min_slack >= 0.0 and float(self.range_violation.max()) <= JOINT_RANGE_TOL
 
 
 def dense_check(
     robot: Robot,
     collision: CollisionModel,
     traj: Trajectory,
+    margins: Margins,
     dt: float = DENSE_DT,
     ee_step: float = DENSE_EE_STEP,
 ) -> DenseCheck:
@@ -85,7 +117,10 @@ def dense_check(
         t = np.concatenate(pieces + [t[-1:]])
         q = traj.at(t)[0]
         ee = fkine(robot, q)[:, :3, 3]
-    return DenseCheck(t, q, ee, collision.clearance(q))
+    world = collision.world(q)
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    outside = np.maximum(np.maximum(lo - q, q - hi), 0.0).max(axis=1)
+    return DenseCheck(t, q, ee, world, world.slack(margins), outside)
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,13 +128,16 @@ class PlannedPath:
     """One planned path (plain data).
 
     Attributes:
-        name: ``"shortest"`` or ``"obstacle"``.
+        name: ``"shortest"`` or ``"avoiding"``.
         q_waypoints: (K+1, n) joint solutions at the scenario's waypoints [rad].
         via_points: per segment, the (V, n) joint via points inserted (V = 0: unchanged).
         trajectory: the :class:`Trajectory` (its waypoints include the via points).
         segment_durations: (K,) time from waypoint k to k+1 [s] (the paper's "Path 1..4").
-        total_time: [s]; ee_path_length: [m] over the dense samples; min_clearance: [m].
+        total_time: [s]; ee_path_length: [m] over the dense samples; min_clearance: [m]
+            smallest obstacle distance; min_floor_distance, min_self_distance: [m].
         dense: the :class:`DenseCheck`.
+        segment_clearance: (K,) smallest obstacle distance per segment [m];
+        segment_slack: (K,) smallest distance - margin per segment, every kind [m].
     """
 
     name: str
@@ -112,27 +150,44 @@ class PlannedPath:
     min_clearance: float
     dense: DenseCheck = field(repr=False)
     segment_clearance: np.ndarray = field(default_factory=lambda: np.empty(0))
+    segment_slack: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    @property
+    def min_floor_distance(self) -> float:
+        return float(self.dense.world.floor.min())
+
+    @property
+    def min_self_distance(self) -> float:
+        return float(self.dense.world.self.min())
 
 
 @dataclass(frozen=True, eq=False)
 class PlanResult:
-    """Both paths for a scenario, the IK at each waypoint, and the overheads."""
+    """Both paths for a scenario, the IK at each waypoint, and the overheads.
+
+    ``timing`` [s] breaks ``planning_time`` down: ``waypoint_ik``, ``shortest_path``,
+    ``avoiding_search`` and ``checks`` (dense checks of the final paths)."""
 
     scenario: Scenario
     order: tuple[int, ...]
     ik: tuple[IKResult, ...]
     shortest: PlannedPath
-    obstacle: PlannedPath
+    avoiding: PlannedPath
     planning_time: float
+    timing: dict = field(default_factory=dict)
+
+    def path(self, name: str) -> PlannedPath:
+        """``"shortest"`` or ``"avoiding"``."""
+        return {"shortest": self.shortest, "avoiding": self.avoiding}[name]
 
     @property
     def length_overhead(self) -> float:
-        """Obstacle path length / shortest path length (paper: 1.36 Robot 1, 1.07 Robot 2)."""
-        return self.obstacle.ee_path_length / max(self.shortest.ee_path_length, 1e-12)
+        """Avoiding path length / shortest path length (paper: 1.36 Robot 1, 1.07 Robot 2)."""
+        return self.avoiding.ee_path_length / max(self.shortest.ee_path_length, 1e-12)
 
     @property
     def time_overhead(self) -> float:
-        return self.obstacle.total_time / max(self.shortest.total_time, 1e-12)
+        return self.avoiding.total_time / max(self.shortest.total_time, 1e-12)
 
 
 def visiting_order(scenario: Scenario) -> tuple[int, ...]:
@@ -151,15 +206,38 @@ def visiting_order(scenario: Scenario) -> tuple[int, ...]:
     return best
 
 
+def _finite(x: float) -> str:
+    return f"{x:.3g}" if np.isfinite(x) else "not finite"
+
+
+def _check_reach(scenario: Scenario) -> None:
+    """Reject waypoints no configuration can reach, before any IK."""
+    robot = scenario.robot
+    R = reach(robot)
+    base = robot.base[:3, 3]
+    for i, wp in enumerate(scenario.waypoints):
+        offset = wp.position - base
+        scale = float(np.abs(offset).max())
+        dist = scale * float(np.linalg.norm(offset / scale)) if scale > 0 else 0.0  # no overflow
+        if not dist <= R:
+            raise PlanningError(
+                f"{scenario.source}: waypoint {i} at {wp.position.tolist()} is out of reach for "
+                f"{robot.name}: {dist:.4g} m from its base, and no configuration reaches beyond "
+                f"{R:.4g} m"
+            )
+
+
 def _solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tuple[IKResult, ...]:
     robot = scenario.robot
     seed = scenario.planner.seed
+    margins = margins_of(scenario)
+    names = [o.name for o in scenario.obstacles]
     results = []
     q_prev = robot.home
     for i in order:
         wp = scenario.waypoints[i]
         weights = default_weights(robot) if wp.rpy is not None else np.array([1.0, 1, 1, 0, 0, 0])
-        best, best_clear = None, -np.inf
+        best, best_slack = None, -np.inf
         for attempt in range(12):  # other seeds find other IK branches
             res = solve_ik(
                 robot,
@@ -172,24 +250,22 @@ def _solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tu
                 if attempt == 0 or best is None:
                     best = best or res
                 continue
-            clear = float(collision.clearance(res.q[None])[0])
-            if best is None or not best.success or clear > best_clear:
-                best, best_clear = res, clear
-            if clear >= scenario.planner.clearance:
+            slack = float(collision.slack(res.q[None], margins)[0])
+            if best is None or not best.success or slack > best_slack:
+                best, best_slack = res, slack
+            if slack >= 0.0:
                 break
         if not best.success:
             raise PlanningError(
                 f"{scenario.source}: waypoint {i} at {wp.position.tolist()} is unreachable for "
-                f"{robot.name}: best IK error {best.position_error:.3g} m, "
-                f"{best.orientation_error:.3g} rad"
+                f"{robot.name}: best IK error {_finite(best.position_error)} m, "
+                f"{_finite(best.orientation_error)} rad"
             )
-        if best_clear < scenario.planner.clearance:
-            d = collision.distances(best.q[None])[0]
-            c, o = np.unravel_index(np.argmin(d), d.shape)
+        if best_slack < 0.0:
+            what = collision.world(best.q[None]).describe(0, margins, names)
             raise PlanningError(
-                f"{scenario.source}: waypoint {i} at {wp.position.tolist()} is in collision: every "
-                f"IK solution found comes within {best_clear:.4f} m of "
-                f"{scenario.obstacles[o].name} (clearance {scenario.planner.clearance} m)"
+                f"{scenario.source}: waypoint {i} at {wp.position.tolist()} is in collision: the "
+                f"best IK solution found has {what}"
             )
         results.append(best)
         q_prev = best.q
@@ -200,7 +276,9 @@ def _shortest_trajectory(scenario: Scenario, order, q_wp: np.ndarray) -> Traject
     robot = scenario.robot
     vmax, amax = robot.max_velocity, robot.max_acceleration
     if scenario.interpolation == "joint":
-        return joint_trajectory(q_wp, vmax, amax, via=scenario.via, dt=DENSE_DT)
+        return joint_trajectory(
+            q_wp, vmax, amax, via=scenario.via, dt=DENSE_DT, joint_limits=robot.qlim
+        )
     wps = [scenario.waypoints[i] for i in order]
     full = all(w.rpy is not None for w in wps)
     weights = default_weights(robot) if full else np.array([1.0, 1, 1, 0, 0, 0])
@@ -213,16 +291,17 @@ def _shortest_trajectory(scenario: Scenario, order, q_wp: np.ndarray) -> Traject
         raise PlanningError(f"{scenario.source}: shortest (Cartesian) path: {exc}") from None
 
 
-def _segment_clearances(dense: DenseCheck, waypoint_times: np.ndarray) -> np.ndarray:
+def _segment_minima(values: np.ndarray, t: np.ndarray, waypoint_times: np.ndarray) -> np.ndarray:
+    """Smallest of values (N,) at times t (N,) within each segment between waypoint_times."""
     K = len(waypoint_times) - 1
-    idx = np.clip(np.searchsorted(waypoint_times, dense.t, side="right") - 1, 0, K - 1)
+    idx = np.clip(np.searchsorted(waypoint_times, t, side="right") - 1, 0, K - 1)
     out = np.full(K, np.inf)
-    np.minimum.at(out, idx, dense.clearance)
+    np.minimum.at(out, idx, values)
     return out
 
 
 def _polyline_fitness(
-    robot: Robot, collision: CollisionModel, q_a, q_b, n_via: int, clearance: float, samples: int
+    robot: Robot, collision: CollisionModel, q_a, q_b, n_via: int, margins: Margins, samples: int
 ):
     """PSO fitness over flattened via points X (P, n_via * n) -> (P,)."""
     n = robot.n
@@ -248,8 +327,8 @@ def _polyline_fitness(
         # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
         dq = np.abs(b - a)
         seg_t = np.maximum(V_PEAK * dq / vmax, np.sqrt(A_PEAK * dq / amax)).max(axis=-1)
-        d = collision.clearance(flat, cutoff=clearance).reshape(P, -1)
-        violation = np.maximum(clearance - d, 0.0)
+        slack = collision.slack(flat, margins, cutoff=margins.obstacle).reshape(P, -1)
+        violation = np.maximum(-slack, 0.0)
         return (
             length
             + TIME_WEIGHT * seg_t.sum(axis=1)
@@ -270,8 +349,10 @@ def _avoid_segment(
 ) -> tuple[Trajectory, np.ndarray, float]:
     robot = scenario.robot
     pl = scenario.planner
+    margins = margins_of(scenario)
+    names = [o.name for o in scenario.obstacles]
     n = robot.n
-    best_clear = -np.inf
+    best_slack, best_what = -np.inf, "nowhere near free"
     for n_via in range(1, pl.max_via_points + 1):
         # Warm starts: the straight joint line's evenly spaced points, nudged apart.
         frac = np.arange(1, n_via + 1) / (n_via + 1)
@@ -297,7 +378,7 @@ def _avoid_segment(
             # dense check, and an optimum that grazes the limit at the samples dips below it
             # between them.
             fit = _polyline_fitness(
-                robot, coarse, q_a, q_b, n_via, pl.clearance + SEARCH_MARGIN, samples
+                robot, coarse, q_a, q_b, n_via, margins.widened(SEARCH_MARGIN), samples
             )
             res = pso(
                 fit,
@@ -316,22 +397,40 @@ def _avoid_segment(
             nodes = np.vstack([q_a, vias, q_b])
             for via in dict.fromkeys((scenario.via, "stop")):  # continuous first if asked
                 traj = joint_trajectory(
-                    nodes, robot.max_velocity, robot.max_acceleration, via=via, dt=DENSE_DT
+                    nodes,
+                    robot.max_velocity,
+                    robot.max_acceleration,
+                    via=via,
+                    dt=DENSE_DT,
+                    joint_limits=robot.qlim,
                 )
-                check = dense_check(robot, collision, traj)
-                best_clear = max(best_clear, check.min_clearance)
-                if check.min_clearance >= pl.clearance:
+                check = dense_check(robot, collision, traj, margins)
+                if check.min_slack > best_slack:
+                    best_slack, worst = check.min_slack, int(np.argmin(check.slack))
+                    best_what = check.world.describe(worst, margins, names)
+                if check.free:
+                    if via != scenario.via:
+                        note = (
+                            f"segment {k + 1}: with continuous via velocities the detour was not "
+                            "free; its via points are stops"
+                        )
+                        first = replace(traj.segments[0], note=note)
+                        traj = assemble(
+                            (first, *traj.segments[1:]), traj.q_waypoints, DENSE_DT, "joint", via
+                        )
                     return traj, vias, check.min_clearance
             init = np.vstack([res.position, init[1:]])
     raise PlanningError(
         f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> {k + 1}) "
-        f"with up to {pl.max_via_points} via points: best clearance {best_clear:.4f} m, needed "
-        f"{pl.clearance} m (try more planner.particles / planner.iterations, or move an obstacle)"
+        f"with up to {pl.max_via_points} via points: the best one found has {best_what} "
+        f"(try more planner.particles / planner.iterations, or move an obstacle)",
+        segment=k,
+        endpoints=np.stack([q_a, q_b]),
     )
 
 
-def _summarise(name, robot, collision, traj: Trajectory, q_wp, vias, wp_index) -> PlannedPath:
-    dense = dense_check(robot, collision, traj)
+def _summarise(name, robot, collision, margins, traj: Trajectory, q_wp, vias, wp_index):
+    dense = dense_check(robot, collision, traj, margins)
     times = traj.waypoint_times[wp_index]
     return PlannedPath(
         name=name,
@@ -343,36 +442,62 @@ def _summarise(name, robot, collision, traj: Trajectory, q_wp, vias, wp_index) -
         ee_path_length=path_length(dense.ee),
         min_clearance=dense.min_clearance,
         dense=dense,
-        segment_clearance=_segment_clearances(dense, times),
+        segment_clearance=_segment_minima(dense.clearance, dense.t, times),
+        segment_slack=_segment_minima(dense.slack, dense.t, times),
     )
 
 
 def plan(scenario: Scenario) -> PlanResult:
-    """Plan the shortest and the obstacle-avoiding path for a scenario."""
-    t0 = time.perf_counter()
+    """Plan the shortest and the obstacle-avoiding path for a scenario.
+
+    Raises PlanningError for a waypoint out of reach or in collision (naming what it touches),
+    or a segment no via points make free; the avoiding path returned keeps every margin at
+    every dense sample and stays in the joint range.
+    """
+    t_start = time.perf_counter()
+    timing = {}
+    asked = scenario
+    # Everything is planned inside the joint range narrowed by the joint margin.
+    scenario = replace(
+        scenario, robot=scenario.robot.with_joint_margin(scenario.planner.joint_margin)
+    )
     robot = scenario.robot
+    margins = margins_of(scenario)
     collision = CollisionModel.make(robot, scenario.obstacles)
     coarse = CollisionModel.make(robot, scenario.obstacles, iterations=20)
+    _check_reach(scenario)
     order = visiting_order(scenario)
+    t0 = time.perf_counter()
     ik = _solve_waypoints(scenario, order, collision)
+    timing["waypoint_ik"] = time.perf_counter() - t0
     q_wp = np.stack([r.q for r in ik])
+    t0 = time.perf_counter()
     shortest_traj = _shortest_trajectory(scenario, order, q_wp)
+    timing["shortest_path"] = time.perf_counter() - t0
     q_wp = shortest_traj.q_waypoints  # Cartesian tracking may end on the same pose, other bits
     K = len(order) - 1
+    t0 = time.perf_counter()
     shortest = _summarise(
         "shortest",
         robot,
         collision,
+        margins,
         shortest_traj,
         q_wp,
         [np.empty((0, robot.n))] * K,
         np.arange(K + 1),
     )
+    timing["checks"] = time.perf_counter() - t0
 
+    t0 = time.perf_counter()
     pieces, vias, wp_index = [], [], [0]
     for k in range(K):
         seg = shortest_traj.segments[k]
-        if shortest.segment_clearance[k] >= scenario.planner.clearance:
+        seg_range = shortest.dense.range_violation[
+            (shortest.dense.t >= shortest_traj.waypoint_times[k])
+            & (shortest.dense.t <= shortest_traj.waypoint_times[k + 1])
+        ]
+        if shortest.segment_slack[k] >= 0.0 and seg_range.max() <= JOINT_RANGE_TOL:
             piece = assemble(
                 [seg], q_wp[k : k + 2], DENSE_DT, shortest_traj.kind, shortest_traj.via
             )
@@ -382,21 +507,16 @@ def plan(scenario: Scenario) -> PlanResult:
         pieces.append(piece)
         vias.append(v)
         wp_index.append(wp_index[-1] + len(piece.segments))
-    segments = [s for p in pieces for s in p.segments]
-    nodes = [q_wp[0]] + [row for p in pieces for row in p.q_waypoints[1:]]
-    kinds = {p.kind for p in pieces}
-    obstacle_traj = assemble(
-        segments,
-        np.stack(nodes),
-        DENSE_DT,
-        kinds.pop() if len(kinds) == 1 else "mixed",
-        scenario.via,
+    avoiding_traj = concatenate(pieces, via=scenario.via)
+    timing["avoiding_search"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    avoiding = _summarise(
+        "avoiding", robot, collision, margins, avoiding_traj, q_wp, vias, np.array(wp_index)
     )
-    obstacle = _summarise(
-        "obstacle", robot, collision, obstacle_traj, q_wp, vias, np.array(wp_index)
-    )
-    if obstacle.min_clearance < scenario.planner.clearance:  # cannot happen: each piece was checked
+    timing["checks"] += time.perf_counter() - t0
+    if not avoiding.dense.free:  # cannot happen: each piece was checked
         raise PlanningError(
-            f"{scenario.source}: internal: obstacle path clearance {obstacle.min_clearance:.4f} m"
+            f"{scenario.source}: internal: the avoiding path is not free (slack "
+            f"{avoiding.dense.min_slack:.4f} m)"
         )
-    return PlanResult(scenario, order, ik, shortest, obstacle, time.perf_counter() - t0)
+    return PlanResult(asked, order, ik, shortest, avoiding, time.perf_counter() - t_start, timing)

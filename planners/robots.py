@@ -118,6 +118,19 @@ class Robot:
         )
 
 
+    def with_joint_margin(self, margin: float) -> Robot:
+        """A copy whose joint range is narrowed by ``margin`` [rad] at both ends (what a planner
+        that keeps away from the limits plans in)."""
+        from dataclasses import replace
+
+        qlim = self.qlim + np.array([margin, -margin])
+        if np.any(qlim[:, 1] <= qlim[:, 0]):
+            raise RobotFileError(f"{self.name}: a joint margin of {margin} rad leaves no range")
+        home = np.clip(self.home, qlim[:, 0], qlim[:, 1])
+        configurations = {**self.configurations, "home": _frozen(home)}
+        return replace(self, qlim=_frozen(qlim), configurations=configurations)
+
+
 # ---------------------------------------------------------------------------------------------
 # Built-in arms
 

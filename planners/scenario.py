@@ -38,10 +38,16 @@ class Waypoint:
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """``clearance`` [m] every arm capsule keeps from every obstacle; PSO ``seed``,
+    """``clearance`` [m] every arm capsule keeps from every obstacle, ``floor_margin`` [m] from
+    the floor, ``self_margin`` [m] between link capsules that can collide, ``joint_margin``
+    [rad] from every joint limit (the servos lag their reference by a few mrad, so a plan
+    that rides on a limit would drive the simulated arm into it); PSO ``seed``,
     ``particles`` and ``iterations`` of the via-point search; ``max_via_points`` per segment."""
 
     clearance: float = 0.02
+    floor_margin: float = 0.01
+    self_margin: float = 0.01
+    joint_margin: float = 0.01
     seed: int = 0
     particles: int = 40
     iterations: int = 200
@@ -206,6 +212,13 @@ def scenario_from_dict(
     pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
     planner = PlannerSettings(
         clearance=float(ck.number(pl.get("clearance", 0.02), "planner.clearance", 0.0, 1.0)),
+        floor_margin=float(
+            ck.number(pl.get("floor_margin", 0.01), "planner.floor_margin", 0.0, 1.0)
+        ),
+        self_margin=float(ck.number(pl.get("self_margin", 0.01), "planner.self_margin", 0.0, 1.0)),
+        joint_margin=float(
+            ck.number(pl.get("joint_margin", 0.01), "planner.joint_margin", 0.0, 0.5)
+        ),
         seed=int(ck.number(pl.get("seed", 0), "planner.seed", 0, 2**63 - 1, integer=True)),
         particles=int(
             ck.number(pl.get("particles", 40), "planner.particles", 2, 10_000, integer=True)

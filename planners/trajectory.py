@@ -85,10 +85,12 @@ class Segment(Protocol):
 
 @dataclass(frozen=True, eq=False)
 class QuinticSegment:
-    """One quintic per joint over [0, duration]; ``normalised`` (6, n) coefficients in u = t/T."""
+    """One quintic per joint over [0, duration]; ``normalised`` (6, n) coefficients in u = t/T;
+    ``note``: what was done differently from what was asked for this segment, if anything."""
 
     normalised: np.ndarray
     duration: float
+    note: str = ""
 
     @property
     def coeffs(self) -> np.ndarray:
@@ -96,8 +98,8 @@ class QuinticSegment:
         return self.normalised / (self.duration ** np.arange(6))[:, None]
 
     @staticmethod
-    def make(q0, q1, T, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> QuinticSegment:
-        return QuinticSegment(quintic_normalised(q0, q1, T, v0, v1, a0, a1), float(T))
+    def make(q0, q1, T, v0=0.0, v1=0.0, a0=0.0, a1=0.0, note: str = "") -> QuinticSegment:
+        return QuinticSegment(quintic_normalised(q0, q1, T, v0, v1, a0, a1), float(T), note)
 
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Local times tau (N,) [s] -> q [rad], qd [rad/s], qdd [rad/s^2], each (N, n)."""
@@ -106,6 +108,26 @@ class QuinticSegment:
 
     def jerk(self, tau: np.ndarray) -> np.ndarray:
         return _polyval(self.normalised, self.duration, np.asarray(tau, float))[3]
+
+    def position_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """Exact min and max of q per joint over [0, T] (n,), from the roots of qd (a quartic
+        in u, solved per joint by companion eigenvalues)."""
+        b = self.normalised
+        u = [np.zeros(b.shape[1]), np.ones(b.shape[1])]
+        vel = np.stack([b[1], 2 * b[2], 3 * b[3], 4 * b[4], 5 * b[5]], axis=1)  # (n, 5)
+        extra = np.full((b.shape[1], 4), np.nan)
+        for j, c in enumerate(vel):  # n <= 7 joints, a few segments per trajectory
+            nz = np.flatnonzero(np.abs(c) > 1e-14 * max(np.abs(c).max(), 1e-300))
+            if nz.size and nz[-1] > 0:
+                r = np.roots(c[: nz[-1] + 1][::-1])
+                r = r.real[np.abs(r.imag) <= 1e-9]
+                r = r[(r >= 0.0) & (r <= 1.0)]
+                extra[j, : r.size] = r
+        uu = np.concatenate([np.stack(u, axis=1), np.nan_to_num(extra, nan=0.0)], axis=1)
+        q = np.zeros_like(uu)
+        for k in range(5, -1, -1):
+            q = q * uu + b[k][:, None]
+        return q.min(axis=1), q.max(axis=1)
 
     def peaks(self) -> tuple[np.ndarray, np.ndarray]:
         """Exact max |qd| and max |qdd| per joint over [0, T] (n,), from the derivative roots
@@ -252,11 +274,15 @@ def ctraj(T0: np.ndarray, T1: np.ndarray, s: np.ndarray) -> np.ndarray:
 class CartesianSegment:
     """A straight end-effector line with quintic time scaling, solved to joints by IK.
 
-    The joint path Q(s) is IK at ``s_grid`` (each point warm-started from the previous one),
-    interpolated by a cubic spline in s; ``q(tau) = Q(s(tau / T))``, ``qd = Q' s_dot``,
-    ``qdd = Q'' s_dot^2 + Q' s_ddot`` (the chain rule of Eq. 7 in joint space).
+    The joint path is IK on the exact line: ``q(tau)`` is the bound-aware Levenberg-Marquardt
+    solution for the pose at ``s(tau / T)``, started from a cubic spline Q(s) through IK at
+    ``s_grid`` (each grid point warm-started from the previous one), so every evaluated sample
+    lies on the line within the IK tolerance and inside the joint range. The derivatives are the
+    spline's: ``qd = Q' s_dot``, ``qdd = Q'' s_dot^2 + Q' s_ddot`` (the chain rule of Eq. 7 in
+    joint space); the polish moves q by far less than the spline's own interpolation error.
     """
 
+    robot: Robot
     start: np.ndarray  # (4, 4) pose
     end: np.ndarray  # (4, 4)
     s_grid: np.ndarray  # (M,)
@@ -264,16 +290,36 @@ class CartesianSegment:
     spline: CubicSpline
     duration: float
     weights: np.ndarray
+    label: str = "segment"
 
     def scaling(self, tau):
         u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
         s, ds, dds = quintic_scaling(u)
         return s, ds / self.duration, dds / self.duration**2
 
+    def on_line(self, s: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """IK on the line at path fractions s (N,), from guesses (N, n) -> q (N, n) [rad].
+
+        Raises TrajectoryError if a point cannot be solved to 1e-6 m / 1e-6 rad."""
+        from planners.ik import track_ik
+
+        poses = ctraj(self.start, self.end, s)
+        if not np.any(self.weights[3:]):
+            poses[:, :3, :3] = fkine(self.robot, q_guess)[:, :3, :3]
+        q, pe, oe = track_ik(self.robot, poses, q_guess, weights=self.weights, iterations=10)
+        bad = (pe > 1e-6) | (oe > 1e-6)
+        if np.any(bad):
+            k = int(np.argmax(pe + oe))
+            raise TrajectoryError(
+                f"{self.label}: IK on the line failed at s = {s[k]:.4f} ({pe[k]:.2e} m, "
+                f"{oe[k]:.2e} rad)"
+            )
+        return q
+
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s, sd, sdd = self.scaling(tau)
         Q, dQ, ddQ = self.spline(s), self.spline(s, 1), self.spline(s, 2)
-        return Q, dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
+        return self.on_line(s, Q), dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
 
     def poses(self, tau: np.ndarray) -> np.ndarray:
         return ctraj(self.start, self.end, self.scaling(tau)[0])
@@ -349,7 +395,15 @@ def cartesian_segment(
     T = float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
     T = _round_up(T * (1 + 1e-6), step)
     return CartesianSegment(
-        T_start, np.asarray(T_end, float), s_grid, q_grid, spline, T, np.asarray(weights, float)
+        robot,
+        T_start,
+        np.asarray(T_end, float),
+        s_grid,
+        q_grid,
+        spline,
+        T,
+        np.asarray(weights, float),
+        label,
     )
 
 
@@ -401,7 +455,8 @@ class Trajectory:
         dt: sample spacing [s].
         t, q, qd, qdd: dense samples (see :class:`Samples`).
         kind: ``"joint"``, ``"cartesian"`` or ``"mixed"``; ``via``: ``"stop"`` or ``"continuous"``.
-        notes: anything done differently from what was asked (Cartesian fallbacks).
+        notes: anything done differently from what was asked: the segments' own notes (a
+            Cartesian line that became a joint quintic, vias that fell back to a stop), in order.
     """
 
     segments: tuple
@@ -415,7 +470,7 @@ class Trajectory:
     qdd: np.ndarray = field(repr=False)
     kind: str = "joint"
     via: str = "stop"
-    notes: tuple[str, ...] = ()  # what had to be done differently (e.g. a Cartesian fallback)
+    notes: tuple[str, ...] = ()
 
     @property
     def duration(self) -> float:
@@ -487,6 +542,7 @@ def assemble(
         via,
     )
     samples = stub.sample(dt)
+    notes = tuple(dict.fromkeys(n for seg in segments if (n := getattr(seg, "note", ""))))
     return Trajectory(
         stub.segments,
         stub.q_waypoints,
@@ -499,6 +555,7 @@ def assemble(
         samples.qdd,
         kind,
         via,
+        notes,
     )
 
 
@@ -548,6 +605,7 @@ def joint_trajectory(
     via: str = "stop",
     dt: float = 0.001,
     round_to: float | None = None,
+    joint_limits: np.ndarray | None = None,
 ) -> Trajectory:
     """Quintic segments through joint waypoints (K+1, n), each as short as the limits allow.
 
@@ -555,8 +613,16 @@ def joint_trajectory(
         via: ``"stop"`` or ``"continuous"`` (see the module docstring).
         dt: sample spacing of the dense samples [s].
         round_to: if given, round every duration up to a multiple of it [s] (a control step).
+        joint_limits: (n, 2) joint range [rad]; with it, a continuous segment whose exact
+            position extremes would leave the range (a quintic overshooting between nodes) has
+            its via velocities halved, down to a stop, until it stays inside. Rest-to-rest
+            segments are monotone, so a trajectory through in-range waypoints always fits.
     """
     W, vmax, amax = _check_waypoints(q_waypoints, max_velocity, max_acceleration)
+    if joint_limits is not None:
+        lim = np.asarray(joint_limits, float)
+        if np.any(W < lim[:, 0] - 1e-12) or np.any(W > lim[:, 1] + 1e-12):
+            raise TrajectoryError("waypoints: a joint waypoint lies outside the joint range")
     if via not in ("stop", "continuous"):
         raise TrajectoryError(f"via: expected 'stop' or 'continuous', got {via!r}")
     K = W.shape[0] - 1
@@ -574,6 +640,11 @@ def joint_trajectory(
         while k < K:
             try:
                 T = _tight_duration(W[k], W[k + 1], V[k], V[k + 1], vmax, amax, round_to)
+                segment = QuinticSegment.make(W[k], W[k + 1], T, V[k], V[k + 1])
+                if joint_limits is not None:
+                    lo, hi = segment.position_range()
+                    if np.any(lo < lim[:, 0]) or np.any(hi > lim[:, 1]):
+                        raise TrajectoryError("the segment overshoots the joint range")
             except TrajectoryError:
                 # No duration fits these boundary velocities: halve the via velocities at the
                 # segment's ends (to zero, a stop, in the end) and redo from the first segment
@@ -582,7 +653,7 @@ def joint_trajectory(
                 k = max(k - 1, 0)
                 segments = segments[:k]
                 continue
-            segments.append(QuinticSegment.make(W[k], W[k + 1], T, V[k], V[k + 1]))
+            segments.append(segment)
             k += 1
     return assemble(segments, W, dt, "joint", via)
 
@@ -610,8 +681,8 @@ def cartesian_trajectory(
     fallback_q: Sequence[np.ndarray] | None = None,
 ) -> Trajectory:
     """Straight end-effector lines from fkine(q_start) through ``poses`` (each (4, 4)), stopping
-    at each; the dense samples are solved exactly by IK (warm-started from the spline), so every
-    sample lies on its line to the IK tolerance.
+    at each; every evaluated sample is solved exactly by IK on its line (see
+    :class:`CartesianSegment`).
 
     Args:
         fallback_q: optional joint solutions (one per pose). A line that cannot be followed from
@@ -619,7 +690,7 @@ def cartesian_trajectory(
             jump) then becomes a joint quintic to ``fallback_q[k]``, and the trajectory's
             ``notes`` say so; without it such a line raises TrajectoryError.
     """
-    from planners.ik import default_weights, track_ik
+    from planners.ik import default_weights
 
     w = default_weights(robot) if weights is None else np.asarray(weights, float)
     vmax = np.broadcast_to(np.asarray(max_velocity, float), (robot.n,))
@@ -644,52 +715,13 @@ def cartesian_trajectory(
                 raise
             end = np.asarray(fallback_q[k], float)
             T = max(rest_to_rest_duration(end - waypoints[-1], vmax, amax), 1e-3)
-            seg = QuinticSegment.make(waypoints[-1], end, _round_up(T, round_to))
-            notes.append(f"{exc}; joint interpolation used for segment {k + 1}")
+            note = f"{exc}; joint interpolation used for segment {k + 1}"
+            seg = QuinticSegment.make(waypoints[-1], end, _round_up(T, round_to), note=note)
+            notes.append(note)
         segments.append(seg)
         waypoints.append(end)
-    traj = assemble(segments, np.stack(waypoints), dt, "cartesian", "stop")
-    # Polish the dense samples with IK on the exact line (one batched LM from the spline).
-    seg_idx = np.clip(
-        np.searchsorted(traj.waypoint_times, traj.t, side="right") - 1, 0, len(segments) - 1
-    )
-    on_line = np.isin(
-        seg_idx, [k for k, s in enumerate(segments) if isinstance(s, CartesianSegment)]
-    )
-    q = traj.q.copy()
-    if np.any(on_line):
-        poses_dense = np.empty((int(on_line.sum()), 4, 4))
-        idx = seg_idx[on_line]
-        t_line = traj.t[on_line]
-        for k, seg in enumerate(segments):
-            mask = idx == k
-            if not np.any(mask):
-                continue
-            poses_dense[mask] = seg.poses(t_line[mask] - traj.waypoint_times[k])
-            if not np.any(w[3:]):
-                poses_dense[mask, :3, :3] = fkine(robot, traj.q[on_line][mask])[:, :3, :3]
-        q_line, pe, oe = track_ik(robot, poses_dense, traj.q[on_line], weights=w, iterations=10)
-        if np.max(pe) > 1e-6 or np.max(oe) > 1e-6:
-            k = int(np.argmax(pe + oe))
-            raise TrajectoryError(
-                f"IK on the dense samples failed at t = {t_line[k]:.3f} s ({pe[k]:.2e} m)"
-            )
-        q[on_line] = q_line
     kind = "cartesian" if not notes else "mixed"
-    return Trajectory(
-        traj.segments,
-        traj.q_waypoints,
-        traj.waypoint_times,
-        traj.segment_durations,
-        dt,
-        traj.t,
-        q,
-        traj.qd,
-        traj.qdd,
-        kind,
-        "stop",
-        tuple(notes),
-    )
+    return assemble(segments, np.stack(waypoints), dt, kind, "stop")  # samples = at(), polished
 
 
 __all__ = [

@@ -1,7 +1,9 @@
 """The ``armsim`` command line: ``run``, ``ik``, ``model``.
 
-Every :class:`planners.errors.ArmsimError` ends in one line on stderr and exit code 2;
-``--debug`` shows the traceback instead.
+Exit codes: 0 all clean; 2 a user error (every :class:`planners.errors.ArmsimError`: a bad
+file, an unreachable or colliding waypoint, no path), in one line on stderr; 3 results written
+but a fault was found in simulation (``armsim run``); 1 an internal error (a bug), also in one
+line; 130 interrupted (Ctrl-C), 143 terminated (SIGTERM). ``--debug`` shows tracebacks.
 """
 
 from __future__ import annotations
@@ -135,12 +137,26 @@ def _import_mujoco() -> None:
         ) from None
 
 
+class Terminated(BaseException):
+    """SIGTERM (batch schedulers, ``timeout``): unwinds like Ctrl-C, so temporary output is
+    removed on the way out."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import threading
     import warnings
 
     warnings.filterwarnings("ignore", module="glfw")  # GLFW's "no DISPLAY" noise; we report it
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         if args.command in ("run", "model"):
             _import_mujoco()
@@ -151,8 +167,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"armsim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("armsim: interrupted", file=sys.stderr)
+        print("armsim: interrupted; nothing half-written was left", file=sys.stderr)
         return 130
+    except Terminated:
+        print("armsim: terminated (SIGTERM); nothing half-written was left", file=sys.stderr)
+        return 143
     except Exception as exc:  # an unexpected bug: still one line unless --debug
         if args.debug:
             raise
@@ -160,7 +179,10 @@ def main(argv: list[str] | None = None) -> int:
             f"armsim: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
             file=sys.stderr,
         )
-        return 3
+        return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

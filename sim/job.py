@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ import numpy as np
 
 from planners.errors import ArmsimError
 from planners.ik import IKOptions, default_weights, solve_ik_batch
-from planners.paths import PlanResult, plan
+from planners.paths import PATH_NAMES, PlanResult, plan
 from planners.scenario import Scenario, demo_scenarios, load_scenario
 from sim import plots
 from sim.metrics import scenario_metrics, table
@@ -35,7 +36,8 @@ from sim.render import (
 from sim.scene import scene_xml
 from sim.simulate import Simulator
 
-PATHS = ("shortest", "obstacle")
+PATHS = PATH_NAMES
+EXIT_NOT_CLEAN = 3  # results written, but the avoiding path was not clean in simulation
 
 
 class OutputExistsError(ArmsimError):
@@ -61,22 +63,47 @@ def pure_pso_study(result: PlanResult, seed: int) -> list:
     return solve_ik_batch(sc.robot, poses, weights=weights, seed=seed, options=opts)
 
 
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One scenario planned and simulated (nothing written): the plan, the scene XML and its
+    compiled model, both paths' simulations, and wall times [s] (``planning``,
+    ``simulation``)."""
+
+    result: PlanResult
+    xml: str
+    model: mujoco.MjModel
+    sims: dict
+    timing: dict
+
+    def metrics(self, study=None, extra_timing: dict | None = None) -> dict:
+        return scenario_metrics(
+            self.result, self.sims, study, {**self.timing, **(extra_timing or {})}
+        )
+
+
+def evaluate(scenario: Scenario) -> Evaluation:
+    """Plan both paths and simulate them in the scene they were planned for."""
+    timing = {}
+    t0 = time.perf_counter()
+    result = plan(scenario)
+    timing["planning"] = time.perf_counter() - t0
+    xml = scene_xml(scenario.robot, scenario.obstacles)
+    model = mujoco.MjModel.from_xml_string(xml)  # the model simulated is the file written
+    t0 = time.perf_counter()
+    simulator = Simulator(model, scenario.robot)
+    sims = {name: simulator.run(result.path(name).trajectory) for name in PATHS}
+    timing["simulation"] = time.perf_counter() - t0
+    return Evaluation(result, xml, model, sims, timing)
+
+
 def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions()) -> dict:
     """Plan, simulate, measure, plot and render one scenario into ``out``; returns the metrics."""
     out = Path(out)
     if out.exists() and not options.force:
         raise OutputExistsError(f"{out} exists; pass --force to replace it (nothing was written)")
-    timing = {}
-    t0 = time.perf_counter()
-    result = plan(scenario)
-    timing["planning"] = time.perf_counter() - t0
-
-    xml = scene_xml(scenario.robot, scenario.obstacles)
-    model = mujoco.MjModel.from_xml_string(xml)  # the model simulated is the file written
-    t0 = time.perf_counter()
-    simulator = Simulator(model, scenario.robot)
-    sims = {name: simulator.run(getattr(result, name).trajectory) for name in PATHS}
-    timing["simulation"] = time.perf_counter() - t0
+    ev = evaluate(scenario)
+    result, xml, model, sims = ev.result, ev.xml, ev.model, ev.sims
+    timing = dict(ev.timing)
     study = pure_pso_study(result, scenario.planner.seed)
 
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -84,7 +111,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     try:
         (tmp / "scene.xml").write_text(xml)
         for name in PATHS:
-            planned, sim = getattr(result, name), sims[name]
+            planned, sim = result.path(name), sims[name]
             (tmp / name).mkdir()
             traj = planned.trajectory
             np.savez_compressed(
@@ -99,20 +126,24 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
                 sim_qdd=sim.qdd,
                 sim_qacc_mujoco=sim.qacc,
                 sim_q_ref=sim.q_ref,
+                sim_qd_ref=sim.qd_ref,
+                sim_qdd_ref=sim.qdd_ref,
+                sim_tau_ref=sim.reference_torque,
                 sim_ctrl=sim.ctrl,
                 sim_actuator_force=sim.actuator_force,
                 sim_ee=sim.ee,
                 ee=traj.ee_path(scenario.robot),
                 waypoint_times=traj.waypoint_times,
+                waypoint_q=traj.q_waypoints,
             )
-        plans = {name: getattr(result, name) for name in PATHS}
+        plans = {name: result.path(name) for name in PATHS}
         t0 = time.perf_counter()
         plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name)
         plots.acceleration_plot(tmp / "acceleration.png", sims, plans, scenario.name)
         plots.angular_displacement_plot(
             tmp / "angular_displacement.png",
             plans,
-            [len(v) for v in result.obstacle.via_points],
+            [len(v) for v in result.avoiding.via_points],
             scenario.name,
         )
         plots.ik_convergence_plot(tmp / "ik_convergence.png", result.order, study, scenario.name)
@@ -122,7 +153,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
             t0 = time.perf_counter()
             _render(model, sims, tmp, options, scenario.name)
             timing["render"] = time.perf_counter() - t0
-        metrics = scenario_metrics(result, sims, study, timing)
+        metrics = ev.metrics(study, timing)
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         tmp.chmod(0o755)  # mkdtemp makes it private; the result is an ordinary folder
         _move_into_place(tmp, out, options.force)
@@ -161,7 +192,7 @@ def _render(model, sims, folder: Path, options: JobOptions, name: str) -> None:
         folder / "comparison.mp4",
         side_by_side(
             label(frames["shortest"], "shortest path"),
-            label(frames["obstacle"], "obstacle-avoiding path"),
+            label(frames["avoiding"], "obstacle-avoiding path"),
         ),
         ro.fps,
     )
@@ -181,7 +212,9 @@ def _move_into_place(tmp: Path, out: Path, force: bool) -> None:
 
 
 def run_cli(args) -> int:
-    """``armsim run``: see :func:`sim.cli.build_parser`."""
+    """``armsim run``: see :func:`sim.cli.build_parser`. Returns 0 when every avoiding path is
+    clean in its simulation, 3 when one is not (its results are still written: they are the
+    evidence)."""
     paths = [Path(p) for p in args.scenarios] or demo_scenarios()
     scenarios = [load_scenario(p) for p in paths]  # every file is checked before any work
     if args.seed is not None:
@@ -206,10 +239,18 @@ def run_cli(args) -> int:
         quiet=args.quiet,
         render_options=RenderOptions(args.width, args.height, args.fps, args.camera),
     )
+    status = 0
     for scenario, out in zip(scenarios, outs, strict=True):
         t0 = time.perf_counter()
         metrics = run_scenario(scenario, out, options)
         if not args.quiet:
             print(table(metrics))
             print(f"  wrote {out}/ in {time.perf_counter() - t0:.1f} s\n")
-    return 0
+        if not metrics["clean"]:
+            status = EXIT_NOT_CLEAN
+            for fault in metrics["paths"]["avoiding"]["verdict"]["faults"]:
+                print(
+                    f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
+                    file=sys.stderr,
+                )
+    return status

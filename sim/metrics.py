@@ -3,33 +3,27 @@ Tables 2 and 3. The schema is documented in the README; ``SCHEMA_VERSION`` chang
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from planners.ik import IKResult
-from planners.paths import PlannedPath, PlanResult
+from planners.paths import PATH_NAMES, PlannedPath, PlanResult
 from planners.trajectory import path_length
 from sim.mjcf import SERVO_HZ
 from sim.simulate import ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, SimResult
+from sim.verdict import Verdict, judge, tracking_bound
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 def _list(x) -> Any:
     return np.asarray(x, dtype=float).round(12).tolist()
 
 
-def tracking_bound(robot) -> np.ndarray:
-    """Expected max tracking error per joint [rad]: a PD servo of natural frequency w with
-    velocity feed-forward lags by about qdd / w^2; twice that covers coupling between joints
-    and the inertia's change away from home (the gains are tuned at home)."""
-    w = 2.0 * math.pi * SERVO_HZ
-    return 2.0 * robot.max_acceleration / w**2
-
-
-def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> dict:
+def path_metrics(
+    path: PlannedPath, sim: SimResult, robot, obstacle_names, verdict: Verdict | None = None
+) -> dict:
     moving = sim.t <= sim.duration + 1e-12
     err = sim.q_ref - sim.qpos
     waypoints = path.q_waypoints
@@ -42,6 +36,8 @@ def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> di
             "tracked": path_length(sim.ee[moving]),
         },
         "min_planned_clearance_m": float(path.min_clearance),
+        "min_planned_floor_distance_m": path.min_floor_distance,
+        "min_planned_self_distance_m": path.min_self_distance,
         "segment_min_clearance_m": _list(path.segment_clearance),
         "via_points": [_list(v) for v in path.via_points],
         "notes": list(path.trajectory.notes),
@@ -53,7 +49,7 @@ def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> di
         "tracking_error_rad": {
             "rms": _list(np.sqrt(np.mean(err[moving] ** 2, axis=0))),
             "max": _list(np.abs(err[moving]).max(axis=0)),
-            "bound": _list(tracking_bound(robot)),
+            "bound": _list(tracking_bound(robot, sim)),
         },
         "peak_velocity_rad_s": {
             "planned": _list(np.abs(path.trajectory.qd).max(axis=0)),
@@ -68,6 +64,9 @@ def path_metrics(path: PlannedPath, sim: SimResult, robot, obstacle_names) -> di
         },
         "angular_displacement_rad": _list(np.diff(waypoints, axis=0)),
         "node_angular_displacement_rad": _list(np.diff(nodes, axis=0)),
+        "verdict": (
+            verdict or judge(path.name, sim, path.trajectory, robot, obstacle_names)
+        ).as_dict(),
     }
 
 
@@ -98,7 +97,7 @@ def ik_metrics(order, ik: tuple[IKResult, ...], study: list[IKResult] | None) ->
 def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timing: dict) -> dict:
     sc = result.scenario
     names = [o.name for o in sc.obstacles]
-    return {
+    out = {
         "schema_version": SCHEMA_VERSION,
         "scenario": {
             "name": sc.name,
@@ -110,6 +109,8 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
             "via": sc.via,
             "order": list(result.order),
             "clearance_m": sc.planner.clearance,
+            "floor_margin_m": sc.planner.floor_margin,
+            "self_margin_m": sc.planner.self_margin,
             "seed": sc.planner.seed,
             "waypoints": [_list(w.position) for w in sc.waypoints],
             "obstacles": [
@@ -130,15 +131,17 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
         },
         "ik": ik_metrics(result.order, result.ik, study),
         "paths": {
-            name: path_metrics(getattr(result, name), sims[name], sc.robot, names)
-            for name in ("shortest", "obstacle")
+            name: path_metrics(result.path(name), sims[name], sc.robot, names)
+            for name in PATH_NAMES
         },
         "overheads": {
             "path_length_ratio": result.length_overhead,
             "time_ratio": result.time_overhead,
         },
-        "timing_s": timing,
+        "timing_s": {**timing, "planning_breakdown": dict(result.timing)},
     }
+    out["clean"] = out["paths"]["avoiding"]["verdict"]["clean"]
+    return out
 
 
 def table(metrics: dict) -> str:
@@ -148,10 +151,11 @@ def table(metrics: dict) -> str:
     K = len(paths["shortest"]["segment_durations_s"])
     head = " ".join(f"Path {k + 1:<3}" for k in range(K))
     lines = [
-        f"{sc['name']} ({sc['robot']}, {sc['dof']}-DOF)",
+        f"{sc['name']} ({sc['robot']}, {sc['dof']}-DOF): "
+        + ("avoiding path clean in simulation" if metrics["clean"] else "NOT CLEAN in simulation"),
         f"  {'':9} {head}  {'time [s]':>8}  {'distance [cm]':>13}  {'min clear [m]':>13}  contacts (robot-obstacle)",
     ]
-    for name in ("shortest", "obstacle"):
+    for name in PATH_NAMES:
         p = paths[name]
         segs = " ".join(f"{d:8.4f}" for d in p["segment_durations_s"])
         c = p["contacts"]["robot_obstacle"]
@@ -164,11 +168,14 @@ def table(metrics: dict) -> str:
             f"  {name:9} {segs}  {p['total_time_s']:8.4f}  {100 * p['ee_path_length_m']['planned']:13.4f}"
             f"  {p['min_planned_clearance_m']:13.4f}  {contact}"
         )
-    for name in ("shortest", "obstacle"):
+    for name in PATH_NAMES:
         for note in paths[name]["notes"]:
             lines.append(f"  note ({name}): {note}")
+    for name in PATH_NAMES:
+        for fault in paths[name]["verdict"]["faults"]:
+            lines.append(f"  FAULT ({name}): {fault['message']}")
     o = metrics["overheads"]
     lines.append(
-        f"  obstacle / shortest: distance x{o['path_length_ratio']:.3f}, time x{o['time_ratio']:.3f}"
+        f"  avoiding / shortest: distance x{o['path_length_ratio']:.3f}, time x{o['time_ratio']:.3f}"
     )
     return "\n".join(lines)

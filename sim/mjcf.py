@@ -8,7 +8,8 @@ Body tree: ``link1`` sits at ``robot.base``; ``link(i+1)`` sits in ``link i`` at
 link i's body frame is DH frame i-1 turned by q_i, and ``attachment_site`` (in the last link)
 is the tool frame. This makes MuJoCo's kinematics equal to :func:`planners.fkine` exactly.
 
-Collision bits (so contacts can be told apart by geom, and link 1 may stand on the floor):
+Collision bits (so contacts can be told apart by geom, and link 1 may stand on the floor), from
+:mod:`planners.geometry`, which the planner's collision model reads too:
 
 =================  =======  ===========
 geom               contype  conaffinity
@@ -37,7 +38,13 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from planners.geometry import arm_capsules
+from planners.geometry import (
+    ROBOT_CONAFFINITY,
+    ROBOT_CONTYPE,
+    arm_capsules,
+    excluded_link_pairs,
+    link_collision_bits,
+)
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
 
@@ -45,11 +52,6 @@ TIMESTEP = 0.001  # [s]
 SERVO_HZ = 10.0  # servo natural frequency [Hz]
 SERVO_DAMPING_RATIO = 1.0
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
-
-ROBOT_CT, ROBOT_CA = 1, 7
-BASE_CA = 5
-FLOOR_CT, FLOOR_CA = 2, 0
-OBSTACLE_CT, OBSTACLE_CA = 4, 0
 
 LINK_RGBA = ((0.80, 0.80, 0.82, 1.0), (0.95, 0.55, 0.15, 1.0))
 JOINT_RGBA = (0.15, 0.15, 0.18, 1.0)
@@ -96,8 +98,8 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
     collision.geom.set_attributes(
         type="capsule",
         group=3,
-        contype=ROBOT_CT,
-        conaffinity=ROBOT_CA,
+        contype=ROBOT_CONTYPE,
+        conaffinity=ROBOT_CONAFFINITY,
         density=robot.density,
         rgba=[0.3, 0.5, 0.9, 0.4],
     )
@@ -134,7 +136,9 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
                 name=f"{cap.name}_collision",
                 fromto=fromto,
                 size=[cap.radius],
-                conaffinity=BASE_CA if i == 0 else None,
+                conaffinity=None
+                if link_collision_bits(i + 1)[1] == ROBOT_CONAFFINITY
+                else link_collision_bits(i + 1)[1],
             )
             body.add(
                 "geom",
@@ -178,14 +182,8 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
         size=[0.6 * float(robot.link_radii[-1])],
         rgba=[0.1, 0.7, 0.3, 1.0],
     )
-    # Adjacent links touch at their joint; so do the two links either side of links that
-    # carry no capsule (a wrist), which meet at the same frame origin.
-    for i in range(robot.n - 1):
-        root.contact.add("exclude", body1=f"link{i + 1}", body2=f"link{i + 2}")
-    with_caps = sorted({c.link for c in caps})
-    for i, j in zip(with_caps[:-1], with_caps[1:], strict=True):
-        if j > i + 1:
-            root.contact.add("exclude", body1=f"link{i}", body2=f"link{j}")
+    for i, j in excluded_link_pairs(robot):  # the planner keeps every other pair apart
+        root.contact.add("exclude", body1=f"link{i}", body2=f"link{j}")
 
 
 def _servo_gains(root: mjcf.RootElement, robot: Robot) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from planners.geometry import Obstacle  # noqa: E402
 
-COLOURS = {"shortest": "black", "obstacle": "tab:blue"}
+COLOURS = {"shortest": "black", "avoiding": "tab:blue"}
 
 
 def _per_joint(
@@ -22,7 +22,7 @@ def _per_joint(
     n = sims["shortest"].qpos.shape[1]
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.7 * n + 1), sharex=True)
     for j, ax in enumerate(np.atleast_1d(axes)):
-        for name in ("shortest", "obstacle"):
+        for name in ("shortest", "avoiding"):
             traj, sim = plans[name].trajectory, sims[name]
             ax.plot(
                 traj.t,
@@ -63,11 +63,11 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
     """Bars of theta_current - theta_previous per joint, for every step between path nodes
     (waypoints, and for the obstacle path its via points)."""
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.5))
-    for ax, name in zip(axes, ("shortest", "obstacle"), strict=True):
+    for ax, name in zip(axes, ("shortest", "avoiding"), strict=True):
         nodes = plans[name].trajectory.q_waypoints
         disp = np.degrees(np.diff(nodes, axis=0))
         labels, k = [], 1
-        vias = n_via if name == "obstacle" else [0] * len(n_via)
+        vias = n_via if name == "avoiding" else [0] * len(n_via)
         for seg, v in enumerate(vias):
             names = [str(seg + 1)] + [f"v{seg + 1}.{i + 1}" for i in range(v)] + [str(seg + 2)]
             labels += [f"{a}→{b}" for a, b in zip(names[:-1], names[1:], strict=True)]
@@ -145,7 +145,7 @@ def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
     """Shortest path in black, obstacle path in blue, obstacles in red (the paper's Figs. 5-11)."""
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    for name in ("shortest", "obstacle"):
+    for name in ("shortest", "avoiding"):
         ee = plans[name].dense.ee
         ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color=COLOURS[name], lw=1.8, label=f"{name} path")
     for ob in scenario.obstacles:
@@ -153,7 +153,7 @@ def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
     for i, wp in enumerate(scenario.waypoints):
         ax.scatter(*wp.position, color="green", s=25)
         ax.text(*(wp.position + [0, 0, 0.02]), str(i + 1), fontsize=9)
-    pts = np.vstack([plans["shortest"].dense.ee, plans["obstacle"].dense.ee])
+    pts = np.vstack([plans["shortest"].dense.ee, plans["avoiding"].dense.ee])
     centre, span = pts.mean(axis=0), max(np.ptp(pts, axis=0).max(), 0.1) * 0.6
     ax.set(
         xlim=(centre[0] - span, centre[0] + span),

@@ -20,7 +20,7 @@ from sim.simulate import ROBOT_OBSTACLE, SimResult
 
 HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])
 TRACE_EVERY = 40  # simulation steps between end-effector trace points (40 ms)
-TRACE_RGBA = {"shortest": (0.05, 0.05, 0.05, 1.0), "obstacle": (0.1, 0.35, 1.0, 1.0)}
+TRACE_RGBA = {"shortest": (0.05, 0.05, 0.05, 1.0), "avoiding": (0.1, 0.35, 1.0, 1.0)}
 
 
 @dataclass(frozen=True)

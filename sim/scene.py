@@ -13,19 +13,20 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from planners.geometry import Obstacle
+from planners.geometry import (
+    FLOOR_CONAFFINITY,
+    FLOOR_CONTYPE,
+    FLOOR_HEIGHT,
+    OBSTACLE_CONAFFINITY,
+    OBSTACLE_CONTYPE,
+    Obstacle,
+)
+from planners.kinematics import reach
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
-from sim.mjcf import FLOOR_CA, FLOOR_CT, OBSTACLE_CA, OBSTACLE_CT, _fmt, robot_root, to_xml
+from sim.mjcf import _fmt, robot_root, to_xml
 
 OBSTACLE_RGBA = (0.85, 0.15, 0.15, 0.85)
-
-
-def reach(robot: Robot) -> float:
-    """An upper bound of the arm's reach from its base [m] (sum of |a| + |d| + tool)."""
-    return float(
-        np.sum(np.abs(robot.a)) + np.sum(np.abs(robot.d)) + np.linalg.norm(robot.tool[:3, 3])
-    )
 
 
 def _look_at(position: np.ndarray, target: np.ndarray) -> list[float]:
@@ -77,9 +78,10 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         name="floor",
         type="plane",
         size=[2 * R, 2 * R, 0.05],
+        pos=[0.0, 0.0, FLOOR_HEIGHT] if FLOOR_HEIGHT else None,
         material=floor_mat,
-        contype=FLOOR_CT,
-        conaffinity=FLOOR_CA,
+        contype=FLOOR_CONTYPE,
+        conaffinity=FLOOR_CONAFFINITY,
     )
     root.worldbody.add(
         "light",
@@ -117,8 +119,8 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
             pos=_fmt(obs.position),
             quat=_fmt(matrix_to_quat(obs.rotation)),
             rgba=OBSTACLE_RGBA,
-            contype=OBSTACLE_CT,
-            conaffinity=OBSTACLE_CA,
+            contype=OBSTACLE_CONTYPE,
+            conaffinity=OBSTACLE_CONAFFINITY,
             group=1,
         )
     return root

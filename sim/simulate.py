@@ -94,6 +94,8 @@ class SimResult:
     contacts: ContactLog
     duration: float  # trajectory duration [s] (the run may settle longer)
     timestep: float
+    kp: np.ndarray  # (n,) servo stiffness [N m / rad]
+    reference_torque: np.ndarray  # (N, n) inverse dynamics of the reference, gravity compensated
 
 
 class Simulator:
@@ -175,6 +177,7 @@ class Simulator:
             if k % 100 == 0 or k == N - 1:
                 self._check(k * dt)
         contacts = self._contact_log(c_step, c_g1, c_g2, c_dist, dt)
+        tau_ref = self._reference_torque(q_ref, qd_ref, qdd_ref)
         # With the implicit integrator the velocity update includes the servo damping
         # implicitly, so MuJoCo's qacc (explicit) differs from the acceleration the arm really
         # had; the realised one is what "tracked acceleration" means here.
@@ -196,7 +199,27 @@ class Simulator:
             contacts,
             traj.duration,
             dt,
+            self.kp,
+            tau_ref,
         )
+
+    def _reference_torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torques (N, n) [N m] the reference itself needs, M(q) qdd + c(q, qd) (gravity is
+        compensated), by MuJoCo's inverse dynamics without contacts or limits: what the servos,
+        which feed forward velocity only, must produce from position error."""
+        m = self.model
+        d = mujoco.MjData(m)
+        saved = m.opt.disableflags
+        m.opt.disableflags = saved | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+        out = np.empty_like(q)
+        try:
+            for k in range(len(q)):
+                d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
+                mujoco.mj_inverse(m, d)
+                out[k] = d.qfrc_inverse
+        finally:
+            m.opt.disableflags = saved
+        return out
 
     def _check(self, time: float) -> None:
         """NaN, any MuJoCo warning, a joint 20 deg past its range or faster than 50 rad/s all

@@ -5,9 +5,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import pytest  # noqa: E402
 
 
-@pytest.fixture(scope="session")
-def demo_plans():
-    """Both demo scenarios planned once for the whole session: name -> (scenario, PlanResult)."""
+def plan_demos() -> dict:
+    """Both demo scenarios planned: name -> (scenario, PlanResult). A plain function, so the
+    golden-update script uses exactly what the fixtures use."""
     from planners.paths import plan
     from planners.scenario import demo_scenarios, load_scenario
 
@@ -18,18 +18,30 @@ def demo_plans():
     return out
 
 
-@pytest.fixture(scope="session")
-def demo_sims(demo_plans):
-    """Both paths of both demos simulated once: name -> (scenario, PlanResult, model, sims)."""
+def simulate_demos(plans: dict) -> dict:
+    """Both paths of both demos simulated: name -> (scenario, PlanResult, model, sims)."""
     import mujoco
 
+    from planners.paths import PATH_NAMES
     from sim.scene import scene_xml
     from sim.simulate import Simulator
 
     out = {}
-    for name, (scenario, result) in demo_plans.items():
+    for name, (scenario, result) in plans.items():
         model = mujoco.MjModel.from_xml_string(scene_xml(scenario.robot, scenario.obstacles))
         simulator = Simulator(model, scenario.robot)
-        sims = {p: simulator.run(getattr(result, p).trajectory) for p in ("shortest", "obstacle")}
+        sims = {p: simulator.run(result.path(p).trajectory) for p in PATH_NAMES}
         out[name] = (scenario, result, model, sims)
     return out
+
+
+@pytest.fixture(scope="session")
+def demo_plans():
+    """Both demo scenarios planned once for the whole session."""
+    return plan_demos()
+
+
+@pytest.fixture(scope="session")
+def demo_sims(demo_plans):
+    """Both paths of both demos simulated once for the whole session."""
+    return simulate_demos(demo_plans)

@@ -69,15 +69,15 @@ def test_output_layout(tiny_run):
         "ik_convergence.png",
         "paths_3d.png",
         "shortest.mp4",
-        "obstacle.mp4",
+        "avoiding.mp4",
         "comparison.mp4",
         "shortest/trajectory.npz",
-        "obstacle/trajectory.npz",
+        "avoiding/trajectory.npz",
     ]:
         assert (out / name).is_file(), name
     model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
     assert model.nu == 5 and model.geom("obstacle_0").id >= 0
-    data = np.load(out / "obstacle" / "trajectory.npz")
+    data = np.load(out / "avoiding" / "trajectory.npz")
     for key in [
         "t",
         "q",
@@ -93,8 +93,9 @@ def test_output_layout(tiny_run):
         assert key in data.files, key
     assert data["q"].shape[1] == 5 and data["ee"].shape == (len(data["t"]), 3)
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["schema_version"] == 1
-    assert metrics["paths"]["obstacle"]["contacts"]["robot_obstacle"]["count"] == 0
+    assert metrics["schema_version"] == 2
+    assert metrics["clean"] is True and metrics["paths"]["avoiding"]["verdict"]["clean"] is True
+    assert metrics["paths"]["avoiding"]["contacts"]["robot_obstacle"]["count"] == 0
     assert metrics["paths"]["shortest"]["min_planned_clearance_m"] < 0
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".out")]  # no leftovers
 
@@ -151,12 +152,21 @@ def test_bad_scenario_one_line_no_traceback(tmp_path):
     assert "Traceback" in debug.stderr
 
 
-def test_unreachable_waypoint_message(tmp_path):
+@pytest.mark.parametrize(
+    "position, message",
+    [
+        ("[2.0, 0.0, 0.2]", "waypoint 1 at [2.0, 0.0, 0.2] is out of reach for vx300"),
+        ("[1e300, 0.0, 0.0]", "waypoint 1 at [1e+300, 0.0, 0.0] is out of reach for vx300"),
+        ("[0.0, 0.0, 0.95]", "waypoint 1 at [0.0, 0.0, 0.95] is out of reach"),
+    ],
+)
+def test_unreachable_waypoint_message(tmp_path, position, message):
     bad = tmp_path / "far.toml"
-    bad.write_text(TINY.replace("position = [0.35, 0.2, 0.2]", "position = [2.0, 0.0, 0.2]"))
+    bad.write_text(TINY.replace("position = [0.35, 0.2, 0.2]", f"position = {position}"))
     res = _cli("run", str(bad), "--out", str(tmp_path / "o"), "--no-render")
-    assert res.returncode == 2 and "Traceback" not in res.stderr
-    assert "waypoint 1 at [2.0, 0.0, 0.2] is unreachable" in res.stderr
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert message in res.stderr and "nan" not in res.stderr.lower()
+    assert res.stderr.strip().count("\n") == 0
 
 
 def test_model_and_ik_commands(tmp_path):

@@ -1,37 +1,63 @@
-"""Golden metrics of the demo scenarios: a change that moves them must update them on purpose.
+"""Golden checks of the demo scenarios: what must not change, in bands that hold across CPUs.
 
-Update with ``python tests/test_golden.py --update`` and say why in the commit.
+* exactly: discrete facts (via points per segment, which segments were re-planned, the first
+  contact's link and obstacle, verdicts and their fault kinds, the number of notes);
+* within ``REL`` (2 %): durations and lengths; within ``CONTACT_REL`` (15 %): contact counts
+  and steps; within 0.02 s: the first contact's time; within ``REL``: the paper's overheads;
+* on every machine: invariants (clean avoiding path, planned peaks within the limits, every
+  margin kept, the avoiding path no shorter than the shortest).
+
+Bit-identity is a same-machine property (``test_paths.test_deterministic``): the PSO amplifies
+last-bit differences of another BLAS kernel into slightly different via points (observed:
+3e-4 relative), which the bands absorb, while a real regression (a timing rule 5 % off, say)
+does not pass.
+
+Update on purpose with ``python tests/test_golden.py --update`` and say why in the commit.
 """
 
 import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 DEMOS = ["puma_shelf", "vx300_table"]
+PATHS = ("shortest", "avoiding")
+REL = 0.02
+CONTACT_REL = 0.15
 
 
 def golden_subset(metrics: dict) -> dict:
-    out = {}
-    for name in ("shortest", "obstacle"):
+    out = {"exact": {}, "relative": {}, "contacts": {}}
+    for name in PATHS:
         p = metrics["paths"][name]
         c = p["contacts"]["robot_obstacle"]
-        out[name] = {
+        out["exact"][name] = {
+            "via_points": [len(v) for v in p["via_points"]],
+            "replanned_segments": [k for k, v in enumerate(p["via_points"]) if len(v)],
+            "first_contact_link": c["first_link"],
+            "first_contact_obstacle": c["first_obstacle"],
+            "clean": p["verdict"]["clean"],
+            "fault_kinds": sorted(f["kind"] for f in p["verdict"]["faults"]),
+            "notes": len(p["notes"]),
+        }
+        out["relative"][name] = {
             "segment_durations_s": p["segment_durations_s"],
             "total_time_s": p["total_time_s"],
             "ee_path_length_m": p["ee_path_length_m"]["planned"],
             "tracked_path_length_m": p["ee_path_length_m"]["tracked"],
-            "min_planned_clearance_m": p["min_planned_clearance_m"],
-            "via_points": [len(v) for v in p["via_points"]],
-            "contact_count": c["count"],
-            "contact_steps": c["steps"],
-            "first_contact_time_s": c["first_time"],
-            "first_contact_link": c["first_link"],
-            "first_contact_obstacle": c["first_obstacle"],
         }
-    out["path_length_ratio"] = metrics["overheads"]["path_length_ratio"]
+        out["contacts"][name] = {
+            kind: {
+                "count": p["contacts"][kind]["count"],
+                "steps": p["contacts"][kind]["steps"],
+                "first_time_s": p["contacts"][kind]["first_time"],
+            }
+            for kind in ("robot_obstacle", "robot_floor", "robot_self")
+        }
+    out["relative"]["overheads"] = dict(metrics["overheads"])
     return out
 
 
@@ -42,39 +68,91 @@ def _metrics(demo_sims, name):
     return scenario_metrics(result, sims, None, {})
 
 
-def _close(actual, expected, key=""):
-    if isinstance(expected, dict):
-        for k in expected:
-            _close(actual[k], expected[k], f"{key}.{k}")
-    elif isinstance(expected, list):
-        assert len(actual) == len(expected), key
-        for i, (a, e) in enumerate(zip(actual, expected, strict=True)):
-            _close(a, e, f"{key}[{i}]")
-    elif isinstance(expected, bool) or expected is None or isinstance(expected, str):
-        assert actual == expected, key
-    elif isinstance(expected, int):
-        # Contact counts: the same contacts, give or take a few steps at a contact's edge.
-        assert abs(actual - expected) <= max(2, 0.02 * expected), (key, actual, expected)
-    else:
-        assert actual == pytest.approx(expected, rel=1e-6, abs=1e-9), (key, actual, expected)
+def _compare(actual: dict, expected: dict) -> list[str]:
+    """Every difference beyond the bands, as lines (empty: passes)."""
+    problems = []
+    for name, facts in expected["exact"].items():
+        for key, value in facts.items():
+            if actual["exact"][name][key] != value:
+                problems.append(f"{name}.{key}: {actual['exact'][name][key]} != {value}")
+
+    def rel(a, e, key):
+        a, e = np.asarray(a, float), np.asarray(e, float)
+        if a.shape != e.shape or not np.allclose(a, e, rtol=REL, atol=1e-9):
+            problems.append(f"{key}: {a.tolist()} not within {REL:.0%} of {e.tolist()}")
+
+    for group, values in expected["relative"].items():
+        for key, value in values.items():
+            rel(actual["relative"][group][key], value, f"{group}.{key}")
+    for name, kinds in expected["contacts"].items():
+        for kind, c in kinds.items():
+            a = actual["contacts"][name][kind]
+            for key in ("count", "steps"):
+                if abs(a[key] - c[key]) > max(2, CONTACT_REL * c[key]):
+                    problems.append(f"{name}.{kind}.{key}: {a[key]} vs {c[key]}")
+            if (a["first_time_s"] is None) != (c["first_time_s"] is None) or (
+                c["first_time_s"] is not None and abs(a["first_time_s"] - c["first_time_s"]) > 0.02
+            ):
+                problems.append(
+                    f"{name}.{kind}.first_time_s: {a['first_time_s']} vs {c['first_time_s']}"
+                )
+    return problems
 
 
 @pytest.mark.parametrize("name", DEMOS)
-def test_demo_metrics_match_golden(demo_sims, name):
+def test_demo_metrics_within_golden_bands(demo_sims, name):
     expected = json.loads((GOLDEN / f"{name}.json").read_text())
-    _close(golden_subset(_metrics(demo_sims, name)), expected)
+    problems = _compare(golden_subset(_metrics(demo_sims, name)), expected)
+    assert not problems, "\n".join(problems)
 
 
-if __name__ == "__main__" and "--update" in sys.argv:
+@pytest.mark.parametrize("name", DEMOS)
+def test_demo_invariants(demo_sims, name):
+    scenario, result, model, sims = demo_sims[name]
+    m = _metrics(demo_sims, name)
+    pl = scenario.planner
+    avoiding = m["paths"]["avoiding"]
+    assert m["clean"] and avoiding["verdict"] == {"clean": True, "faults": []}
+    assert avoiding["min_planned_clearance_m"] >= pl.clearance
+    assert avoiding["min_planned_floor_distance_m"] >= pl.floor_margin
+    assert avoiding["min_planned_self_distance_m"] >= pl.self_margin
+    assert m["paths"]["shortest"]["min_planned_clearance_m"] < 0  # the demo's point
+    for path in PATHS:
+        p = m["paths"][path]
+        for key in ("peak_velocity_rad_s", "peak_acceleration_rad_s2"):
+            assert np.all(np.asarray(p[key]["planned"]) <= np.asarray(p[key]["limit"]) * (1 + 1e-9))
+    assert m["overheads"]["path_length_ratio"] > 1.0 and m["overheads"]["time_ratio"] >= 1.0
+
+
+def test_a_deliberate_regression_is_caught(demo_sims):
+    """A timing rule 5 % off moves every duration by 5 %: the bands must not let it pass."""
+    expected = json.loads((GOLDEN / "puma_shelf.json").read_text())
+    actual = golden_subset(_metrics(demo_sims, "puma_shelf"))
+    for name in PATHS:
+        r = actual["relative"][name]
+        r["segment_durations_s"] = [1.05 * d for d in r["segment_durations_s"]]
+        r["total_time_s"] *= 1.05
+    problems = _compare(actual, expected)
+    assert any("segment_durations_s" in p for p in problems)
+    actual = golden_subset(_metrics(demo_sims, "puma_shelf"))
+    actual["exact"]["avoiding"]["via_points"][0] += 1
+    assert _compare(actual, expected)
+
+
+def update() -> None:
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from conftest import demo_plans, demo_sims  # noqa: E402
+    from conftest import plan_demos, simulate_demos
 
-    sims = demo_sims.__wrapped__(demo_plans.__wrapped__())
+    sims = simulate_demos(plan_demos())
     for name in DEMOS:
         (GOLDEN / f"{name}.json").write_text(
             json.dumps(golden_subset(_metrics(sims, name)), indent=2) + "\n"
         )
         print(f"updated {GOLDEN / name}.json")
+
+
+if __name__ == "__main__" and "--update" in sys.argv:
+    update()

@@ -16,25 +16,25 @@ def demo(request, demo_plans):
 def test_demo_shortest_collides_obstacle_path_clears(demo):
     scenario, result = demo
     assert result.shortest.min_clearance < 0  # the point of the demo
-    assert result.obstacle.min_clearance >= scenario.planner.clearance
-    assert np.all(result.obstacle.dense.clearance >= scenario.planner.clearance)
+    assert result.avoiding.min_clearance >= scenario.planner.clearance
+    assert np.all(result.avoiding.dense.clearance >= scenario.planner.clearance)
     assert result.length_overhead > 1.0
-    assert len(result.shortest.segment_durations) == len(result.obstacle.segment_durations) == 4
+    assert len(result.shortest.segment_durations) == len(result.avoiding.segment_durations) == 4
     assert result.shortest.total_time == pytest.approx(result.shortest.segment_durations.sum())
     # Segments that did not collide are kept as they were.
     for k in range(4):
         if result.shortest.segment_clearance[k] >= scenario.planner.clearance:
-            assert len(result.obstacle.via_points[k]) == 0
-            assert result.obstacle.segment_durations[k] == pytest.approx(
+            assert len(result.avoiding.via_points[k]) == 0
+            assert result.avoiding.segment_durations[k] == pytest.approx(
                 result.shortest.segment_durations[k], rel=1e-12
             )
         else:
-            assert len(result.obstacle.via_points[k]) >= 1
+            assert len(result.avoiding.via_points[k]) >= 1
 
 
 def test_demo_waypoints_reached(demo):
     scenario, result = demo
-    for path in (result.shortest, result.obstacle):
+    for path in (result.shortest, result.avoiding):
         q_at, _, _ = path.trajectory.at(path.trajectory.waypoint_times)
         ee = fkine(scenario.robot, q_at)[:, :3, 3]
         for wp in scenario.waypoints:
@@ -43,7 +43,7 @@ def test_demo_waypoints_reached(demo):
 
 def test_dense_sampling_is_dense(demo):
     scenario, result = demo
-    dense = result.obstacle.dense
+    dense = result.avoiding.dense
     assert np.max(np.diff(dense.t)) <= 0.001 + 1e-12
     assert np.max(np.linalg.norm(np.diff(dense.ee, axis=0), axis=1)) <= 0.005 + 1e-9
 
@@ -52,8 +52,8 @@ def test_deterministic(demo_plans):
     path = next(p for p in demo_scenarios() if p.stem == "vx300_table")
     a = demo_plans["vx300_table"][1]
     b = plan(load_scenario(path))
-    assert np.array_equal(a.obstacle.trajectory.q, b.obstacle.trajectory.q)
-    assert a.obstacle.ee_path_length == b.obstacle.ee_path_length
+    assert np.array_equal(a.avoiding.trajectory.q, b.avoiding.trajectory.q)
+    assert a.avoiding.ee_path_length == b.avoiding.ee_path_length
 
 
 def _two_point(robot="vx300", **extra):
@@ -76,9 +76,22 @@ def test_waypoint_in_collision_reported_before_search():
         plan(sc)
 
 
-def test_unreachable_waypoint_named():
+def test_waypoint_beyond_reach_rejected_before_ik():
     sc = _two_point(waypoints=[{"position": [0.35, -0.2, 0.2]}, {"position": [2.0, 0.0, 0.2]}])
-    with pytest.raises(PlanningError, match=r"waypoint 1 at \[2.0, 0.0, 0.2\] is unreachable"):
+    with pytest.raises(PlanningError, match=r"waypoint 1 .* out of reach .* beyond 0.9\d* m"):
+        plan(sc)
+
+
+def test_unreachable_waypoint_within_the_reach_bound_named():
+    # Inside the reach sphere's bound but not reachable with this orientation by a 5-DOF arm:
+    # IK runs and reports its (finite) best error.
+    sc = _two_point(
+        waypoints=[
+            {"position": [0.35, -0.2, 0.2]},
+            {"position": [0.35, 0.2, 0.2], "rpy": [1.2, 0.3, 0.0]},
+        ]
+    )
+    with pytest.raises(PlanningError, match=r"waypoint 1 .* is unreachable .* best IK error \d"):
         plan(sc)
 
 
@@ -89,7 +102,10 @@ def test_search_that_fails_raises_naming_the_segment():
         obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.08]}],
         planner={"particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1},
     )
-    with pytest.raises(PlanningError, match=r"segment 1 \(waypoint 0 -> 1\).*best clearance"):
+    with pytest.raises(
+        PlanningError,
+        match=r"segment 1 \(waypoint 0 -> 1\).*best one found has link\d -?\d.* from obstacle_0",
+    ):
         plan(sc)
 
 
@@ -123,16 +139,16 @@ def test_property_clear_path_or_planning_error(frac, radius, seed):
         result = plan(sc)
     except PlanningError:
         return
-    assert np.all(result.obstacle.dense.clearance >= 0.01)
-    assert robot.within_limits(result.obstacle.dense.q).all()
+    assert np.all(result.avoiding.dense.clearance >= 0.01)
+    assert robot.within_limits(result.avoiding.dense.q).all()
 
 
 def test_obstacle_path_robust_to_the_seed(demo_plans):
     scenario, reference = demo_plans["vx300_table"]
-    lengths = [reference.obstacle.ee_path_length]
+    lengths = [reference.avoiding.ee_path_length]
     for seed in (1, 2):
         result = plan(scenario.with_seed(seed))
-        assert result.obstacle.min_clearance >= scenario.planner.clearance
+        assert result.avoiding.min_clearance >= scenario.planner.clearance
         # The same poses (the 5-DOF arm's wrist roll about the approach axis is free, so the
         # joints themselves may differ there), and the same shortest path length.
         np.testing.assert_allclose(
@@ -143,7 +159,7 @@ def test_obstacle_path_robust_to_the_seed(demo_plans):
         assert result.shortest.ee_path_length == pytest.approx(
             reference.shortest.ee_path_length, rel=1e-6
         )
-        lengths.append(result.obstacle.ee_path_length)
+        lengths.append(result.avoiding.ee_path_length)
     assert max(lengths) / min(lengths) < 1.1, lengths
 
 

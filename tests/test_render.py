@@ -41,7 +41,7 @@ def test_mp4_decodes_with_expected_frames(run, tmp_path):
     options = RenderOptions(width=96, height=64, fps=10)
     renderer = _renderer(model, options)
     try:
-        frames = renderer.frames(sim, "obstacle")
+        frames = renderer.frames(sim, "avoiding")
     finally:
         renderer.close()
     expected = len(frame_steps(sim, 10))

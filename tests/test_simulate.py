@@ -7,9 +7,9 @@ import pytest
 from planners import SimulationError, get_robot
 from planners.errors import SimulationError as SimErr
 from planners.trajectory import joint_trajectory
-from sim.metrics import tracking_bound
 from sim.scene import scene_model
 from sim.simulate import CONTACT_KINDS, ROBOT_OBSTACLE, Simulator
+from sim.verdict import tracking_bound
 
 DEMOS = ["puma_shelf", "vx300_table"]
 
@@ -17,7 +17,7 @@ DEMOS = ["puma_shelf", "vx300_table"]
 @pytest.mark.parametrize("name", DEMOS)
 def test_obstacle_path_never_touches_an_obstacle(demo_sims, name):
     scenario, result, model, sims = demo_sims[name]
-    summary = sims["obstacle"].contacts.summary(ROBOT_OBSTACLE)
+    summary = sims["avoiding"].contacts.summary(ROBOT_OBSTACLE)
     assert summary["count"] == 0 and summary["steps"] == 0
 
 
@@ -50,7 +50,7 @@ def test_obstacles_are_solid(demo_sims, name):
 @pytest.mark.parametrize("name", DEMOS)
 def test_tracking_within_stated_bound(demo_sims, name):
     scenario, result, model, sims = demo_sims[name]
-    sim = sims["obstacle"]
+    sim = sims["avoiding"]
     moving = sim.t <= sim.duration
     err = np.abs(sim.q_ref - sim.qpos)[moving].max(axis=0)
     assert np.all(err <= tracking_bound(scenario.robot)), (err, tracking_bound(scenario.robot))
@@ -59,8 +59,8 @@ def test_tracking_within_stated_bound(demo_sims, name):
 @pytest.mark.parametrize("name", DEMOS)
 def test_tracked_peak_velocity_within_5_percent(demo_sims, name):
     scenario, result, model, sims = demo_sims[name]
-    sim = sims["obstacle"]
-    planned = np.abs(result.obstacle.trajectory.qd).max(axis=0)
+    sim = sims["avoiding"]
+    planned = np.abs(result.avoiding.trajectory.qd).max(axis=0)
     tracked = np.abs(sim.qvel).max(axis=0)
     moving = planned > 0.05  # joints that really move
     assert np.all(np.abs(tracked[moving] - planned[moving]) <= 0.05 * planned[moving])
@@ -69,12 +69,12 @@ def test_tracked_peak_velocity_within_5_percent(demo_sims, name):
 @pytest.mark.parametrize("name", DEMOS)
 def test_recorded_quantities_are_consistent(demo_sims, name):
     scenario, result, model, sims = demo_sims[name]
-    sim = sims["obstacle"]
+    sim = sims["avoiding"]
     dt = sim.timestep
     # Positions integrate the velocities (semi-implicit Euler: q' = q + dt v').
     np.testing.assert_allclose(np.diff(sim.qpos, axis=0), dt * sim.qvel[1:], atol=1e-12)
     # The realised acceleration follows the plan's (a 10 Hz servo lags it, so loosely).
-    planned = result.obstacle.trajectory
+    planned = result.avoiding.trajectory
     amax = scenario.robot.max_acceleration
     moving = sim.t <= sim.duration
     ref = planned.at(sim.t[moving])[2]
