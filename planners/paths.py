@@ -490,28 +490,76 @@ def plan(scenario: Scenario) -> PlanResult:
     timing["checks"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    pieces, vias, wp_index = [], [], [0]
-    for k in range(K):
-        seg = shortest_traj.segments[k]
-        seg_range = shortest.dense.range_violation[
-            (shortest.dense.t >= shortest_traj.waypoint_times[k])
-            & (shortest.dense.t <= shortest_traj.waypoint_times[k + 1])
-        ]
-        if shortest.segment_slack[k] >= 0.0 and seg_range.max() <= JOINT_RANGE_TOL:
-            piece = assemble(
-                [seg], q_wp[k : k + 2], DENSE_DT, shortest_traj.kind, shortest_traj.via
-            )
-            v = np.empty((0, robot.n))
+
+    def free_in_range(k: int) -> bool:
+        inside = (shortest.dense.t >= shortest_traj.waypoint_times[k]) & (
+            shortest.dense.t <= shortest_traj.waypoint_times[k + 1]
+        )
+        seg_range = shortest.dense.range_violation[inside]
+        return shortest.segment_slack[k] >= 0.0 and seg_range.max() <= JOINT_RANGE_TOL
+
+    replan = [not free_in_range(k) for k in range(K)]
+    pieces = [
+        assemble([shortest_traj.segments[k]], q_wp[k : k + 2], DENSE_DT, shortest_traj.kind, "stop")
+        if not replan[k]
+        else None
+        for k in range(K)
+    ]
+    found = {
+        k: _avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
+        for k in range(K)
+        if replan[k]
+    }
+    vias = [found[k][1] if k in found else np.empty((0, robot.n)) for k in range(K)]
+    avoiding_traj = None
+    if any(replan) and shortest_traj.via == "continuous":
+        # Kept continuous segments move through their waypoints; a detour rests at its ends.
+        # Joined as they are, the velocity would jump at every junction, so the whole path is
+        # re-timed with continuous via velocities over every node; if that is not free, each
+        # kept segment becomes a rest-to-rest quintic (re-planned too where that is not free).
+        nodes = np.vstack(
+            [q_wp[:1]] + [np.vstack([vias[k], q_wp[k + 1 : k + 2]]) for k in range(K)]
+        )
+        whole = joint_trajectory(
+            nodes,
+            robot.max_velocity,
+            robot.max_acceleration,
+            via="continuous",
+            dt=DENSE_DT,
+            joint_limits=robot.qlim,
+        )
+        if dense_check(robot, collision, whole, margins).free:
+            avoiding_traj = whole
         else:
-            piece, v, _ = _avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
-        pieces.append(piece)
-        vias.append(v)
-        wp_index.append(wp_index[-1] + len(piece.segments))
-    avoiding_traj = concatenate(pieces, via=scenario.via)
+            for k in range(K):
+                if replan[k]:
+                    continue
+                stop = joint_trajectory(
+                    q_wp[k : k + 2],
+                    robot.max_velocity,
+                    robot.max_acceleration,
+                    dt=DENSE_DT,
+                    joint_limits=robot.qlim,
+                )
+                if dense_check(robot, collision, stop, margins).free:
+                    note = (
+                        f"segment {k + 1}: a rest-to-rest quintic, so that it meets the detours "
+                        "at rest"
+                    )
+                    pieces[k] = assemble(
+                        [replace(stop.segments[0], note=note)], q_wp[k : k + 2], DENSE_DT
+                    )
+                else:
+                    found[k] = _avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
+                    vias[k] = found[k][1]
+    if avoiding_traj is None:
+        pieces = [found[k][0] if k in found else pieces[k] for k in range(K)]
+        avoiding_traj = concatenate(pieces, via=scenario.via)
+    wp_index = np.concatenate([[0], np.cumsum([len(v) + 1 for v in vias])])
     timing["avoiding_search"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     avoiding = _summarise(
-        "avoiding", robot, collision, margins, avoiding_traj, q_wp, vias, np.array(wp_index)
+        "avoiding", robot, collision, margins, avoiding_traj, q_wp, vias, wp_index
     )
     timing["checks"] += time.perf_counter() - t0
     if not avoiding.dense.free:  # cannot happen: each piece was checked

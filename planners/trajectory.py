@@ -641,9 +641,10 @@ def joint_trajectory(
             try:
                 T = _tight_duration(W[k], W[k + 1], V[k], V[k + 1], vmax, amax, round_to)
                 segment = QuinticSegment.make(W[k], W[k + 1], T, V[k], V[k + 1])
-                if joint_limits is not None:
+                if joint_limits is not None and np.any(V[k : k + 2] != 0.0):
+                    # (a rest-to-rest segment is monotone: inside whenever its ends are)
                     lo, hi = segment.position_range()
-                    if np.any(lo < lim[:, 0]) or np.any(hi > lim[:, 1]):
+                    if np.any(lo < lim[:, 0] - 1e-12) or np.any(hi > lim[:, 1] + 1e-12):
                         raise TrajectoryError("the segment overshoots the joint range")
             except TrajectoryError:
                 # No duration fits these boundary velocities: halve the via velocities at the
