@@ -16,14 +16,17 @@ import time
 from multiprocessing import Pool
 from pathlib import Path
 
+# Run as a script, this file's folder comes first on sys.path and "sim" would be bench/sim.py:
+# put the project root first and the bench folder (for _util) last.
+HERE = Path(__file__).resolve().parent
+sys.path[:] = [str(HERE.parent)] + [p for p in sys.path if Path(p or ".").resolve() != HERE]
+sys.path.append(str(HERE))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
-
-from sim.job import evaluate  # noqa: E402  (before bench/ is on the path: bench/sim.py)
-
-sys.path.append(str(Path(__file__).resolve().parent))
 from _util import header  # noqa: E402
+
+from sim.job import evaluate  # noqa: E402
 
 from planners.collision import CollisionModel  # noqa: E402
 from planners.errors import PlanningError  # noqa: E402

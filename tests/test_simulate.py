@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from planners import SimulationError, get_robot
-from planners.errors import SimulationError as SimErr
-from planners.trajectory import joint_trajectory
+from planners.collision import CollisionModel
+from planners.trajectory import QuinticSegment, assemble, joint_trajectory
 from sim.scene import scene_model
-from sim.simulate import CONTACT_KINDS, ROBOT_OBSTACLE, Simulator
+from sim.simulate import CONTACT_KINDS, ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, Simulator
 from sim.verdict import tracking_bound
 
 DEMOS = ["puma_shelf", "vx300_table"]
@@ -81,7 +81,6 @@ def test_recorded_quantities_are_consistent(demo_sims, name):
     assert np.abs(sim.qdd[moving] - ref).max(axis=0).max() < 1.0 * amax.max()
     np.testing.assert_allclose(np.diff(sim.t), dt)
     assert sim.qpos.shape == sim.q_ref.shape == (len(sim.t), scenario.robot.n)
-    assert set(CONTACT_KINDS) >= {"robot-obstacle", "robot-floor", "robot-self"}
 
 
 def test_no_feedforward_lags_more():
@@ -104,20 +103,90 @@ def test_divergence_is_an_error():
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     W = np.array([robot.home, robot.home + 0.8])
     traj = joint_trajectory(W, robot.max_velocity, robot.max_acceleration)
-    with pytest.raises(SimErr, match="diverged"):
+    with pytest.raises(SimulationError, match="diverged"):
         Simulator(model, robot).run(traj)
-    assert SimulationError is SimErr
 
 
-def test_floor_and_self_contacts_are_classified():
-    robot = get_robot("vx300")
+def _drive_to(robot, kind: str, seed: int = 0):
+    """A configuration that touches only ``kind`` (floor or self) by the planner's exact
+    distances, reached by a joint line from home that touches nothing else on the way."""
+    world = CollisionModel.make(robot, ())
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (512, robot.n))
+        w = world.world(q)
+        want, other = (w.floor, w.self) if kind == "floor" else (w.self, w.floor)
+        for k in np.flatnonzero((want < -0.02) & (other > 0.02)):
+            line = robot.home + np.linspace(0, 1, 400)[:, None] * (q[k] - robot.home)
+            wl = world.world(line)
+            if np.all((wl.self if kind == "floor" else wl.floor) > 0.005):
+                return joint_trajectory(
+                    np.stack([robot.home, q[k]]), robot.max_velocity, robot.max_acceleration
+                )
+    raise AssertionError(f"no configuration touching only the {kind} found")
+
+
+@pytest.mark.parametrize("robot_name", ["puma560", "vx300"])
+@pytest.mark.parametrize("kind", ["floor", "self"])
+def test_deliberate_floor_and_self_contacts_are_classified(robot_name, kind):
+    robot = get_robot(robot_name)
+    if robot_name == "puma560" and kind == "self":
+        pytest.skip("the Puma's joint ranges keep its capsules apart (min self distance > 0)")
     model, _ = scene_model(robot)
-    sim = Simulator(model, robot)
-    # Fold the arm down onto the floor: shoulder forward, elbow down.
-    W = np.array([robot.home, [0.0, 1.7, 1.6, 0.0, 0.0]])
+    traj = _drive_to(robot, kind)
+    res = Simulator(model, robot).run(traj)
+    counts = {CONTACT_KINDS[k]: int((res.contacts.kind == k).sum()) for k in range(4)}
+    expected = "robot-floor" if kind == "floor" else "robot-self"
+    assert counts[expected] > 0
+    assert sum(counts.values()) == counts[expected], counts
+    s = res.contacts.summary(ROBOT_FLOOR if kind == "floor" else ROBOT_SELF)
+    assert 0 < s["first_time"] <= traj.duration and s["max_penetration"] > 0
+
+
+def test_hold_is_exact():
+    """A trajectory that stays at home: the servos (gravity compensated) hold it exactly."""
+    robot = get_robot("puma560")
+    model, _ = scene_model(robot)
+    seg = QuinticSegment.make(robot.home, robot.home, 1.0)
+    traj = assemble([seg], np.stack([robot.home, robot.home]))
+    res = Simulator(model, robot).run(traj)
+    assert np.abs(res.qpos - robot.home).max() < 1e-9
+    assert np.abs(res.qvel).max() < 1e-8 and len(res.contacts.kind) == 0
+
+
+def test_single_joint_move_matches_the_servo_model():
+    """Joint 1 of the Puma alone (vertical axis: its inertia does not change as it turns):
+    the tracking error is the analytic PD response M e'' + kv e' + kp e = M qdd_ref, both as
+    MuJoCo's implicit step integrates it and as the continuous ODE (within the O(w dt) of the
+    discretisation)."""
+    from scipy.integrate import solve_ivp
+
+    robot = get_robot("puma560")
+    model, _ = scene_model(robot)
+    W = np.array([robot.home, robot.home + np.array([0.5, 0, 0, 0, 0, 0])])
     traj = joint_trajectory(W, robot.max_velocity, robot.max_acceleration)
-    res = sim.run(traj)
-    kinds = {CONTACT_KINDS[k] for k in np.unique(res.contacts.kind)}
-    assert "robot-floor" in kinds or "robot-self" in kinds
-    assert "robot-obstacle" not in kinds
-    assert np.isfinite(res.qpos).all()
+    simulator = Simulator(model, robot)
+    res = simulator.run(traj)
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.home
+    mujoco.mj_forward(model, data)
+    M = np.zeros((6, 6))
+    mujoco.mj_fullM(model, data, M)
+    m11, kp, kv, dt = M[0, 0], simulator.kp[0], simulator.kv[0], model.opt.timestep
+    # The implicit step: (m + dt kv) dv = dt (kp (u - q) - kv v), q' = q + dt v'.
+    q, v, qs = robot.home[0], 0.0, np.empty(len(res.t))
+    for k in range(len(res.t)):
+        qs[k] = q
+        v += dt * (kp * (res.ctrl[k, 0] - q) - kv * v) / (m11 + dt * kv)
+        q += dt * v
+    e_sim = res.q_ref[:, 0] - res.qpos[:, 0]
+    peak = np.abs(e_sim).max()
+    assert peak > 1e-4  # a real lag to compare
+    assert np.abs(qs - res.qpos[:, 0]).max() <= 0.01 * peak
+
+    def rhs(t, y):
+        return [y[1], traj.at(np.array([t]))[2][0, 0] - (kv * y[1] + kp * y[0]) / m11]
+
+    ode = solve_ivp(rhs, (0, res.t[-1]), [0, 0], t_eval=res.t, max_step=dt, rtol=1e-9)
+    assert np.abs(ode.y[0] - e_sim).max() <= 0.1 * peak
+    assert np.abs(res.q_ref[:, 1:] - res.qpos[:, 1:]).max() < 0.2 * peak  # the others held

@@ -1,0 +1,139 @@
+"""One world for planning and physics, on scenes generated here (not designed): the avoiding
+path is clean in the project's own simulation (no contact of any kind, no joint limit reached,
+tracking within its bound) and no dense sample leaves the joint range."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from planners import get_robot
+from planners.errors import PlanningError
+from planners.generate import SuiteOptions, generate_suite
+from planners.paths import JOINT_RANGE_TOL
+from planners.scenario import scenario_from_dict
+from planners.trajectory import joint_trajectory
+from sim.job import evaluate
+
+# Low waypoints (down to 6 cm above the floor) and two obstacles across the straight path, so
+# detours go down and around.
+LOW = {"z_range": (0.06, 0.3), "obstacles": 2}
+
+
+@pytest.mark.parametrize("robot", ["puma560", "vx300"])
+def test_generated_scenes_are_clean_in_simulation(robot):
+    tables = generate_suite(SuiteOptions(robot=robot, **LOW), 4, seed=11)
+    planned = 0
+    for table in tables:
+        scenario = scenario_from_dict(table, source=table["name"])
+        try:
+            ev = evaluate(scenario)
+        except PlanningError as exc:
+            assert exc.segment is not None, str(exc)  # waypoints are feasible by construction
+            continue
+        planned += 1
+        metrics = ev.metrics()
+        avoiding = metrics["paths"]["avoiding"]
+        assert avoiding["verdict"] == {"clean": True, "faults": []}, (
+            table["name"],
+            avoiding["verdict"],
+        )
+        for kind in ("robot_obstacle", "robot_floor", "robot_self"):
+            assert avoiding["contacts"][kind]["count"] == 0, (table["name"], kind)
+        traj = ev.result.avoiding.trajectory
+        lo, hi = scenario.robot.qlim[:, 0], scenario.robot.qlim[:, 1]
+        assert np.all(traj.q >= lo - JOINT_RANGE_TOL) and np.all(traj.q <= hi + JOINT_RANGE_TOL)
+        dense = ev.result.avoiding.dense
+        assert dense.free and dense.min_slack >= 0
+        sim = ev.sims["avoiding"]
+        assert np.all(sim.qpos >= lo) and np.all(sim.qpos <= hi)  # the limits never acted
+    assert planned >= 3
+
+
+def test_continuous_vias_never_leave_the_joint_range():
+    """Monotone waypoint sequences near the upper limits: the mean-slope via rule overshoots
+    (most of these cases, without the range), and with it no sample leaves the range."""
+    robot = get_robot("puma560")
+    lim = robot.qlim
+    rng = np.random.default_rng(0)
+    overshot = 0
+    for _ in range(40):
+        W = rng.uniform(lim[:, 0], lim[:, 1], (4, 6))
+        W[1] = lim[:, 1] - rng.uniform(0.0, 0.2, 6)
+        W[2] = lim[:, 1] - rng.uniform(0.0, 0.05, 6)
+        free = joint_trajectory(W, robot.max_velocity, robot.max_acceleration, via="continuous")
+        overshot += bool(np.any(free.q > lim[:, 1] + 1e-9))
+        tr = joint_trajectory(
+            W, robot.max_velocity, robot.max_acceleration, via="continuous", joint_limits=lim
+        )
+        assert np.all(tr.q <= lim[:, 1] + 1e-9) and np.all(tr.q >= lim[:, 0] - 1e-9)
+        for seg in tr.segments:  # and exactly, not only at the samples
+            lo, hi = seg.position_range()
+            assert np.all(hi <= lim[:, 1] + 1e-12) and np.all(lo >= lim[:, 0] - 1e-12)
+        assert tr.limits_report(robot.max_velocity, robot.max_acceleration).ok
+    assert overshot >= 10
+
+
+# Found by planners.generate (vx300, seed 3, scene 3 of a two-waypoint low suite): the
+# straight joint line between the two low waypoints sweeps the forearm through the floor.
+FLOOR_DIP = """
+name = "floor_dip"
+robot = "vx300"
+interpolation = "joint"
+
+[[waypoints]]
+position = [-0.478545243137642, -0.015780475309523995, 0.06647046708203866]
+
+[[waypoints]]
+position = [0.09698865131157709, -0.20435592905461133, 0.07028711831527584]
+
+[planner]
+particles = 40
+iterations = 150
+"""
+
+
+def test_shortest_path_into_the_floor_is_reported_and_avoided(tmp_path):
+    from sim.cli import main
+
+    path = tmp_path / "floor_dip.toml"
+    path.write_text(FLOOR_DIP)
+    rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-render", "--quiet"])
+    import json
+
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    shortest, avoiding = metrics["paths"]["shortest"], metrics["paths"]["avoiding"]
+    assert shortest["min_planned_floor_distance_m"] < 0
+    assert shortest["contacts"]["robot_floor"]["count"] > 0
+    assert "robot-floor" in [f["kind"] for f in shortest["verdict"]["faults"]]
+    assert avoiding["min_planned_floor_distance_m"] >= 0.01
+    assert avoiding["verdict"]["clean"] and rc == 0
+
+
+def test_sigterm_removes_the_temporary_folder(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(FLOOR_DIP)
+    env = dict(os.environ, MUJOCO_GL="egl")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sim", "run", str(path), "--out", str(tmp_path / "out")],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=env,
+    )
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".out.*")):  # the run is writing its results (plots, renders)
+        assert proc.poll() is None and time.monotonic() < deadline, "run ended before writing"
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert err.strip().splitlines()[-1] == (
+        "armsim: terminated (SIGTERM); nothing half-written was left"
+    )
+    assert "Traceback" not in err
+    assert not list(tmp_path.glob(".out.*")) and not (tmp_path / "out").exists()
