@@ -26,13 +26,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 
-from sim.job import evaluate  # noqa: E402
-
 from planners.collision import CollisionModel  # noqa: E402
 from planners.errors import PlanningError  # noqa: E402
 from planners.generate import SuiteOptions, generate_suite  # noqa: E402
 from planners.paths import margins_of  # noqa: E402
 from planners.scenario import scenario_from_dict  # noqa: E402
+from sim.job import evaluate  # noqa: E402
 
 
 def run_one(table):

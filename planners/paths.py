@@ -272,8 +272,18 @@ def _solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tu
     return tuple(results)
 
 
-def _shortest_trajectory(scenario: Scenario, order, q_wp: np.ndarray) -> Trajectory:
+def _shortest_trajectory(
+    scenario: Scenario, order, q_wp: np.ndarray, collision: CollisionModel
+) -> Trajectory:
     robot = scenario.robot
+    margins = margins_of(scenario)
+    names = [o.name for o in scenario.obstacles]
+
+    def end_check(q: np.ndarray) -> str | None:
+        """The avoiding path starts and ends its segments at these: they must be free."""
+        w = collision.world(q[None])
+        return None if w.slack(margins)[0] >= 0 else f"has {w.describe(0, margins, names)}"
+
     vmax, amax = robot.max_velocity, robot.max_acceleration
     if scenario.interpolation == "joint":
         return joint_trajectory(
@@ -285,7 +295,15 @@ def _shortest_trajectory(scenario: Scenario, order, q_wp: np.ndarray) -> Traject
     poses = [w.pose if full else fkine(robot, q) for w, q in zip(wps[1:], q_wp[1:], strict=True)]
     try:
         return cartesian_trajectory(
-            robot, q_wp[0], poses, vmax, amax, weights=weights, dt=DENSE_DT, fallback_q=q_wp[1:]
+            robot,
+            q_wp[0],
+            poses,
+            vmax,
+            amax,
+            weights=weights,
+            dt=DENSE_DT,
+            fallback_q=q_wp[1:],
+            end_check=end_check,
         )
     except TrajectoryError as exc:
         raise PlanningError(f"{scenario.source}: shortest (Cartesian) path: {exc}") from None
@@ -472,7 +490,7 @@ def plan(scenario: Scenario) -> PlanResult:
     timing["waypoint_ik"] = time.perf_counter() - t0
     q_wp = np.stack([r.q for r in ik])
     t0 = time.perf_counter()
-    shortest_traj = _shortest_trajectory(scenario, order, q_wp)
+    shortest_traj = _shortest_trajectory(scenario, order, q_wp, collision)
     timing["shortest_path"] = time.perf_counter() - t0
     q_wp = shortest_traj.q_waypoints  # Cartesian tracking may end on the same pose, other bits
     K = len(order) - 1

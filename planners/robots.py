@@ -117,7 +117,6 @@ class Robot:
             ),
         )
 
-
     def with_joint_margin(self, margin: float) -> Robot:
         """A copy whose joint range is narrowed by ``margin`` [rad] at both ends (what a planner
         that keeps away from the limits plans in)."""

@@ -291,11 +291,12 @@ class CartesianSegment:
     duration: float
     weights: np.ndarray
     label: str = "segment"
+    reparam: CubicSpline | None = None  # s(sigma): the time law's path coordinate
 
     def scaling(self, tau):
+        """Path fraction s and its time derivatives at local times tau (N,) [s]."""
         u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
-        s, ds, dds = quintic_scaling(u)
-        return s, ds / self.duration, dds / self.duration**2
+        return _path_scaling(self.reparam, u, self.duration)
 
     def on_line(self, s: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
         """IK on the line at path fractions s (N,), from guesses (N, n) -> q (N, n) [rad].
@@ -329,6 +330,55 @@ class CartesianSegment:
         _, sd, sdd = self.scaling(tau)
         dp = self.end[:3, 3] - self.start[:3, 3]
         return sd[:, None] * dp, sdd[:, None] * dp
+
+
+def _path_scaling(reparam, u: np.ndarray, T: float):
+    """s, s_dot, s_ddot at normalised times u for a quintic in the path coordinate sigma:
+    sigma(u) = 10u^3 - 15u^4 + 6u^5 and s = reparam(sigma) (s = sigma without one)."""
+    sig, dsig, ddsig = quintic_scaling(u)
+    if reparam is None:
+        return sig, dsig / T, ddsig / T**2
+    s, s1, s2 = reparam(sig), reparam(sig, 1), reparam(sig, 2)
+    return np.clip(s, 0.0, 1.0), s1 * dsig / T, (s2 * dsig * dsig + s1 * ddsig) / T**2
+
+
+def path_duration(spline, reparam, max_velocity, max_acceleration, samples: int = 8001) -> float:
+    """Shortest T [s] of the quintic time law in ``reparam``'s coordinate (None: in s) along the
+    joint path ``spline`` Q(s) within the limits: qd = Q'(s) s_dot and qdd = Q'' s_dot^2 +
+    Q' s_ddot, maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2)."""
+    u = np.linspace(0.0, 1.0, samples)
+    s, ds, dds = _path_scaling(reparam, u, 1.0)
+    dQ, ddQ = spline(s, 1), spline(s, 2)
+    vel = np.abs(dQ * ds[:, None]).max(axis=0)
+    acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
+    return float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
+
+
+def demand_reparametrisation(
+    spline: CubicSpline, max_velocity: np.ndarray, max_acceleration: np.ndarray, samples=2001
+) -> CubicSpline:
+    """The path coordinate sigma(s) in which the joint path's demand is even, as s(sigma).
+
+    The demand of the path at s is the time per unit s at the limits,
+    ``r(s) = max_j max(|Q'_j| / v_j, sqrt(|Q''_j| / a_j))`` (the inverse of the fastest s_dot
+    that the velocity limits and the path's curvature allow). sigma is its running integral,
+    normalised to [0, 1], after a running maximum and a smoothing over ~5 % of the path (so the
+    slow-down starts ahead of a sharp spot and s(sigma) is smooth). A quintic in sigma then
+    spends its time where the path needs it: one sharp spot slows the arm there, not along the
+    whole line. A quintic in s is the special case of an even demand.
+    """
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    s = np.linspace(0.0, 1.0, samples)
+    d1, d2 = np.abs(spline(s, 1)), np.abs(spline(s, 2))
+    rate = np.maximum(d1 / max_velocity, np.sqrt(d2 / max_acceleration)).max(axis=1)
+    width = max(3, samples // 20)
+    rate = gaussian_filter1d(
+        maximum_filter1d(rate, width, mode="nearest"), width / 2, mode="nearest"
+    )
+    rate = np.maximum(rate, 1e-3 * max(rate.max(), 1e-12))
+    sigma = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))])
+    return CubicSpline(sigma / sigma[-1], s)
 
 
 def cartesian_segment(
@@ -385,14 +435,10 @@ def cartesian_segment(
         prev = q[0]
         q_grid[k] = prev
     spline = CubicSpline(s_grid, q_grid, axis=0)
-    # Duration from the joint limits along the path: qd = Q'(s) s'(u) / T and
-    # qdd = (Q'' s'^2 + Q' s'') / T^2, maximised on a fine grid of u.
-    u = np.linspace(0.0, 1.0, 4001)
-    s, ds, dds = quintic_scaling(u)
-    dQ, ddQ = spline(s, 1), spline(s, 2)
-    vel = np.abs(dQ * ds[:, None]).max(axis=0)
-    acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
-    T = float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
+    reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
+    T, T_plain = (path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None))
+    if T_plain <= T:  # of the two time laws, the faster
+        reparam, T = None, T_plain
     T = _round_up(T * (1 + 1e-6), step)
     return CartesianSegment(
         robot,
@@ -404,6 +450,7 @@ def cartesian_segment(
         T,
         np.asarray(weights, float),
         label,
+        reparam,
     )
 
 
@@ -680,6 +727,7 @@ def cartesian_trajectory(
     spacing: float = 0.002,
     round_to: float | None = None,
     fallback_q: Sequence[np.ndarray] | None = None,
+    end_check=None,
 ) -> Trajectory:
     """Straight end-effector lines from fkine(q_start) through ``poses`` (each (4, 4)), stopping
     at each; every evaluated sample is solved exactly by IK on its line (see
@@ -690,6 +738,9 @@ def cartesian_trajectory(
             the arm's current branch (it leaves the reach, hits a joint limit or needs a branch
             jump) then becomes a joint quintic to ``fallback_q[k]``, and the trajectory's
             ``notes`` say so; without it such a line raises TrajectoryError.
+        end_check: optional ``f(q) -> str | None``: where the line's tracked end configuration
+            q (a redundant arm may end the line in another configuration than fallback_q[k])
+            gets a reason back (e.g. it is in collision), the line is replaced the same way.
     """
     from planners.ik import default_weights
 
@@ -711,6 +762,11 @@ def cartesian_trajectory(
                 label=f"segment {k + 1}",
             )
             end = seg.q_grid[-1]
+            why = None if end_check is None else end_check(end)
+            if why is not None and fallback_q is not None:
+                raise TrajectoryError(
+                    f"segment {k + 1}: the line ends in a configuration that {why}"
+                )
         except TrajectoryError as exc:
             if fallback_q is None:
                 raise

@@ -251,3 +251,27 @@ def test_continuous_falls_back_towards_stop_where_no_duration_fits(monkeypatch):
     assert traj.limits_report([1.0, 1.0], [2.0, 2.0]).ok
     q, _, _ = traj.at(traj.waypoint_times)
     np.testing.assert_allclose(q, W, atol=1e-12)
+
+
+def test_demand_reparametrisation_slows_only_at_the_sharp_spot():
+    """A joint path with one sharp turn: a quintic in s is held hostage by it for the whole
+    line; a quintic in the demand coordinate slows down there only, within the limits."""
+    from scipy.interpolate import CubicSpline
+
+    from planners.trajectory import _path_scaling, demand_reparametrisation, path_duration
+
+    s = np.linspace(0, 1, 801)
+    Q = np.stack([2.0 * s, 0.3 * np.tanh((s - 0.5) / 0.01)], axis=1)
+    spline = CubicSpline(s, Q, axis=0)
+    vmax, amax = np.array([1.0, 1.0]), np.array([2.0, 2.0])
+    plain = path_duration(spline, None, vmax, amax)
+    reparam = demand_reparametrisation(spline, vmax, amax)
+    fast = path_duration(spline, reparam, vmax, amax)
+    assert fast < 0.5 * plain
+    u = np.linspace(0, 1, 20001)  # denser than the duration's own grid
+    ss, sd, sdd = _path_scaling(reparam, u, fast)
+    qd = spline(ss, 1) * sd[:, None]
+    qdd = spline(ss, 2) * (sd * sd)[:, None] + spline(ss, 1) * sdd[:, None]
+    assert np.all(np.abs(qd).max(0) <= vmax * (1 + 1e-3))
+    assert np.all(np.abs(qdd).max(0) <= amax * (1 + 1e-3))
+    assert np.all(np.diff(ss) >= 0) and ss[0] == 0 and ss[-1] == pytest.approx(1)
