@@ -65,10 +65,10 @@ MUTANTS = [
     ("clean flag from the shortest path", "sim/metrics.py",
      'out["clean"] = out["paths"]["avoiding"]["verdict"]["clean"]',
      'out["clean"] = out["paths"]["shortest"]["verdict"]["clean"]',
-     ["tests/test_metrics.py", "tests/test_golden.py"]),
+     ["tests/test_metrics.py", "tests/test_golden.py", "tests/test_safety.py"]),
     # --- the verdict
     ("verdict ignores floor contacts", "sim/verdict.py",
-     "kinds = [ROBOT_FLOOR, ROBOT_SELF] if", "kinds = [ROBOT_SELF] if",
+     "        [ROBOT_FLOOR, ROBOT_SELF]\n", "        [ROBOT_SELF]\n",
      ["tests/test_metrics.py", "tests/test_safety.py"]),
     ("tracking bound 10x", "sim/verdict.py", "return 2.0 * (own + coupled)",
      "return 20.0 * (own + coupled)", ["tests/test_metrics.py"]),

@@ -3,7 +3,8 @@
 Distributions (every draw from one ``numpy.random.Generator`` seeded by ``seed``; the same seed
 gives the same scenarios, bit for bit):
 
-* **Waypoints**: a configuration q uniform in the joint range, kept if its tool lies in the
+* **Waypoints**: a configuration q uniform in the joint range (narrowed by twice the planner's
+  default joint margin), kept if its tool lies in the
   height band ``z_range`` [m], at least ``min_radius`` [m] from the base's vertical axis, and q
   keeps the floor and self margins (plus ``MARGIN_SLACK``); consecutive tool positions are at
   least ``min_step`` [m] apart. The waypoint is that tool position (orientation free), or with
@@ -32,9 +33,11 @@ from planners.errors import ScenarioError
 from planners.geometry import SHAPES, Obstacle
 from planners.kinematics import fkine
 from planners.robots import Robot, get_robot
+from planners.scenario import PlannerSettings
 from planners.transforms import matrix_to_rpy
 
 MARGIN_SLACK = 0.01  # [m] extra the generator keeps beyond every margin at the waypoints
+JOINT_MARGIN = PlannerSettings().joint_margin  # [rad]
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,8 @@ def _sample_obstacle(rng: np.random.Generator, shape: str, centre: np.ndarray, n
 
 
 def _waypoint_configs(robot: Robot, o: SuiteOptions, rng, collision, margins) -> np.ndarray:
-    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    # Inside the range the planner plans in (narrowed by its default joint margin), with room.
+    lo, hi = robot.qlim[:, 0] + 2 * JOINT_MARGIN, robot.qlim[:, 1] - 2 * JOINT_MARGIN
     base = robot.base[:3, 3]
     chosen: list[np.ndarray] = []
     for _ in range(200):  # batches of candidates; a feasible draw is common

@@ -371,6 +371,41 @@ def _avoid_segment(
     names = [o.name for o in scenario.obstacles]
     n = robot.n
     best_slack, best_what = -np.inf, "nowhere near free"
+    if pl.method == "rrtconnect":
+        from planners.rrt import rrtconnect_nodes
+
+        for attempt in range(3):  # a free RRT path can graze between its checked states
+            nodes = rrtconnect_nodes(
+                robot, collision, margins.widened(SEARCH_MARGIN * attempt), q_a, q_b
+            )
+            if nodes is None:
+                break
+            for via in dict.fromkeys((scenario.via, "stop")):
+                traj = joint_trajectory(
+                    nodes,
+                    robot.max_velocity,
+                    robot.max_acceleration,
+                    via=via,
+                    dt=DENSE_DT,
+                    joint_limits=robot.qlim,
+                )
+                check = dense_check(robot, collision, traj, margins)
+                if check.free:
+                    return traj, nodes[1:-1], check.min_clearance
+                if check.min_slack > best_slack:
+                    best_slack, worst = check.min_slack, int(np.argmin(check.slack))
+                    best_what = check.world.describe(worst, margins, names)
+        raise PlanningError(
+            f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> "
+            f"{k + 1}) from RRTConnect: "
+            + (
+                "none found in its time budget"
+                if nodes is None
+                else f"the best one has {best_what}"
+            ),
+            segment=k,
+            endpoints=np.stack([q_a, q_b]),
+        )
     for n_via in range(1, pl.max_via_points + 1):
         # Warm starts: the straight joint line's evenly spaced points, nudged apart.
         frac = np.arange(1, n_via + 1) / (n_via + 1)

@@ -42,12 +42,15 @@ class PlannerSettings:
     the floor, ``self_margin`` [m] between link capsules that can collide, ``joint_margin``
     [rad] from every joint limit (the servos lag their reference by a few mrad, so a plan
     that rides on a limit would drive the simulated arm into it); PSO ``seed``,
-    ``particles`` and ``iterations`` of the via-point search; ``max_via_points`` per segment."""
+    ``particles`` and ``iterations`` of the via-point search; ``max_via_points`` per segment;
+    ``method``: ``"pso"`` (the paper's via-point search) or ``"rrtconnect"`` (OMPL's RRTConnect
+    plus path simplification, the field's baseline; needs ``pip install -e '.[ompl]'``)."""
 
     clearance: float = 0.02
     floor_margin: float = 0.01
     self_margin: float = 0.01
     joint_margin: float = 0.01
+    method: str = "pso"
     seed: int = 0
     particles: int = 40
     iterations: int = 200
@@ -210,6 +213,17 @@ def scenario_from_dict(
     robot = robot.with_limits(**lim)
 
     pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
+    method = pl.get("method", "pso")
+    if method not in ("pso", "rrtconnect"):
+        raise ck.fail("planner.method", f"expected one of ['pso', 'rrtconnect'], got {method!r}")
+    if method == "rrtconnect":
+        import importlib.util
+
+        if importlib.util.find_spec("ompl") is None:
+            raise ck.fail(
+                "planner.method",
+                "'rrtconnect' needs OMPL, which is not installed: pip install -e '.[ompl]'",
+            )
     planner = PlannerSettings(
         clearance=float(ck.number(pl.get("clearance", 0.02), "planner.clearance", 0.0, 1.0)),
         floor_margin=float(
@@ -229,6 +243,7 @@ def scenario_from_dict(
         max_via_points=int(
             ck.number(pl.get("max_via_points", 2), "planner.max_via_points", 1, 4, integer=True)
         ),
+        method=method,
     )
     if choices["order"] == "shortest" and len(waypoints) > 10:
         raise ck.fail(

@@ -381,6 +381,9 @@ def demand_reparametrisation(
     return CubicSpline(sigma / sigma[-1], s)
 
 
+FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of a line
+
+
 def cartesian_segment(
     robot: Robot,
     q_start: np.ndarray,
@@ -405,35 +408,49 @@ def cartesian_segment(
     length = float(np.linalg.norm(T_end[:3, 3] - T_start[:3, 3]))
     angle = float(np.linalg.norm(matrix_to_quat(T_start[:3, :3]) - matrix_to_quat(T_end[:3, :3])))
     M = max(8, int(math.ceil(max(length / spacing, angle / 0.01))) + 1)
-    s_grid = np.linspace(0.0, 1.0, M)
-    targets = ctraj(T_start, T_end, s_grid)
-    if not np.any(weights[3:]):
-        targets[:, :3, :3] = T_start[:3, :3]
-    q_grid = np.empty((M, robot.n))
-    q_grid[0] = q_start
-    prev = np.asarray(q_start, float)
+    ds0 = 1.0 / (M - 1)
+    rotation_free = not np.any(weights[3:])
+
+    def target(s: float) -> np.ndarray:
+        T = ctraj(T_start, T_end, np.array([s]))
+        if rotation_free:
+            T[:, :3, :3] = T_start[:3, :3]
+        return T
+
+    # Adaptive steps along the line: a step whose joints move more than FINE_JOINT_STEP is
+    # halved (down to 1e-6 of the line), so the spline through the grid follows the joint path
+    # where it turns fast (near a singularity) instead of cutting the corner.
+    s_list, q_list = [0.0], [np.asarray(q_start, float)]
+    prev = q_list[0]
     velocity = np.zeros(robot.n)
-    for k in range(1, M):  # sequential by nature: each point starts from the last
-        guess = prev + velocity
-        q, pe, oe = track_ik(robot, targets[k : k + 1], guess[None], weights=weights)
+    s_now, ds = 0.0, ds0
+    while s_now < 1.0 - 1e-12:  # sequential by nature: each point starts from the last
+        s_next = s_now + ds if s_now + ds < 1.0 - 1e-9 else 1.0
+        step_frac = (s_next - s_now) / ds0
+        guess = prev + velocity * step_frac
+        q, pe, oe = track_ik(robot, target(s_next), guess[None], weights=weights)
         if pe[0] > 1e-6 or oe[0] > 1e-6:
-            q, pe, oe = track_ik(
-                robot, targets[k : k + 1], prev[None], weights=weights, iterations=100
-            )
+            q, pe, oe = track_ik(robot, target(s_next), prev[None], weights=weights, iterations=100)
         if pe[0] > 1e-6 or oe[0] > 1e-6:
             raise TrajectoryError(
-                f"{label}: the straight line leaves the arm's reach at s = {s_grid[k]:.3f} "
+                f"{label}: the straight line leaves the arm's reach at s = {s_next:.3f} "
                 f"(IK error {pe[0]:.2e} m, {oe[0]:.2e} rad)"
             )
         jump = float(np.max(np.abs(q[0] - prev)))
+        if jump > FINE_JOINT_STEP and s_next - s_now > 1e-6:
+            ds = 0.5 * (s_next - s_now)
+            continue
         if jump > max_joint_step:
             raise TrajectoryError(
-                f"{label}: IK branch jump of {jump:.3f} rad between s = {s_grid[k - 1]:.3f} and "
-                f"{s_grid[k]:.3f} (limit {max_joint_step} rad); the line passes a singularity"
+                f"{label}: IK branch jump of {jump:.3f} rad between s = {s_now:.3f} and "
+                f"{s_next:.3f} (limit {max_joint_step} rad); the line passes a singularity"
             )
-        velocity = q[0] - prev
+        velocity = (q[0] - prev) / step_frac
         prev = q[0]
-        q_grid[k] = prev
+        s_list.append(s_next)
+        q_list.append(prev)
+        s_now, ds = s_next, min(ds0, 2.0 * ds)
+    s_grid, q_grid = np.array(s_list), np.stack(q_list)
     spline = CubicSpline(s_grid, q_grid, axis=0)
     reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
     T, T_plain = (path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None))

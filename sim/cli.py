@@ -74,6 +74,45 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return run_cli(args)
 
 
+def _cmd_generate(args: argparse.Namespace) -> int:
+    from planners.generate import SuiteOptions, generate_suite, write_suite
+
+    modes = [m.split("/") for m in args.modes.split(",")]
+    if any(len(m) != 2 for m in modes):
+        from planners.errors import ScenarioError
+
+        raise ScenarioError(f"--modes: expected INTERPOLATION/VIA[,...], got {args.modes!r}")
+    options = SuiteOptions(
+        robot=args.robot,
+        waypoints=args.waypoints,
+        obstacles=args.obstacles,
+        shapes=tuple(args.shapes.split(",")),
+        interpolations=tuple(dict.fromkeys(m[0] for m in modes)),
+        vias=tuple(dict.fromkeys(m[1] for m in modes)),
+        orientation=args.orientation,
+        z_range=(args.z_min, args.z_max),
+    )
+    from planners.robots import load_robot
+
+    load_robot(args.robot)  # a clear error for an unknown robot
+    paths = write_suite(generate_suite(options, args.count, seed=args.seed), Path(args.out))
+    if not args.quiet:
+        print(f"wrote {len(paths)} scenarios to {args.out}/")
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sim.sweep import run_cli
+
+    return run_cli(args)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from sim.report import run_cli
+
+    return run_cli(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="armsim",
@@ -109,6 +148,46 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ik.add_argument("--seed", type=int, default=0)
     ik.set_defaults(func=_cmd_ik)
+
+    gen = sub.add_parser("generate", help="write a suite of random scenario files")
+    gen.add_argument("--robot", default="vx300", help="built-in robot name")
+    gen.add_argument("--count", type=int, default=100)
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--out", required=True, help="output folder")
+    gen.add_argument("--waypoints", type=int, default=5)
+    gen.add_argument("--obstacles", type=int, default=1, help="obstacles per scene")
+    gen.add_argument("--shapes", default="sphere,box,capsule,cylinder")
+    gen.add_argument(
+        "--modes",
+        default="cartesian/stop,cartesian/continuous,joint/stop,joint/continuous",
+        help="interpolation/via pairs to draw from",
+    )
+    gen.add_argument("--orientation", choices=("free", "pose"), default="free")
+    gen.add_argument("--z-min", type=float, default=0.06, help="waypoint height band [m]")
+    gen.add_argument("--z-max", type=float, default=0.6)
+    gen.add_argument("--quiet", action="store_true")
+    gen.set_defaults(func=_cmd_generate)
+
+    sw = sub.add_parser("sweep", help="run scenarios x seeds x settings on a Dask cluster")
+    sw.add_argument("inputs", nargs="+", help="scenario files or folders of them")
+    sw.add_argument("--seeds", default="0", help="START:STOP (half-open), N, or a comma list")
+    sw.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=V1,V2",
+        help="a scenario key and its values (repeatable: the cross product is run)",
+    )
+    sw.add_argument("--out", required=True, help="sweep folder (results.sqlite, runs/)")
+    sw.add_argument("--workers", type=int, help="local worker processes (default: the cores)")
+    sw.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--render", action="store_true", help="render the MP4s of every run")
+    sw.add_argument("--quiet", action="store_true")
+    sw.set_defaults(func=_cmd_sweep)
+
+    rep = sub.add_parser("report", help="summarise a sweep folder")
+    rep.add_argument("folder")
+    rep.add_argument("--quiet", action="store_true")
+    rep.set_defaults(func=_cmd_report)
 
     model = sub.add_parser("model", help="write the MJCF of a robot (or of a scene)")
     model.add_argument("robot", help="built-in robot name or robot TOML file")
@@ -158,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        if args.command in ("run", "model"):
+        if args.command in ("run", "model", "sweep"):
             _import_mujoco()
         return int(args.func(args))
     except ArmsimError as exc:

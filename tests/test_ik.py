@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from planners import IKError, fkine, get_robot
-from planners.ik import IKOptions, default_weights, solve_ik, solve_ik_batch
+from planners.ik import default_weights, solve_ik, solve_ik_batch
 from planners.kinematics import orientation_error, position_error
 from planners.transforms import pose
 
@@ -165,5 +165,18 @@ def test_bad_target_shape():
         solve_ik_batch(ROBOTS[0], np.full((2, 4, 4), np.nan))
 
 
-def test_options_are_data():
-    assert IKOptions().tol_position == 1e-6 and IKOptions().tol_orientation == 1e-6
+
+def test_a_near_miss_is_not_a_success():
+    """Half a millimetre beyond the vx300's full stretch: the best answer misses by that much,
+    and a solver judged at 1e-6 m must say it failed (a looser tolerance would call it done)."""
+    robot = get_robot("vx300")
+    q = np.random.default_rng(0).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (200_000, 5))
+    shoulder = np.array([0.0, 0.0, robot.d[0]])
+    p = fkine(robot, q)[:, :3, 3] - shoulder
+    k = int(np.argmax(np.linalg.norm(p, axis=1)))
+    reach = float(np.linalg.norm(p[k]))
+    assert reach == pytest.approx(robot.a[1] + robot.a[2] + robot.d[4], abs=1e-4)  # straight arm
+    target = shoulder + p[k] / reach * (reach + 5e-4)
+    res = solve_ik(robot, pose(target), weights=[1, 1, 1, 0, 0, 0], seed=0)
+    assert not res.success
+    assert 4e-4 < res.position_error < 6e-4

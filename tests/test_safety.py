@@ -112,6 +112,7 @@ def test_shortest_path_into_the_floor_is_reported_and_avoided(tmp_path):
     assert "robot-floor" in [f["kind"] for f in shortest["verdict"]["faults"]]
     assert avoiding["min_planned_floor_distance_m"] >= 0.01
     assert avoiding["verdict"]["clean"] and rc == 0
+    assert metrics["clean"] is True  # the run's verdict is the avoiding path's
 
 
 def test_sigterm_removes_the_temporary_folder(tmp_path):

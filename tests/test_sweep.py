@@ -1,0 +1,202 @@
+"""Generated suites, sweeps on a 2-worker LocalCluster (resumable, a killed worker costs no
+row), the report, and the RRTConnect baseline."""
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planners.collision import CollisionModel
+from planners.generate import SuiteOptions, generate_suite, to_toml, write_suite
+from planners.paths import _solve_waypoints, margins_of, visiting_order
+from planners.scenario import load_scenario, scenario_from_dict
+from sim.report import write_report
+from sim.sweep import COLUMNS, ResultsDB, parse_seeds, parse_settings, plan_sweep, run_sweep
+
+SMALL = SuiteOptions(robot="vx300", waypoints=3, particles=20, iterations=60)
+
+
+def test_seeds_and_settings_parse():
+    assert parse_seeds("0:4") == [0, 1, 2, 3] and parse_seeds("5") == [5]
+    assert parse_seeds("1,3,7") == [1, 3, 7]
+    combos = parse_settings(["planner.particles=20,40", "via=stop,continuous"])
+    assert len(combos) == 4 and (("planner.particles", 20), ("via", "continuous")) in combos
+    from planners.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="--seeds"):
+        parse_seeds("4:2")
+
+
+def test_generator_is_deterministic_and_every_waypoint_feasible():
+    a = [to_toml(t) for t in generate_suite(SMALL, 6, seed=3)]
+    b = [to_toml(t) for t in generate_suite(SMALL, 6, seed=3)]
+    assert a == b and len(set(a)) == 6
+    assert a != [to_toml(t) for t in generate_suite(SMALL, 6, seed=4)]
+    shapes = set()
+    for table in generate_suite(SuiteOptions(robot="puma560", obstacles=2), 8, seed=0):
+        sc = scenario_from_dict(table, source=table["name"])
+        shapes |= {o.shape for o in sc.obstacles}
+        planning = sc.robot.with_joint_margin(sc.planner.joint_margin)
+        from dataclasses import replace
+
+        sc = replace(sc, robot=planning)
+        collision = CollisionModel.make(planning, sc.obstacles)
+        ik = _solve_waypoints(sc, visiting_order(sc), collision)  # raises if infeasible
+        q = np.stack([r.q for r in ik])
+        assert np.all(collision.slack(q, margins_of(sc)) >= 0)
+    assert len(shapes) >= 3
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory):
+    root = tmp_path_factory.mktemp("suite")
+    write_suite(generate_suite(SMALL, 4, seed=0), root)
+    return root
+
+
+def test_sweep_on_a_local_cluster_and_resume(suite, tmp_path):
+    specs = plan_sweep([str(suite)], [0, 1], [()], tmp_path)
+    assert len(specs) == 8 and len({s.run_id for s in specs}) == 8
+    counts = run_sweep(specs, tmp_path, workers=2, progress=False)
+    assert counts["skipped"] == 0 and sum(counts[k] for k in counts if k != "skipped") == 8
+    db = ResultsDB(tmp_path / "results.sqlite")
+    rows = db.rows()
+    db.close()
+    assert sorted(r["run_id"] for r in rows) == sorted(s.run_id for s in specs)
+    for r in rows:
+        assert set(r) == set(COLUMNS)
+        if r["status"] in ("ok", "not clean"):
+            metrics = json.loads((tmp_path / "runs" / r["run_id"] / "metrics.json").read_text())
+            assert metrics["scenario"]["seed"] == r["seed"]
+            assert (
+                r["avoiding_length_m"]
+                == metrics["paths"]["avoiding"]["ee_path_length_m"]["planned"]
+            )
+            assert r["length_overhead"] == pytest.approx(
+                r["avoiding_length_m"] / r["shortest_length_m"]
+            )
+            assert (r["status"] == "ok") == metrics["clean"]
+    assert sum(r["status"] == "ok" for r in rows) >= 6
+    again = run_sweep(specs, tmp_path, workers=2, progress=False)  # resumed: nothing to do
+    assert again["skipped"] == 8 and sum(v for k, v in again.items() if k != "skipped") == 0
+
+
+def _descendants(pid: int) -> list[int]:
+    children = []
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                ppid = int((p / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            if ppid == pid:
+                children.append(int(p.name))
+    return children + [d for c in children for d in _descendants(c)]
+
+
+def test_a_killed_worker_loses_and_duplicates_no_row(suite, tmp_path):
+    out = tmp_path / "sweep"
+    env = dict(os.environ, MUJOCO_GL="egl")
+    cmd = [
+        sys.executable,
+        "-m",
+        "sim",
+        "sweep",
+        str(suite),
+        "--seeds",
+        "0:2",
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--quiet",
+    ]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    db_path = out / "results.sqlite"
+    deadline = time.monotonic() + 240
+    while True:  # wait for the first row, then kill one worker process mid-sweep
+        assert proc.poll() is None and time.monotonic() < deadline
+        if db_path.exists():
+            with sqlite3.connect(db_path) as conn:
+                if conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] >= 1:
+                    break
+        time.sleep(0.2)
+    leaves = [p for p in _descendants(proc.pid) if not _descendants(p)]
+    assert leaves
+    os.kill(max(leaves), signal.SIGKILL)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    with sqlite3.connect(db_path) as conn:
+        ids = [r[0] for r in conn.execute("SELECT run_id FROM runs")]
+        statuses = [r[0] for r in conn.execute("SELECT status FROM runs")]
+    specs = plan_sweep([str(suite)], [0, 1], [()], out)
+    assert sorted(ids) == sorted(s.run_id for s in specs)  # every run once
+    assert set(statuses) <= {"ok", "not clean", "planning error", "crash"}
+
+
+def test_report_on_a_small_database(tmp_path):
+    db = ResultsDB(tmp_path / "results.sqlite")
+    rows = []
+    for i, (status, t, lo) in enumerate(
+        [
+            ("ok", 1.0, 1.2),
+            ("ok", 2.0, 1.4),
+            ("not clean", 3.0, 1.6),
+            ("planning error", None, None),
+        ]
+    ):
+        row = {c: None for c in COLUMNS}
+        row.update(
+            run_id=f"r{i}",
+            robot="vx300",
+            settings="{}",
+            status=status,
+            planning_s=t,
+            length_overhead=lo,
+            time_overhead=lo,
+            contacts_obstacle=0,
+            contacts_floor=i,
+            contacts_self=0,
+        )
+        rows.append(row)
+        db.add(row)
+    db.add(rows[0])  # a second insert of a recorded run changes nothing
+    db.close()
+    text, summary = write_report(tmp_path)
+    (s,) = summary
+    assert s["runs"] == 4 and s["success_pct"] == 75.0 and s["clean_pct"] == 50.0
+    assert s["planning_median_s"] == 2.0 and s["length_overhead_median"] == pytest.approx(1.4)
+    assert s["contacts_per_run"] == pytest.approx((0 + 1 + 2) / 3)
+    assert "| vx300 |" in text and "75.0" in text
+    for name in (
+        "report.md",
+        "planning_time_cdf.png",
+        "overheads.png",
+        "success.png",
+        "results.csv",
+    ):
+        assert (tmp_path / name).is_file()
+    assert len((tmp_path / "results.csv").read_text().strip().splitlines()) == 5
+
+
+def test_rrtconnect_baseline(tmp_path):
+    pytest.importorskip("ompl")
+    from planners.scenario import demo_scenarios
+    from sim.job import evaluate
+    from sim.sweep import load_with
+
+    path = next(p for p in demo_scenarios() if p.stem == "vx300_table")
+    sc = load_with(str(path), 0, (("planner.method", "rrtconnect"),))
+    assert sc.planner.method == "rrtconnect"
+    ev = evaluate(sc)
+    m = ev.metrics()
+    assert m["clean"] and m["paths"]["avoiding"]["min_planned_clearance_m"] >= sc.planner.clearance
+    assert any(len(v) for v in ev.result.avoiding.via_points)
+    assert load_scenario(path).planner.method == "pso"
