@@ -8,6 +8,7 @@ densely, parametrised by joint-space arc length), also from rest to rest.
 Run: ``python bench/trajectory.py``
 """
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -98,3 +99,74 @@ for _ in range(10):
 print(
     f"building a 4-segment continuous trajectory (exact peaks, bisection): {1e3 * (time.perf_counter() - t0) / 10:.1f} ms"
 )
+
+
+# ---------------------------------------------------------------------------------------------
+# Cartesian lines on the demos and on random scenes: each segment against toppra's
+# time-optimal duration on the same joint path (the segment's own IK grid, spline-interpolated)
+# and the same limits, for both timing methods.
+from dataclasses import replace as _replace  # noqa: E402
+
+from planners.collision import CollisionModel  # noqa: E402
+from planners.generate import SuiteOptions, generate_suite  # noqa: E402
+from planners.paths import shortest_trajectory, solve_waypoints, visiting_order  # noqa: E402
+from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict  # noqa: E402
+from planners.trajectory import CartesianSegment  # noqa: E402
+
+
+def reference_duration(seg, vmax, amax):
+    path = ta.SplineInterpolator(seg.s_grid, seg.q_grid)
+    inst = algo.TOPPRA(
+        [
+            constraint.JointVelocityConstraint(np.stack([-vmax, vmax], 1)),
+            constraint.JointAccelerationConstraint(np.stack([-amax, amax], 1)),
+        ],
+        path,
+        gridpoints=np.linspace(0, 1, 1001),
+        parametrizer="ParametrizeConstAccel",
+    )
+    return float(inst.compute_trajectory(0, 0).duration)
+
+
+if ta is not None:
+    count = int(os.environ.get("CARTESIAN_SCENES", "50"))
+    print(
+        f"\n# Cartesian segments / toppra time-optimal on the same path: demos + {count} random scenes per arm"
+    )
+    scenes = [load_scenario(p) for p in demo_scenarios()]
+    for robot_name in ("puma560", "vx300"):
+        opts = SuiteOptions(robot=robot_name, interpolations=("cartesian",), obstacles=0)
+        scenes += [
+            scenario_from_dict(t, source=t["name"]) for t in generate_suite(opts, count, seed=21)
+        ]
+    results = {("quintic", r): [] for r in ("puma560", "vx300")} | {
+        ("time_optimal", r): [] for r in ("puma560", "vx300")
+    }
+    build = {"quintic": [], "time_optimal": []}
+    for sc in scenes:
+        sc = _replace(sc, robot=sc.robot.with_joint_margin(sc.planner.joint_margin))
+        order = visiting_order(sc)
+        world = CollisionModel.make(sc.robot, sc.obstacles)
+        try:
+            q_wp = np.stack([r.q for r in solve_waypoints(sc, order, world)])
+        except Exception as exc:  # noqa: BLE001  (a waypoint the planner rejects: not a timing case)
+            print(f"  skipped {sc.name}: {str(exc)[:80]}")
+            continue
+        for method in ("quintic", "time_optimal"):
+            t0 = time.perf_counter()
+            tr = shortest_trajectory(
+                _replace(sc, timing=method), order, q_wp, CollisionModel.make(sc.robot, ())
+            )
+            build[method].append(time.perf_counter() - t0)
+            for seg in tr.segments:
+                if isinstance(seg, CartesianSegment):
+                    ref = reference_duration(seg, sc.robot.max_velocity, sc.robot.max_acceleration)
+                    results[(method, sc.robot.name)].append(seg.duration / ref)
+    for (method, robot_name), r in results.items():
+        r = np.array(r)
+        print(
+            f"  {method:12} {robot_name:8} segments {r.size:4d}: duration / toppra median {np.median(r):.3f}, "
+            f"p90 {np.percentile(r, 90):.3f}, worst {r.max():.3f}, over 2x: {(r > 2).sum()}"
+        )
+    for method, t in build.items():
+        print(f"  build time per trajectory ({method}): median {1e3 * np.median(t):.0f} ms")

@@ -227,7 +227,7 @@ def _check_reach(scenario: Scenario) -> None:
             )
 
 
-def _solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tuple[IKResult, ...]:
+def solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tuple[IKResult, ...]:
     robot = scenario.robot
     seed = scenario.planner.seed
     margins = margins_of(scenario)
@@ -272,7 +272,7 @@ def _solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tu
     return tuple(results)
 
 
-def _shortest_trajectory(
+def shortest_trajectory(
     scenario: Scenario, order, q_wp: np.ndarray, collision: CollisionModel
 ) -> Trajectory:
     robot = scenario.robot
@@ -287,7 +287,13 @@ def _shortest_trajectory(
     vmax, amax = robot.max_velocity, robot.max_acceleration
     if scenario.interpolation == "joint":
         return joint_trajectory(
-            q_wp, vmax, amax, via=scenario.via, dt=DENSE_DT, joint_limits=robot.qlim
+            q_wp,
+            vmax,
+            amax,
+            via=scenario.via,
+            dt=DENSE_DT,
+            joint_limits=robot.qlim,
+            timing=scenario.timing,
         )
     wps = [scenario.waypoints[i] for i in order]
     full = all(w.rpy is not None for w in wps)
@@ -304,6 +310,7 @@ def _shortest_trajectory(
             dt=DENSE_DT,
             fallback_q=q_wp[1:],
             end_check=end_check,
+            timing=scenario.timing,
         )
     except TrajectoryError as exc:
         raise PlanningError(f"{scenario.source}: shortest (Cartesian) path: {exc}") from None
@@ -388,6 +395,7 @@ def _avoid_segment(
                     via=via,
                     dt=DENSE_DT,
                     joint_limits=robot.qlim,
+                    timing=scenario.timing,
                 )
                 check = dense_check(robot, collision, traj, margins)
                 if check.free:
@@ -456,6 +464,7 @@ def _avoid_segment(
                     via=via,
                     dt=DENSE_DT,
                     joint_limits=robot.qlim,
+                    timing=scenario.timing,
                 )
                 check = dense_check(robot, collision, traj, margins)
                 if check.min_slack > best_slack:
@@ -521,11 +530,11 @@ def plan(scenario: Scenario) -> PlanResult:
     _check_reach(scenario)
     order = visiting_order(scenario)
     t0 = time.perf_counter()
-    ik = _solve_waypoints(scenario, order, collision)
+    ik = solve_waypoints(scenario, order, collision)
     timing["waypoint_ik"] = time.perf_counter() - t0
     q_wp = np.stack([r.q for r in ik])
     t0 = time.perf_counter()
-    shortest_traj = _shortest_trajectory(scenario, order, q_wp, collision)
+    shortest_traj = shortest_trajectory(scenario, order, q_wp, collision)
     timing["shortest_path"] = time.perf_counter() - t0
     q_wp = shortest_traj.q_waypoints  # Cartesian tracking may end on the same pose, other bits
     K = len(order) - 1
@@ -580,6 +589,7 @@ def plan(scenario: Scenario) -> PlanResult:
             via="continuous",
             dt=DENSE_DT,
             joint_limits=robot.qlim,
+            timing=scenario.timing,
         )
         if dense_check(robot, collision, whole, margins).free:
             avoiding_traj = whole
@@ -593,6 +603,7 @@ def plan(scenario: Scenario) -> PlanResult:
                     robot.max_acceleration,
                     dt=DENSE_DT,
                     joint_limits=robot.qlim,
+                    timing=scenario.timing,
                 )
                 if dense_check(robot, collision, stop, margins).free:
                     note = (

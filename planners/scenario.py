@@ -70,6 +70,7 @@ class Scenario:
     order: str = "given"
     planner: PlannerSettings = PlannerSettings()
     source: str = "<scenario>"
+    timing: str = "quintic"  # [timing] method: "quintic" (the paper's) or "time_optimal"
 
     def with_seed(self, seed: int) -> Scenario:
         return replace(self, planner=replace(self.planner, seed=int(seed)))
@@ -85,6 +86,7 @@ _TOP = {
     "obstacles",
     "limits",
     "planner",
+    "timing",
     "description",
 }
 _CHOICES = {
@@ -245,6 +247,12 @@ def scenario_from_dict(
         ),
         method=method,
     )
+    tm = ck.keys(data.get("timing", {}), "timing", {"method"})
+    timing = tm.get("method", "quintic")
+    if timing not in ("quintic", "time_optimal"):
+        raise ck.fail(
+            "timing.method", f"expected one of ['quintic', 'time_optimal'], got {timing!r}"
+        )
     if choices["order"] == "shortest" and len(waypoints) > 10:
         raise ck.fail(
             "order",
@@ -260,6 +268,7 @@ def scenario_from_dict(
         choices["order"],
         planner,
         source,
+        timing,
     )
 
 

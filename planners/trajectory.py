@@ -143,6 +143,42 @@ class QuinticSegment:
         return peak_v, peak_a
 
 
+@dataclass(frozen=True, eq=False)
+class TimedLineSegment:
+    """A straight joint line q0 -> q1 under a time-optimal law (:mod:`planners.timing`), at
+    rest at both ends."""
+
+    q0: np.ndarray
+    q1: np.ndarray
+    law: object  # planners.timing.OptimalTimeLaw
+    note: str = ""
+
+    @property
+    def duration(self) -> float:
+        return self.law.duration
+
+    @staticmethod
+    def make(q0, q1, max_velocity, max_acceleration, note: str = "") -> TimedLineSegment:
+        from planners.timing import time_optimal_law
+
+        q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+        dq = q1 - q0
+        N = lambda s: np.zeros((len(s), len(dq)))  # noqa: E731
+        law = time_optimal_law(
+            lambda s: np.broadcast_to(dq, (len(s), len(dq))),
+            N,
+            np.asarray(max_velocity, float),
+            np.asarray(max_acceleration, float),
+            spline=lambda s, nu=0: q0 + np.asarray(s)[:, None] * dq,
+        )
+        return TimedLineSegment(q0, q1, law, note)
+
+    def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, sd, sdd = self.law(np.asarray(tau, float))
+        dq = self.q1 - self.q0
+        return self.q0 + s[:, None] * dq, sd[:, None] * dq, sdd[:, None] * dq
+
+
 def _unit_roots(c: np.ndarray) -> np.ndarray:
     """Real roots in [0, 1] of polynomials c (n, d+1) (low degree first, d <= 3), as (n, d)
     with NaN where there is none; vectorised (companion eigenvalues for cubics, the quadratic
@@ -291,10 +327,13 @@ class CartesianSegment:
     duration: float
     weights: np.ndarray
     label: str = "segment"
-    reparam: CubicSpline | None = None  # s(sigma): the time law's path coordinate
+    reparam: CubicSpline | None = None  # s(sigma): the quintic time law's path coordinate
+    law: object = None  # planners.timing.OptimalTimeLaw under timing = "time_optimal"
 
     def scaling(self, tau):
         """Path fraction s and its time derivatives at local times tau (N,) [s]."""
+        if self.law is not None:
+            return self.law(np.asarray(tau, float))
         u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
         return _path_scaling(self.reparam, u, self.duration)
 
@@ -396,6 +435,7 @@ def cartesian_segment(
     max_joint_step: float = 0.2,
     step: float | None = None,
     label: str = "segment",
+    timing: str = "quintic",
 ) -> CartesianSegment:
     """A straight line from fkine(q_start) to T_end, IK at points ``spacing`` [m] apart.
 
@@ -452,11 +492,22 @@ def cartesian_segment(
         s_now, ds = s_next, min(ds0, 2.0 * ds)
     s_grid, q_grid = np.array(s_list), np.stack(q_list)
     spline = CubicSpline(s_grid, q_grid, axis=0)
-    reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
-    T, T_plain = (path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None))
-    if T_plain <= T:  # of the two time laws, the faster
-        reparam, T = None, T_plain
-    T = _round_up(T * (1 + 1e-6), step)
+    law = None
+    if timing == "time_optimal":
+        from planners.timing import time_optimal_law
+
+        law = time_optimal_law(
+            lambda x: spline(x, 1), lambda x: spline(x, 2), max_velocity, max_acceleration, spline
+        )
+        reparam, T = None, law.duration
+    else:
+        reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
+        T, T_plain = (
+            path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None)
+        )
+        if T_plain <= T:  # of the two time laws, the faster
+            reparam, T = None, T_plain
+        T = _round_up(T * (1 + 1e-6), step)
     return CartesianSegment(
         robot,
         T_start,
@@ -468,6 +519,7 @@ def cartesian_segment(
         np.asarray(weights, float),
         label,
         reparam,
+        law,
     )
 
 
@@ -670,6 +722,7 @@ def joint_trajectory(
     dt: float = 0.001,
     round_to: float | None = None,
     joint_limits: np.ndarray | None = None,
+    timing: str = "quintic",
 ) -> Trajectory:
     """Quintic segments through joint waypoints (K+1, n), each as short as the limits allow.
 
@@ -681,6 +734,8 @@ def joint_trajectory(
             position extremes would leave the range (a quintic overshooting between nodes) has
             its via velocities halved, down to a stop, until it stays inside. Rest-to-rest
             segments are monotone, so a trajectory through in-range waypoints always fits.
+        timing: ``"quintic"`` (the paper's) or ``"time_optimal"`` (each segment a time-optimal
+            straight line, at rest at every waypoint: ``via`` is then ``stop``).
     """
     W, vmax, amax = _check_waypoints(q_waypoints, max_velocity, max_acceleration)
     if joint_limits is not None:
@@ -690,6 +745,13 @@ def joint_trajectory(
     if via not in ("stop", "continuous"):
         raise TrajectoryError(f"via: expected 'stop' or 'continuous', got {via!r}")
     K = W.shape[0] - 1
+    if timing == "time_optimal":
+        note = "time_optimal rests at every node" if via == "continuous" else ""
+        segments = [
+            TimedLineSegment.make(W[k], W[k + 1], vmax, amax, note=note if k == 0 else "")
+            for k in range(K)
+        ]
+        return assemble(segments, W, dt, "joint", "stop")
     rest = np.array(
         [max(rest_to_rest_duration(W[k + 1] - W[k], vmax, amax), 1e-3) for k in range(K)]
     )
@@ -745,6 +807,7 @@ def cartesian_trajectory(
     round_to: float | None = None,
     fallback_q: Sequence[np.ndarray] | None = None,
     end_check=None,
+    timing: str = "quintic",
 ) -> Trajectory:
     """Straight end-effector lines from fkine(q_start) through ``poses`` (each (4, 4)), stopping
     at each; every evaluated sample is solved exactly by IK on its line (see
@@ -777,6 +840,7 @@ def cartesian_trajectory(
                 spacing=spacing,
                 step=round_to,
                 label=f"segment {k + 1}",
+                timing=timing,
             )
             end = seg.q_grid[-1]
             why = None if end_check is None else end_check(end)
@@ -790,7 +854,10 @@ def cartesian_trajectory(
             end = np.asarray(fallback_q[k], float)
             T = max(rest_to_rest_duration(end - waypoints[-1], vmax, amax), 1e-3)
             note = f"{exc}; joint interpolation used for segment {k + 1}"
-            seg = QuinticSegment.make(waypoints[-1], end, _round_up(T, round_to), note=note)
+            if timing == "time_optimal":
+                seg = TimedLineSegment.make(waypoints[-1], end, vmax, amax, note=note)
+            else:
+                seg = QuinticSegment.make(waypoints[-1], end, _round_up(T, round_to), note=note)
             notes.append(note)
         segments.append(seg)
         waypoints.append(end)

@@ -107,6 +107,7 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
             "joint_names": list(sc.robot.joint_names),
             "interpolation": sc.interpolation,
             "via": sc.via,
+            "timing_method": sc.timing,
             "order": list(result.order),
             "clearance_m": sc.planner.clearance,
             "floor_margin_m": sc.planner.floor_margin,
@@ -151,7 +152,7 @@ def table(metrics: dict) -> str:
     K = len(paths["shortest"]["segment_durations_s"])
     head = " ".join(f"Path {k + 1:<3}" for k in range(K))
     lines = [
-        f"{sc['name']} ({sc['robot']}, {sc['dof']}-DOF): "
+        f"{sc['name']} ({sc['robot']}, {sc['dof']}-DOF, {sc['timing_method']} timing): "
         + ("avoiding path clean in simulation" if metrics["clean"] else "NOT CLEAN in simulation"),
         f"  {'':9} {head}  {'time [s]':>8}  {'distance [cm]':>13}  {'min clear [m]':>13}  contacts (robot-obstacle)",
     ]

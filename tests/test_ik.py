@@ -165,7 +165,6 @@ def test_bad_target_shape():
         solve_ik_batch(ROBOTS[0], np.full((2, 4, 4), np.nan))
 
 
-
 def test_a_near_miss_is_not_a_success():
     """Half a millimetre beyond the vx300's full stretch: the best answer misses by that much,
     and a solver judged at 1e-6 m must say it failed (a looser tolerance would call it done)."""

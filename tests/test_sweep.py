@@ -15,7 +15,7 @@ import pytest
 
 from planners.collision import CollisionModel
 from planners.generate import SuiteOptions, generate_suite, to_toml, write_suite
-from planners.paths import _solve_waypoints, margins_of, visiting_order
+from planners.paths import margins_of, solve_waypoints, visiting_order
 from planners.scenario import load_scenario, scenario_from_dict
 from sim.report import write_report
 from sim.sweep import COLUMNS, ResultsDB, parse_seeds, parse_settings, plan_sweep, run_sweep
@@ -48,7 +48,7 @@ def test_generator_is_deterministic_and_every_waypoint_feasible():
 
         sc = replace(sc, robot=planning)
         collision = CollisionModel.make(planning, sc.obstacles)
-        ik = _solve_waypoints(sc, visiting_order(sc), collision)  # raises if infeasible
+        ik = solve_waypoints(sc, visiting_order(sc), collision)  # raises if infeasible
         q = np.stack([r.q for r in ik])
         assert np.all(collision.slack(q, margins_of(sc)) >= 0)
     assert len(shapes) >= 3

@@ -1,0 +1,97 @@
+"""Time laws: the time-optimal method against closed forms and its limits, densely checked."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planners import get_robot
+from planners.scenario import demo_scenarios, load_scenario
+from planners.trajectory import (
+    CartesianSegment,
+    TimedLineSegment,
+    cartesian_segment,
+    joint_trajectory,
+)
+from planners.transforms import pose
+
+
+@pytest.mark.parametrize(
+    "dq, v, a",
+    [
+        ([1.0, 2.0], [1.0, 1.0], [2.0, 2.0]),  # velocity-limited: cruise at 1 rad/s on joint 2
+        ([0.1, 0.05], [1.0, 1.0], [2.0, 2.0]),  # acceleration-limited: bang-bang
+        ([0.3, -0.9, 0.2], [1.0, 3.0, 1.0], [4.0, 2.0, 4.0]),
+    ],
+)
+def test_time_optimal_line_is_the_closed_form(dq, v, a):
+    dq, v, a = np.array(dq), np.array(v), np.array(a)
+    seg = TimedLineSegment.make(np.zeros_like(dq), dq, v, a)
+    # The slowest joint sets the path's limits: s_dot <= min v/|dq|, s_ddot <= min a/|dq|.
+    sd, sdd = np.min(v / np.abs(dq)), np.min(a / np.abs(dq))
+    expected = 1 / sd + sd / sdd if sd * sd / sdd < 1 else 2 * np.sqrt(1 / sdd)
+    assert seg.duration == pytest.approx(expected, rel=1e-6)
+    t = np.linspace(0, seg.duration, 20001)
+    q, qd, qdd = seg.evaluate(t)
+    assert np.all(np.abs(qd).max(0) <= v * (1 + 1e-9)) and np.all(
+        np.abs(qdd).max(0) <= a * (1 + 1e-9)
+    )
+    np.testing.assert_allclose(q[-1], dq, atol=1e-9)
+    np.testing.assert_allclose(qd[[0, -1]], 0, atol=1e-9)
+    fd = np.gradient(q, t, axis=0)
+    np.testing.assert_allclose(fd[1:-1], qd[1:-1], atol=2e-3 * np.abs(qd).max())
+
+
+def test_time_optimal_cartesian_line_beats_the_quintic_within_the_limits():
+    robot = get_robot("puma560")
+    q0 = np.array([0.2, 0.6, -2.6, 0.1, 0.7, 0.0])
+    from planners import fkine
+
+    T0 = fkine(robot, q0)
+    T1 = pose(T0[:3, 3] + [0.0, 0.25, -0.1])
+    T1[:3, :3] = T0[:3, :3]
+    kw = dict(
+        weights=np.ones(6), max_velocity=robot.max_velocity, max_acceleration=robot.max_acceleration
+    )
+    quintic = cartesian_segment(robot, q0, T1, **kw)
+    optimal = cartesian_segment(robot, q0, T1, timing="time_optimal", **kw)
+    assert isinstance(optimal, CartesianSegment) and optimal.law is not None
+    assert optimal.duration < quintic.duration
+    t = np.linspace(0, optimal.duration, 6001)
+    q, qd, qdd = optimal.evaluate(t)
+    assert np.all(np.abs(qd).max(0) <= robot.max_velocity * (1 + 1e-6))
+    assert np.all(np.abs(qdd).max(0) <= robot.max_acceleration * (1 + 1e-6))
+    ee = fkine(robot, q)[:, :3, 3]  # still on the straight line
+    d = T1[:3, 3] - T0[:3, 3]
+    off = (ee - T0[:3, 3]) - ((ee - T0[:3, 3]) @ d / (d @ d))[:, None] * d
+    assert np.abs(off).max() < 1e-6
+
+
+def test_time_optimal_demo_is_clean_and_faster(demo_plans):
+    from sim.job import evaluate
+
+    path = next(p for p in demo_scenarios() if p.stem == "vx300_table")
+    sc = replace(load_scenario(path), timing="time_optimal")
+    ev = evaluate(sc)
+    m = ev.metrics()
+    assert m["clean"] and m["scenario"]["timing_method"] == "time_optimal"
+    quintic = demo_plans["vx300_table"][1]
+    assert ev.result.shortest.total_time < 0.95 * quintic.shortest.total_time
+    for name in ("shortest", "avoiding"):
+        p = m["paths"][name]
+        assert np.all(
+            np.asarray(p["peak_velocity_rad_s"]["planned"])
+            <= np.asarray(p["peak_velocity_rad_s"]["limit"]) * (1 + 1e-6)
+        )
+        assert np.all(
+            np.asarray(p["peak_acceleration_rad_s2"]["planned"])
+            <= np.asarray(p["peak_acceleration_rad_s2"]["limit"]) * (1 + 1e-6)
+        )
+    stop = joint_trajectory(
+        np.array([sc.robot.home, sc.robot.home + 0.3]),
+        sc.robot.max_velocity,
+        sc.robot.max_acceleration,
+        timing="time_optimal",
+        via="continuous",
+    )
+    assert stop.via == "stop" and stop.notes == ("time_optimal rests at every node",)
