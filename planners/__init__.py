@@ -9,10 +9,8 @@ from planners.errors import (
     ArmsimError,
     IKError,
     PlanningError,
-    RenderError,
     RobotFileError,
     ScenarioError,
-    SimulationError,
     TrajectoryError,
 )
 from planners.kinematics import fkine, jacobian
@@ -22,10 +20,8 @@ __all__ = [
     "ArmsimError",
     "IKError",
     "PlanningError",
-    "RenderError",
     "RobotFileError",
     "ScenarioError",
-    "SimulationError",
     "TrajectoryError",
     "Robot",
     "fkine",

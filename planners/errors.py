@@ -31,11 +31,3 @@ class PlanningError(ArmsimError):
         super().__init__(message)
         self.segment = segment
         self.endpoints = endpoints
-
-
-class SimulationError(ArmsimError):
-    """The MuJoCo simulation diverged or raised a warning; no result is reported."""
-
-
-class RenderError(ArmsimError):
-    """No off-screen GL backend could be started, or the video could not be written."""

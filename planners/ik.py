@@ -41,7 +41,16 @@ def default_weights(robot: Robot) -> np.ndarray:
         return np.ones(6)
     if robot.n == 5:
         return np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.0])
-    return np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    return POSITION_ONLY.copy()
+
+
+def weights_for(robot: Robot, has_orientation: bool) -> np.ndarray:
+    """The gains for a target with an orientation (:func:`default_weights`) or without one
+    (position only: the rotation gains zero)."""
+    return default_weights(robot) if has_orientation else POSITION_ONLY.copy()
+
+
+POSITION_ONLY = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 
 
 def _rotation_mode(weights: np.ndarray) -> int | str:

@@ -34,7 +34,7 @@ import numpy as np
 
 from planners.collision import CollisionModel, Margins, WorldDistances
 from planners.errors import PlanningError, TrajectoryError
-from planners.ik import IKResult, default_weights, solve_ik
+from planners.ik import IKResult, solve_ik, weights_for
 from planners.kinematics import fkine, reach
 from planners.pso import PSOOptions, pso
 from planners.robots import Robot
@@ -236,7 +236,7 @@ def solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tup
     q_prev = robot.home
     for i in order:
         wp = scenario.waypoints[i]
-        weights = default_weights(robot) if wp.rpy is not None else np.array([1.0, 1, 1, 0, 0, 0])
+        weights = weights_for(robot, wp.rpy is not None)
         best, best_slack = None, -np.inf
         for attempt in range(12):  # other seeds find other IK branches
             res = solve_ik(
@@ -297,7 +297,7 @@ def shortest_trajectory(
         )
     wps = [scenario.waypoints[i] for i in order]
     full = all(w.rpy is not None for w in wps)
-    weights = default_weights(robot) if full else np.array([1.0, 1, 1, 0, 0, 0])
+    weights = weights_for(robot, full)
     poses = [w.pose if full else fkine(robot, q) for w, q in zip(wps[1:], q_wp[1:], strict=True)]
     try:
         return cartesian_trajectory(
@@ -507,6 +507,18 @@ def _summarise(name, robot, collision, margins, traj: Trajectory, q_wp, vias, wp
         segment_clearance=_segment_minima(dense.clearance, dense.t, times),
         segment_slack=_segment_minima(dense.slack, dense.t, times),
     )
+
+
+def pure_pso_study(result: PlanResult) -> list[IKResult]:
+    """The paper's method alone at every waypoint (pure PSO, 50 particles, 200 iterations, no
+    refinement), to draw its convergence (Table 1); the paths use the refined solutions."""
+    from planners.ik import IKOptions, solve_ik_batch
+
+    sc = result.scenario
+    poses = np.stack([sc.waypoints[i].pose for i in result.order])
+    weights = weights_for(sc.robot, all(sc.waypoints[i].rpy is not None for i in result.order))
+    opts = IKOptions(particles=50, max_iterations=200, refine=False, stall_iterations=None)
+    return solve_ik_batch(sc.robot, poses, weights=weights, seed=sc.planner.seed, options=opts)
 
 
 def plan(scenario: Scenario) -> PlanResult:

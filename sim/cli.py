@@ -48,15 +48,13 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
-    from planners.ik import solve_ik
+    from planners.ik import solve_ik, weights_for
     from planners.robots import load_robot
     from planners.transforms import pose
 
     robot = load_robot(args.robot)
     target = pose(args.xyz, args.rpy)
-    weights = None
-    if args.rpy is None:
-        weights = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    weights = weights_for(robot, args.rpy is not None)
     result = solve_ik(robot, target, weights=weights, seed=args.seed)
     np.set_printoptions(precision=6, suppress=True)
     print(f"robot      {robot.name}")
@@ -208,7 +206,7 @@ def _import_mujoco() -> None:
         import mujoco  # noqa: F401
         from dm_control import mjcf  # noqa: F401  (dm_control loads its own GL bindings)
     except Exception as exc:
-        from planners.errors import RenderError
+        from sim.errors import RenderError
 
         raise RenderError(
             f"cannot import mujoco / dm_control with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} "

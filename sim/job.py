@@ -20,14 +20,14 @@ import mujoco
 import numpy as np
 
 from planners.errors import ArmsimError
-from planners.ik import IKOptions, default_weights, solve_ik_batch
-from planners.paths import PATH_NAMES, PlanResult, plan
+from planners.paths import PATH_NAMES, PlanResult, plan, pure_pso_study
 from planners.scenario import Scenario, demo_scenarios, load_scenario
 from sim import plots
 from sim.metrics import scenario_metrics, table
 from sim.render import (
     FrameRenderer,
     RenderOptions,
+    check_backend,
     frame_steps,
     label,
     side_by_side,
@@ -50,17 +50,6 @@ class JobOptions:
     force: bool = False
     quiet: bool = False
     render_options: RenderOptions = RenderOptions()
-
-
-def pure_pso_study(result: PlanResult, seed: int) -> list:
-    """The paper's method alone at every waypoint (pure PSO, 50 particles, 200 iterations), to
-    draw its convergence (Table 1); the path itself uses the refined solutions."""
-    sc = result.scenario
-    poses = np.stack([sc.waypoints[i].pose for i in result.order])
-    full = all(sc.waypoints[i].rpy is not None for i in result.order)
-    weights = default_weights(sc.robot) if full else np.array([1.0, 1, 1, 0, 0, 0])
-    opts = IKOptions(particles=50, max_iterations=200, refine=False, stall_iterations=None)
-    return solve_ik_batch(sc.robot, poses, weights=weights, seed=seed, options=opts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,7 +93,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     ev = evaluate(scenario)
     result, xml, model, sims = ev.result, ev.xml, ev.model, ev.sims
     timing = dict(ev.timing)
-    study = pure_pso_study(result, scenario.planner.seed)
+    study = pure_pso_study(result)
 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -233,6 +222,8 @@ def run_cli(args) -> int:
             raise OutputExistsError(
                 f"{out} exists; pass --force to replace it (nothing was written)"
             )
+    if not args.no_render:
+        check_backend()  # a missing GL backend is reported before any planning
     options = JobOptions(
         render=not args.no_render,
         force=args.force,

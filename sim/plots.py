@@ -122,7 +122,7 @@ def _draw_obstacle(ax, ob: Obstacle) -> None:
         pts = np.stack([r * np.cos(u) * np.sin(v), r * np.sin(u) * np.sin(v), r * np.cos(v)], -1)
     elif ob.shape == "box":
         h = ob.size
-        # a box as a parametric surface: the unit cube's points scaled (drawn as its 8 corners' hull)
+        # a box as its six faces: polygons through its 8 corners, turned and placed
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
         c = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h

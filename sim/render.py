@@ -15,7 +15,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from planners.errors import RenderError
+from sim.errors import RenderError
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 
 HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])

@@ -128,8 +128,9 @@ def _cli(*args, env=None):
 
 @pytest.mark.parametrize("backend", ["osmesa", "glfw"])
 def test_missing_render_backend_fails_fast_in_one_line(tmp_path, backend):
+    # The waypoint is out of reach: had planning run first, that would be the error reported.
     scenario = tmp_path / "tiny.toml"
-    scenario.write_text(TINY)
+    scenario.write_text(TINY.replace("position = [0.35, 0.2, 0.2]", "position = [2.0, 0.0, 0.2]"))
     res = _cli(
         "run", str(scenario), "--out", str(tmp_path / "o"), "--quiet", env={"MUJOCO_GL": backend}
     )

@@ -138,6 +138,8 @@ def test_property_clear_path_or_planning_error(frac, radius, seed):
     try:
         result = plan(sc)
     except PlanningError:
+        # A small ball across an open line has an obvious detour over it: that must be found.
+        assert radius >= 0.045
         return
     assert np.all(result.avoiding.dense.clearance >= 0.01)
     assert robot.within_limits(result.avoiding.dense.q).all()

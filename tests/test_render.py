@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from planners import RenderError, get_robot
+from planners import get_robot
 from planners.geometry import Obstacle
 from planners.trajectory import joint_trajectory
+from sim.errors import RenderError
 from sim.render import FrameRenderer, RenderOptions, frame_steps, side_by_side, write_video
 from sim.scene import scene_model
 from sim.simulate import Simulator

@@ -4,9 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from planners import SimulationError, get_robot
+from planners import get_robot
 from planners.collision import CollisionModel
 from planners.trajectory import QuinticSegment, assemble, joint_trajectory
+from sim.errors import SimulationError
 from sim.scene import scene_model
 from sim.simulate import CONTACT_KINDS, ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, Simulator
 from sim.verdict import tracking_bound

@@ -130,9 +130,11 @@ def test_trajectory_fields_and_sampling():
     np.testing.assert_allclose(tr.angular_displacement(), [[0.3] * 6, [-0.5] * 6])
     assert tr.t[0] == 0.0 and tr.t[-1] == pytest.approx(tr.duration)
     assert np.all(np.diff(tr.t) > 0)
-    s = tr.sample(0.01)
-    q, qd, qdd = tr.at(s.t)
-    np.testing.assert_array_equal(q, s.q)
+    s = tr.sample(0.01)  # every 10 ms from 0, the end included, through the waypoints
+    np.testing.assert_allclose(np.diff(s.t)[:-1], 0.01, atol=1e-12)
+    assert s.t[-1] == pytest.approx(tr.duration, abs=1e-12) and np.diff(s.t)[-1] <= 0.01 + 1e-12
+    np.testing.assert_allclose(s.q[-1], W[-1], atol=1e-12)
+    np.testing.assert_allclose(tr.at(tr.waypoint_times)[0], W, atol=1e-12)
     # Each segment's duration is the rest-to-rest formula.
     assert tr.segment_durations[0] == pytest.approx(
         rest_to_rest_duration(W[1] - W[0], r.max_velocity, r.max_acceleration)
