@@ -146,3 +146,35 @@ def test_invalid_inputs(kwargs, match):
     args.update(kwargs)
     with pytest.raises(PSOError, match=match):
         pso(sphere, args["lower"], args["upper"], args["options"])
+
+
+def test_algorithm_one_as_written_keeps_its_old_results():
+    """The paper's Algorithm I (the defaults) gives, for a fixed seed, the bits it gave before
+    the variants were added (values recorded from the version without them)."""
+    from planners.pso import PSOOptions, pso
+
+    def f(X):
+        return ((X - 0.3) ** 2).sum(-1) + np.sin(5 * X).sum(-1)
+
+    res = pso(f, [-2, -2, -2], [2, 2, 2], PSOOptions(particles=20, max_iterations=50), seed=7)
+    assert res.position.tolist() == [0.9068502924694001, -0.2793522094463815, -0.2544746327218965]
+    assert res.fitness == -1.9135123818716941
+
+
+@pytest.mark.parametrize("variant", [{"topology": "ring"}, {"velocity_clamp": 0.1}])
+def test_variants_converge_and_keep_their_rules(variant):
+    from planners.pso import PSOOptions, pso
+
+    opts = PSOOptions(particles=30, max_iterations=150, **variant)
+    seen = []
+
+    def sphere(X):
+        seen.append(X.copy())
+        return ((X - 0.5) ** 2).sum(-1)
+
+    res = pso(sphere, [-3] * 4, [3] * 4, opts, seed=1)
+    assert res.fitness < 1e-6
+    steps = np.diff(np.stack(seen), axis=0)  # |X_k+1 - X_k| <= clamp x range
+    assert np.abs(steps).max() <= opts.velocity_clamp * 6 + 1e-12
+    with pytest.raises(Exception, match="topology"):
+        pso(sphere, [-1], [1], PSOOptions(topology="star"), seed=0)
