@@ -55,13 +55,15 @@ class OptimalTimeLaw:
 
 
 def time_optimal_law(
-    dQ, ddQ, max_velocity: np.ndarray, max_acceleration: np.ndarray, spline=None
+    dQ, ddQ, max_velocity: np.ndarray, max_acceleration: np.ndarray, spline=None, knots=None
 ) -> OptimalTimeLaw:
     """The time-optimal law along a path given by ``spline`` (a scipy CubicSpline Q(s), or any
     callable ``Q(s, nu)``), rest to rest, within the limits (checked densely).
 
     Args:
         dQ, ddQ: callables s (N,) -> (N, n) of the path's first and second derivatives.
+        knots: optional path fractions (a spline's knots) added to the uniform grid, so the
+            grid is dense where the path is (an IK-tracked line near a singularity).
     """
     import toppra as ta
     import toppra.algorithm as algo
@@ -69,6 +71,9 @@ def time_optimal_law(
 
     ta.setup_logging("WARNING")
     grid = np.linspace(0.0, 1.0, GRID)
+    if knots is not None:
+        grid = np.unique(np.concatenate([grid, np.clip(np.asarray(knots, float), 0.0, 1.0)]))
+        grid = grid[np.concatenate([[True], np.diff(grid) > 1e-9])]
     vlim = np.stack([-max_velocity, max_velocity], axis=1)
     alim = np.stack([-max_acceleration, max_acceleration], axis=1)
     path = _Path(dQ, ddQ, spline)

@@ -384,8 +384,14 @@ def _path_scaling(reparam, u: np.ndarray, T: float):
 def path_duration(spline, reparam, max_velocity, max_acceleration, samples: int = 8001) -> float:
     """Shortest T [s] of the quintic time law in ``reparam``'s coordinate (None: in s) along the
     joint path ``spline`` Q(s) within the limits: qd = Q'(s) s_dot and qdd = Q'' s_dot^2 +
-    Q' s_ddot, maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2)."""
+    Q' s_ddot, maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2) that
+    also holds the times of the spline's knots and of the midpoints between them (a sharp turn
+    of the joint path lies between knots closer than any uniform grid)."""
     u = np.linspace(0.0, 1.0, samples)
+    knots = np.asarray(spline.x, float)
+    at = np.concatenate([knots, 0.5 * (knots[1:] + knots[:-1])])
+    s_u = _path_scaling(reparam, u, 1.0)[0]
+    u = np.union1d(u, np.interp(at, s_u, u))
     s, ds, dds = _path_scaling(reparam, u, 1.0)
     dQ, ddQ = spline(s, 1), spline(s, 2)
     vel = np.abs(dQ * ds[:, None]).max(axis=0)
@@ -497,7 +503,12 @@ def cartesian_segment(
         from planners.timing import time_optimal_law
 
         law = time_optimal_law(
-            lambda x: spline(x, 1), lambda x: spline(x, 2), max_velocity, max_acceleration, spline
+            lambda x: spline(x, 1),
+            lambda x: spline(x, 2),
+            max_velocity,
+            max_acceleration,
+            spline,
+            knots=s_grid,
         )
         reparam, T = None, law.duration
     else:
