@@ -2,15 +2,19 @@
 
 * exactly: discrete facts (via points per segment, which segments were re-planned, the first
   contact's link and obstacle, verdicts and their fault kinds, the number of notes);
-* within ``REL`` (2 %): durations and lengths; within ``CONTACT_REL`` (15 %): contact counts
-  and steps; within 0.02 s: the first contact's time; within ``REL``: the paper's overheads;
+* within ``REL`` (2 %): the shortest path's durations and lengths (deterministic geometry and
+  timing: a timing rule 5 % off fails here); within ``SEARCH_REL`` (25 %): the avoiding path's,
+  which the PSO finds; within ``CONTACT_REL`` (15 %): contact counts and steps; within 0.02 s:
+  the first contact's time; the paper's overheads within ``OVERHEAD_REL``;
 * on every machine: invariants (clean avoiding path, planned peaks within the limits, every
   margin kept, the avoiding path no shorter than the shortest).
 
 Bit-identity is a same-machine property (``test_paths.test_deterministic``): the PSO amplifies
-last-bit differences of another BLAS kernel into slightly different via points (observed:
-3e-4 relative), which the bands absorb, while a real regression (a timing rule 5 % off, say)
-does not pass.
+last-bit differences of another BLAS kernel into other via points. Measured on the demos under
+OpenBLAS's SkylakeX (default here), Haswell and Prescott kernels: the shortest paths agree to
+1e-9, the avoiding paths' via counts and re-planned segments exactly, their segment durations
+within 18 % (Puma segment 1: 1.718 s on one kernel, 1.416 s on the other two: another local
+optimum of the same search), the length overhead within 1.5 % and the time overhead within 6 %.
 
 Update on purpose with ``python tests/test_golden.py --update`` and say why in the commit.
 """
@@ -26,6 +30,8 @@ GOLDEN = Path(__file__).resolve().parent / "golden"
 DEMOS = ["puma_shelf", "vx300_table"]
 PATHS = ("shortest", "avoiding")
 REL = 0.02
+SEARCH_REL = 0.25
+OVERHEAD_REL = {"path_length_ratio": 0.03, "time_ratio": 0.10}
 CONTACT_REL = 0.15
 
 
@@ -76,14 +82,15 @@ def _compare(actual: dict, expected: dict) -> list[str]:
             if actual["exact"][name][key] != value:
                 problems.append(f"{name}.{key}: {actual['exact'][name][key]} != {value}")
 
-    def rel(a, e, key):
+    def rel(a, e, key, band):
         a, e = np.asarray(a, float), np.asarray(e, float)
-        if a.shape != e.shape or not np.allclose(a, e, rtol=REL, atol=1e-9):
-            problems.append(f"{key}: {a.tolist()} not within {REL:.0%} of {e.tolist()}")
+        if a.shape != e.shape or not np.allclose(a, e, rtol=band, atol=1e-9):
+            problems.append(f"{key}: {a.tolist()} not within {band:.0%} of {e.tolist()}")
 
     for group, values in expected["relative"].items():
         for key, value in values.items():
-            rel(actual["relative"][group][key], value, f"{group}.{key}")
+            band = {"shortest": REL, "avoiding": SEARCH_REL}.get(group) or OVERHEAD_REL[key]
+            rel(actual["relative"][group][key], value, f"{group}.{key}", band)
     for name, kinds in expected["contacts"].items():
         for kind, c in kinds.items():
             a = actual["contacts"][name][kind]
@@ -133,7 +140,7 @@ def test_a_deliberate_regression_is_caught(demo_sims):
         r["segment_durations_s"] = [1.05 * d for d in r["segment_durations_s"]]
         r["total_time_s"] *= 1.05
     problems = _compare(actual, expected)
-    assert any("segment_durations_s" in p for p in problems)
+    assert any(p.startswith("shortest.segment_durations_s") for p in problems)
     actual = golden_subset(_metrics(demo_sims, "puma_shelf"))
     actual["exact"]["avoiding"]["via_points"][0] += 1
     assert _compare(actual, expected)
