@@ -22,16 +22,12 @@ from _util import header  # noqa: E402
 from planners import PlanningError, fkine, get_robot  # noqa: E402
 from planners.collision import CollisionModel  # noqa: E402
 from planners.geometry import Obstacle  # noqa: E402
-from planners.paths import _avoid_segment, plan  # noqa: E402
+from planners.paths import avoid_segment, margins_of, plan  # noqa: E402
+from planners.rrt import rrtconnect_nodes  # noqa: E402
 from planners.scenario import PlannerSettings, Scenario, demo_scenarios, load_scenario  # noqa: E402
 
 try:
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-
-    ou.setLogLevel(ou.LOG_WARN)
-    ou.RNG.setSeed(1)
+    import ompl as og
 except ImportError:
     og = None
 
@@ -45,35 +41,10 @@ def polyline_length(robot, nodes, per_segment=200):
     return float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))), np.array(pts)
 
 
-def ompl_plan(robot, collision, q_a, q_b, clearance, budget=10.0):
-    n = robot.n
-    space = ob.RealVectorStateSpace(n)
-    bounds = ob.RealVectorBounds(n)
-    for j in range(n):
-        bounds.setLow(j, float(robot.qlim[j, 0]))
-        bounds.setHigh(j, float(robot.qlim[j, 1]))
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
-
-    def valid(state):
-        q = np.array([state[j] for j in range(n)])
-        return bool(collision.clearance(q[None], cutoff=clearance)[0] >= clearance)
-
-    ss.setStateValidityChecker(valid)
-    si = ss.getSpaceInformation()
-    si.setStateValidityCheckingResolution(0.002)  # fraction of the space's extent
-    start, goal = space.allocState(), space.allocState()
-    for j in range(n):
-        start[j], goal[j] = float(q_a[j]), float(q_b[j])
-    ss.setStartAndGoalStates(start, goal)
-    ss.setPlanner(og.RRTConnect(si))
+def ompl_plan(sc, collision, q_a, q_b, budget=10.0):
+    """RRTConnect + simplify with the planner's own validity (planners.rrt) -> (nodes, time)."""
     t0 = time.perf_counter()
-    solved = ss.solve(budget)
-    if not solved or not ss.haveExactSolutionPath():
-        return None, time.perf_counter() - t0
-    ss.simplifySolution()
-    path = ss.getSolutionPath()
-    nodes = np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
+    nodes = rrtconnect_nodes(sc.robot, collision, margins_of(sc), q_a, q_b, budget=budget)
     return nodes, time.perf_counter() - t0
 
 
@@ -122,7 +93,7 @@ for label, sc, qa, qb, k in cases():
     coarse = CollisionModel.make(robot, sc.obstacles, iterations=20)
     t0 = time.perf_counter()
     try:
-        traj, vias, clear = _avoid_segment(sc, collision, coarse, qa, qb, k)
+        traj, vias, clear = avoid_segment(sc, collision, coarse, qa, qb, k)
         ours_t = time.perf_counter() - t0
         ours_len, _ = polyline_length(robot, traj.q_waypoints)
         ours_ok = True
@@ -130,7 +101,7 @@ for label, sc, qa, qb, k in cases():
         ours_t, ours_len, clear, ours_ok = time.perf_counter() - t0, np.nan, np.nan, False
     line = f"{label:<18} {ours_t:8.2f} {ours_len:8.3f} {clear:7.4f} |"
     if og is not None:
-        nodes, ompl_t = ompl_plan(robot, collision, qa, qb, sc.planner.clearance)
+        nodes, ompl_t = ompl_plan(sc, collision, qa, qb)
         if nodes is None:
             line += f" {ompl_t:8.2f}   failed         |"
             rows.append((ours_ok, False, ours_t, ompl_t, ours_len, np.nan))

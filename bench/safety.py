@@ -60,34 +60,14 @@ def run_one(table):
 
 
 def ompl_segment(table, endpoints, budget=5.0):
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
+    """Whether RRTConnect finds a path on the segment within budget [s] (same validity)."""
+    from planners.rrt import rrtconnect_nodes
 
-    ou.setLogLevel(ou.LOG_WARN)
-    ou.RNG.setSeed(1)
     sc = scenario_from_dict(table, source=table["name"])
-    robot, margins = sc.robot, margins_of(sc)
+    robot = sc.robot.with_joint_margin(sc.planner.joint_margin)
     world = CollisionModel.make(robot, sc.obstacles)
-    n = robot.n
-    space = ob.RealVectorStateSpace(n)
-    bounds = ob.RealVectorBounds(n)
-    for j in range(n):
-        bounds.setLow(j, float(robot.qlim[j, 0]))
-        bounds.setHigh(j, float(robot.qlim[j, 1]))
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
-    ss.setStateValidityChecker(
-        lambda s: bool(world.slack(np.array([s[j] for j in range(n)])[None], margins)[0] >= 0)
-    )
-    ss.getSpaceInformation().setStateValidityCheckingResolution(0.002)
-    start, goal = space.allocState(), space.allocState()
-    for j in range(n):
-        start[j], goal[j] = float(endpoints[0][j]), float(endpoints[1][j])
-    ss.setStartAndGoalStates(start, goal)
-    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
-    solved = ss.solve(budget)
-    return bool(solved) and ss.haveExactSolutionPath()
+    nodes = rrtconnect_nodes(robot, world, margins_of(sc), *np.asarray(endpoints), budget=budget)
+    return nodes is not None
 
 
 def main():

@@ -364,7 +364,7 @@ def _polyline_fitness(
     return fitness
 
 
-def _avoid_segment(
+def avoid_segment(
     scenario: Scenario,
     collision: CollisionModel,
     coarse: CollisionModel,
@@ -372,44 +372,70 @@ def _avoid_segment(
     q_b: np.ndarray,
     k: int,
 ) -> tuple[Trajectory, np.ndarray, float]:
+    """A free detour for segment k from q_a to q_b (n,) [rad]: via points by the scenario's
+    planner method (PSO, or RRTConnect) -> (trajectory, via points (V, n), min clearance [m]).
+
+    ``collision`` is the exact world, ``coarse`` the same with fewer golden-section iterations
+    (for the swarm's fitness). Raises PlanningError naming the segment when none is found.
+    """
     robot = scenario.robot
     pl = scenario.planner
     margins = margins_of(scenario)
     names = [o.name for o in scenario.obstacles]
     n = robot.n
-    best_slack, best_what = -np.inf, "nowhere near free"
+    best = {"slack": -np.inf, "what": "nowhere near free"}
+
+    def timed_free(nodes: np.ndarray) -> tuple[Trajectory, float] | None:
+        """The trajectory through nodes (V + 2, n), continuous vias first if asked, then stops:
+        the first one free (every margin at every dense sample, inside the range) with its
+        smallest obstacle clearance [m], or None."""
+        for via in dict.fromkeys((scenario.via, "stop")):
+            traj = joint_trajectory(
+                nodes,
+                robot.max_velocity,
+                robot.max_acceleration,
+                via=via,
+                dt=DENSE_DT,
+                joint_limits=robot.qlim,
+                timing=scenario.timing,
+            )
+            check = dense_check(robot, collision, traj, margins)
+            if check.min_slack > best["slack"]:
+                worst = int(np.argmin(check.slack))
+                best.update(slack=check.min_slack, what=check.world.describe(worst, margins, names))
+            if check.free:
+                if via != scenario.via:
+                    note = (
+                        f"segment {k + 1}: with continuous via velocities the detour was not "
+                        "free; its via points are stops"
+                    )
+                    first = replace(traj.segments[0], note=note)
+                    traj = assemble(
+                        (first, *traj.segments[1:]), traj.q_waypoints, DENSE_DT, "joint", via
+                    )
+                return traj, check.min_clearance
+        return None
+
     if pl.method == "rrtconnect":
         from planners.rrt import rrtconnect_nodes
 
         for attempt in range(3):  # a free RRT path can graze between its checked states
-            nodes = rrtconnect_nodes(
-                robot, collision, margins.widened(SEARCH_MARGIN * attempt), q_a, q_b
-            )
+            wider = margins.widened(SEARCH_MARGIN * attempt)
+            if np.any(collision.slack(np.stack([q_a, q_b]), wider) < 0):
+                wider = margins  # the ends themselves must stay valid states
+            nodes = rrtconnect_nodes(robot, collision, wider, q_a, q_b)
             if nodes is None:
                 break
-            for via in dict.fromkeys((scenario.via, "stop")):
-                traj = joint_trajectory(
-                    nodes,
-                    robot.max_velocity,
-                    robot.max_acceleration,
-                    via=via,
-                    dt=DENSE_DT,
-                    joint_limits=robot.qlim,
-                    timing=scenario.timing,
-                )
-                check = dense_check(robot, collision, traj, margins)
-                if check.free:
-                    return traj, nodes[1:-1], check.min_clearance
-                if check.min_slack > best_slack:
-                    best_slack, worst = check.min_slack, int(np.argmin(check.slack))
-                    best_what = check.world.describe(worst, margins, names)
+            found = timed_free(nodes)
+            if found is not None:
+                return found[0], nodes[1:-1], found[1]
         raise PlanningError(
             f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> "
             f"{k + 1}) from RRTConnect: "
             + (
                 "none found in its time budget"
                 if nodes is None
-                else f"the best one has {best_what}"
+                else f"the best one has {best['what']}"
             ),
             segment=k,
             endpoints=np.stack([q_a, q_b]),
@@ -456,35 +482,13 @@ def _avoid_segment(
             )
             vias = res.position.reshape(n_via, n)
             nodes = np.vstack([q_a, vias, q_b])
-            for via in dict.fromkeys((scenario.via, "stop")):  # continuous first if asked
-                traj = joint_trajectory(
-                    nodes,
-                    robot.max_velocity,
-                    robot.max_acceleration,
-                    via=via,
-                    dt=DENSE_DT,
-                    joint_limits=robot.qlim,
-                    timing=scenario.timing,
-                )
-                check = dense_check(robot, collision, traj, margins)
-                if check.min_slack > best_slack:
-                    best_slack, worst = check.min_slack, int(np.argmin(check.slack))
-                    best_what = check.world.describe(worst, margins, names)
-                if check.free:
-                    if via != scenario.via:
-                        note = (
-                            f"segment {k + 1}: with continuous via velocities the detour was not "
-                            "free; its via points are stops"
-                        )
-                        first = replace(traj.segments[0], note=note)
-                        traj = assemble(
-                            (first, *traj.segments[1:]), traj.q_waypoints, DENSE_DT, "joint", via
-                        )
-                    return traj, vias, check.min_clearance
+            found = timed_free(nodes)
+            if found is not None:
+                return found[0], vias, found[1]
             init = np.vstack([res.position, init[1:]])
     raise PlanningError(
         f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> {k + 1}) "
-        f"with up to {pl.max_via_points} via points: the best one found has {best_what} "
+        f"with up to {pl.max_via_points} via points: the best one found has {best['what']} "
         f"(try more planner.particles / planner.iterations, or move an obstacle)",
         segment=k,
         endpoints=np.stack([q_a, q_b]),
@@ -580,7 +584,7 @@ def plan(scenario: Scenario) -> PlanResult:
         for k in range(K)
     ]
     found = {
-        k: _avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
+        k: avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
         for k in range(K)
         if replan[k]
     }
@@ -626,7 +630,7 @@ def plan(scenario: Scenario) -> PlanResult:
                         [replace(stop.segments[0], note=note)], q_wp[k : k + 2], DENSE_DT
                     )
                 else:
-                    found[k] = _avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
+                    found[k] = avoid_segment(scenario, collision, coarse, q_wp[k], q_wp[k + 1], k)
                     vias[k] = found[k][1]
     if avoiding_traj is None:
         pieces = [found[k][0] if k in found else pieces[k] for k in range(K)]

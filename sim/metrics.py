@@ -21,6 +21,24 @@ def _list(x) -> Any:
     return np.asarray(x, dtype=float).round(12).tolist()
 
 
+def segment_path_curvature(path: PlannedPath) -> list[float | None]:
+    """Per waypoint segment: the worst |Q''(s)| [rad per unit path fraction squared] of its
+    Cartesian lines' IK-tracked joint paths (None for joint segments), at the spline's knots."""
+    from planners.trajectory import CartesianSegment
+
+    out, i = [], 0
+    for vias in path.via_points:
+        group = path.trajectory.segments[i : i + len(vias) + 1]
+        i += len(vias) + 1
+        values = [
+            float(np.abs(seg.spline(seg.s_grid, 2)).max())
+            for seg in group
+            if isinstance(seg, CartesianSegment)
+        ]
+        out.append(max(values) if values else None)
+    return out
+
+
 def path_metrics(
     path: PlannedPath, sim: SimResult, robot, obstacle_names, verdict: Verdict | None = None
 ) -> dict:
@@ -39,6 +57,7 @@ def path_metrics(
         "min_planned_floor_distance_m": path.min_floor_distance,
         "min_planned_self_distance_m": path.min_self_distance,
         "segment_min_clearance_m": _list(path.segment_clearance),
+        "segment_max_path_curvature": segment_path_curvature(path),
         "via_points": [_list(v) for v in path.via_points],
         "notes": list(path.trajectory.notes),
         "contacts": {

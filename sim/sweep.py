@@ -357,9 +357,10 @@ def run_cli(args) -> int:
     """``armsim sweep``: see :func:`sim.cli.build_parser`."""
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected >= 1, got {args.workers}")
-    specs = plan_sweep(
-        args.inputs, parse_seeds(args.seeds), parse_settings(args.set or []), args.out, args.render
-    )
+    seeds, settings = parse_seeds(args.seeds), parse_settings(args.set or [])
+    specs = plan_sweep(args.inputs, seeds, settings, args.out, args.render)
+    for combo in settings:  # a bad key or value is a user error now, not one row per run later
+        load_with(specs[0].path, seeds[0], combo)
     counts = run_sweep(
         specs,
         Path(args.out),

@@ -129,6 +129,15 @@ def test_demo_invariants(demo_sims, name):
         for key in ("peak_velocity_rad_s", "peak_acceleration_rad_s2"):
             assert np.all(np.asarray(p[key]["planned"]) <= np.asarray(p[key]["limit"]) * (1 + 1e-9))
     assert m["overheads"]["path_length_ratio"] > 1.0 and m["overheads"]["time_ratio"] >= 1.0
+    # The demos' straight lines are smooth joint paths (issue 10's crawling lines had 1.9e4).
+    curv = m["paths"]["shortest"]["segment_max_path_curvature"]
+    assert all(c is not None and 0 < c < 1e3 for c in curv), curv
+    from planners.trajectory import CartesianSegment
+
+    seg = result.shortest.trajectory.segments[0]
+    assert isinstance(seg, CartesianSegment)
+    s = np.linspace(0, 1, 20001)  # the spline's own curvature, densely: the knots hold its peak
+    assert np.abs(seg.spline(s, 2)).max() <= curv[0] * (1 + 1e-9)
 
 
 def test_a_deliberate_regression_is_caught(demo_sims):

@@ -303,6 +303,7 @@ def test_contact_summaries_are_per_kind():
             qd = qdd = sim.qvel
             q_waypoints = np.stack([robot.home, robot.home])
             notes = ()
+            segments = ()
 
     m = path_metrics(Planned, sim, robot, ["obstacle_0", "obstacle_1"])["contacts"]
     assert (m["robot_floor"]["count"], m["robot_floor"]["steps"]) == (3, 2)

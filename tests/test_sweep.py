@@ -200,3 +200,26 @@ def test_rrtconnect_baseline(tmp_path):
     assert m["clean"] and m["paths"]["avoiding"]["min_planned_clearance_m"] >= sc.planner.clearance
     assert any(len(v) for v in ev.result.avoiding.via_points)
     assert load_scenario(path).planner.method == "pso"
+
+
+def test_a_bad_setting_fails_fast_in_one_line(suite, tmp_path):
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sim",
+            "sweep",
+            str(suite),
+            "--set",
+            "planner.particles=1",
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, MUJOCO_GL="egl"),
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "planner.particles" in res.stderr and res.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "o" / "results.sqlite").exists()
