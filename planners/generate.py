@@ -17,7 +17,8 @@ gives the same scenarios, bit for bit):
   r in [0.03, 0.06]; box half extents in [0.02, 0.05]; capsule and cylinder r in [0.02, 0.04],
   half length in [0.04, 0.09] [m]; orientation uniform Euler angles. An obstacle is kept only if
   every waypoint configuration clears it by the clearance plus ``MARGIN_SLACK``, so an avoiding
-  path's end points are free (whether a free detour exists is for the planner to find).
+  path's end points are free (whether a free detour exists is for the planner to find); a scene
+  whose obstacles cannot all be placed so (50 tries each) is drawn again from the start.
 * **Modes**: interpolation uniform over ``interpolations``, via uniform over ``vias``.
 """
 
@@ -114,27 +115,32 @@ def generate_scenario(options: SuiteOptions, rng: np.random.Generator, name: str
     o = options
     robot = get_robot(o.robot)
     margins = Margins(o.clearance, o.floor_margin, o.self_margin)
-    Q = _waypoint_configs(robot, o, rng, CollisionModel.make(robot, ()), margins)
-    interpolation = str(rng.choice(o.interpolations))
-    via = str(rng.choice(o.vias))
-    T = fkine(robot, Q)
-    K = len(Q) - 1
-    segments = rng.permutation(K)
-    obstacles: list[Obstacle] = []
-    for k_ob in range(o.obstacles):
-        for _ in range(50):
-            k = int(segments[k_ob % K])
-            u = rng.uniform(0.35, 0.65)
-            if interpolation == "cartesian":
-                centre = T[k, :3, 3] + u * (T[k + 1, :3, 3] - T[k, :3, 3])
-            else:
-                centre = fkine(robot, Q[k] + u * (Q[k + 1] - Q[k]))[:3, 3]
-            shape = str(rng.choice(o.shapes))
-            ob = _sample_obstacle(rng, shape, centre, f"obstacle_{len(obstacles)}")
-            world = CollisionModel.make(robot, (ob,)).world(Q)
-            if np.all(world.obstacle >= o.clearance + MARGIN_SLACK):
-                obstacles.append(ob)
-                break
+    for _ in range(100):  # a scene whose obstacles cannot all be placed is drawn again
+        Q = _waypoint_configs(robot, o, rng, CollisionModel.make(robot, ()), margins)
+        interpolation = str(rng.choice(o.interpolations))
+        via = str(rng.choice(o.vias))
+        T = fkine(robot, Q)
+        K = len(Q) - 1
+        segments = rng.permutation(K)
+        obstacles: list[Obstacle] = []
+        for k_ob in range(o.obstacles):
+            for _ in range(50):
+                k = int(segments[k_ob % K])
+                u = rng.uniform(0.35, 0.65)
+                if interpolation == "cartesian":
+                    centre = T[k, :3, 3] + u * (T[k + 1, :3, 3] - T[k, :3, 3])
+                else:
+                    centre = fkine(robot, Q[k] + u * (Q[k + 1] - Q[k]))[:3, 3]
+                shape = str(rng.choice(o.shapes))
+                ob = _sample_obstacle(rng, shape, centre, f"obstacle_{len(obstacles)}")
+                world = CollisionModel.make(robot, (ob,)).world(Q)
+                if np.all(world.obstacle >= o.clearance + MARGIN_SLACK):
+                    obstacles.append(ob)
+                    break
+        if len(obstacles) == o.obstacles:
+            break
+    else:
+        raise ScenarioError(f"could not place {o.obstacles} obstacles clear of the waypoints")
     waypoints = []
     for Tk in T:
         wp = {"position": [float(x) for x in Tk[:3, 3]]}

@@ -41,6 +41,7 @@ def test_generator_is_deterministic_and_every_waypoint_feasible():
     assert a != [to_toml(t) for t in generate_suite(SMALL, 6, seed=4)]
     shapes = set()
     for table in generate_suite(SuiteOptions(robot="puma560", obstacles=2), 8, seed=0):
+        assert len(table["obstacles"]) == 2  # every scene gets what was asked
         sc = scenario_from_dict(table, source=table["name"])
         shapes |= {o.shape for o in sc.obstacles}
         planning = sc.robot.with_joint_margin(sc.planner.joint_margin)
