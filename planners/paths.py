@@ -137,7 +137,8 @@ class PlannedPath:
             smallest obstacle distance; min_floor_distance, min_self_distance: [m].
         dense: the :class:`DenseCheck`.
         segment_clearance: (K,) smallest obstacle distance per segment [m];
-        segment_slack: (K,) smallest distance - margin per segment, every kind [m].
+        segment_slack: (K,) smallest distance - margin per segment, every kind [m];
+        segment_range_violation: (K,) farthest a sample lies outside the joint range [rad].
     """
 
     name: str
@@ -151,6 +152,7 @@ class PlannedPath:
     dense: DenseCheck = field(repr=False)
     segment_clearance: np.ndarray = field(default_factory=lambda: np.empty(0))
     segment_slack: np.ndarray = field(default_factory=lambda: np.empty(0))
+    segment_range_violation: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     @property
     def min_floor_distance(self) -> float:
@@ -510,6 +512,7 @@ def _summarise(name, robot, collision, margins, traj: Trajectory, q_wp, vias, wp
         dense=dense,
         segment_clearance=_segment_minima(dense.clearance, dense.t, times),
         segment_slack=_segment_minima(dense.slack, dense.t, times),
+        segment_range_violation=-_segment_minima(-dense.range_violation, dense.t, times),
     )
 
 
@@ -569,14 +572,7 @@ def plan(scenario: Scenario) -> PlanResult:
 
     t0 = time.perf_counter()
 
-    def free_in_range(k: int) -> bool:
-        inside = (shortest.dense.t >= shortest_traj.waypoint_times[k]) & (
-            shortest.dense.t <= shortest_traj.waypoint_times[k + 1]
-        )
-        seg_range = shortest.dense.range_violation[inside]
-        return shortest.segment_slack[k] >= 0.0 and seg_range.max() <= JOINT_RANGE_TOL
-
-    replan = [not free_in_range(k) for k in range(K)]
+    replan = (shortest.segment_slack < 0.0) | (shortest.segment_range_violation > JOINT_RANGE_TOL)
     pieces = [
         assemble([shortest_traj.segments[k]], q_wp[k : k + 2], DENSE_DT, shortest_traj.kind, "stop")
         if not replan[k]

@@ -137,7 +137,8 @@ def judge(
         )
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     past = np.maximum(lo - sim.qpos, sim.qpos - hi)  # > 0 beyond the range
-    past[~(sim.t <= (until if path_name == "shortest" else np.inf))] = 0.0
+    if path_name == "shortest":  # the range too is judged until its first obstacle contact
+        past[sim.t > until + 1e-12] = 0.0
     if np.any(past > 0):
         k, j = np.unravel_index(np.argmax(past), past.shape)
         first = int(np.flatnonzero((past > 0).any(axis=1))[0])
