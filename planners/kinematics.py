@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planners import kernels
 from planners.robots import Robot
 from planners.transforms import rotation_angle
 
@@ -23,49 +24,19 @@ def _as_batch(robot: Robot, q) -> tuple[np.ndarray, bool]:
 
 def link_transforms(robot: Robot, q: np.ndarray) -> np.ndarray:
     """DH link transforms ``A_i`` (Eq. 1) for q (m, n) [rad] -> (m, n, 4, 4)."""
-    theta = q + robot.offset
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(robot.alpha), np.sin(robot.alpha)
-    A = np.zeros(q.shape + (4, 4))
-    A[..., 0, 0] = ct
-    A[..., 0, 1] = -st * ca
-    A[..., 0, 2] = st * sa
-    A[..., 0, 3] = robot.a * ct
-    A[..., 1, 0] = st
-    A[..., 1, 1] = ct * ca
-    A[..., 1, 2] = -ct * sa
-    A[..., 1, 3] = robot.a * st
-    A[..., 2, 1] = sa
-    A[..., 2, 2] = ca
-    A[..., 2, 3] = robot.d
-    A[..., 3, 3] = 1.0
-    return A
-
-
-_IDENTITY = np.eye(4)
-
-
-def _is_identity(T: np.ndarray) -> bool:
-    return T is _IDENTITY or bool(np.array_equal(T, _IDENTITY))
+    q2 = np.asarray(q, dtype=float).reshape(-1, robot.n)
+    A = kernels.link_transforms(q2 + robot.offset, robot.a, robot.alpha, robot.d)
+    return A.reshape(np.shape(q) + (4, 4))
 
 
 def fkine_all(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Every DH frame in the world: q (m, n) -> (m, n + 1, 4, 4).
 
     Index 0 is the base frame, index i the frame at the end of link i (index n = flange,
-    without the tool transform).
+    without the tool transform). Compiled (:func:`planners.kernels.dh_frames`).
     """
     q2, _ = _as_batch(robot, q)
-    A = link_transforms(robot, q2)
-    m = q2.shape[0]
-    frames = np.empty((m, robot.n + 1, 4, 4))
-    frames[:, 0] = robot.base
-    T = A[:, 0] if _is_identity(robot.base) else robot.base @ A[:, 0]
-    frames[:, 1] = T
-    for i in range(1, robot.n):  # loop over joints (n <= 7), never over configurations
-        T = T @ A[:, i]
-        frames[:, i + 1] = T
-    return frames
+    return kernels.dh_frames(q2, robot.offset, robot.a, robot.alpha, robot.d, robot.base)
 
 
 def fkine(robot: Robot, q: np.ndarray, all_frames: bool = False) -> np.ndarray:
@@ -90,16 +61,11 @@ def jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
 
     Rows are ``[v_x, v_y, v_z, w_x, w_y, w_z]``: ``v = J[:3] @ qd`` [m/s] is the tool origin's
     velocity and ``w = J[3:] @ qd`` [rad/s] its angular velocity. q (n,) or (m, n) -> (6, n) or
-    (m, 6, n).
+    (m, 6, n). Compiled (:func:`planners.kernels.jacobians`; the IK's error Jacobian is built
+    on the same rule).
     """
     q2, single = _as_batch(robot, q)
-    frames = fkine_all(robot, q2)
-    p_tool = (frames[:, -1] @ robot.tool)[:, :3, 3]
-    z = frames[:, :-1, :3, 2]  # joint i turns about z of frame i-1
-    o = frames[:, :-1, :3, 3]
-    J = np.empty((q2.shape[0], 6, robot.n))
-    J[:, :3] = np.swapaxes(np.cross(z, p_tool[:, None, :] - o), 1, 2)
-    J[:, 3:] = np.swapaxes(z, 1, 2)
+    J = kernels.jacobians(q2, robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool)
     return J[0] if single else J
 
 

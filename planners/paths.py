@@ -348,13 +348,12 @@ def _polyline_fitness(
         a, b = nodes[:, :-1], nodes[:, 1:]
         q = a[:, :, None, :] + s[None, None, :, None] * (b - a)[:, :, None, :]  # (P, V+1, S, n)
         q = np.concatenate([q.reshape(P, -1, n), np.broadcast_to(q_b, (P, 1, n))], axis=1)
-        flat = q.reshape(-1, n)
-        ee = fkine(robot, flat)[:, :3, 3].reshape(P, -1, 3)
+        slack, ee = collision.slack_and_tool(q.reshape(-1, n), margins, cutoff=margins.obstacle)
+        slack, ee = slack.reshape(P, -1), ee.reshape(P, -1, 3)
         length = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1)
         # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
         dq = np.abs(b - a)
         seg_t = np.maximum(V_PEAK * dq / vmax, np.sqrt(A_PEAK * dq / amax)).max(axis=-1)
-        slack = collision.slack(flat, margins, cutoff=margins.obstacle).reshape(P, -1)
         violation = np.maximum(-slack, 0.0)
         return (
             length
@@ -524,7 +523,7 @@ def pure_pso_study(result: PlanResult) -> list[IKResult]:
     sc = result.scenario
     poses = np.stack([sc.waypoints[i].pose for i in result.order])
     weights = weights_for(sc.robot, all(sc.waypoints[i].rpy is not None for i in result.order))
-    opts = IKOptions(particles=50, max_iterations=200, refine=False, stall_iterations=None)
+    opts = IKOptions().with_(particles=50, max_iterations=200, refine=False, stall_iterations=None)
     return solve_ik_batch(sc.robot, poses, weights=weights, seed=sc.planner.seed, options=opts)
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from planners import kernels
+
 
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw [rad] (..., 3) -> rotation matrix (..., 3, 3), R = Rz(y) Ry(p) Rx(r)."""
@@ -78,12 +80,17 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
-def rotation_angle(R: np.ndarray) -> np.ndarray:
-    """Geodesic angle [rad] of rotations (..., 3, 3), in [0, pi]; robust near 0 and pi."""
+def rotation_log(R: np.ndarray) -> np.ndarray:
+    """Log map of rotations (..., 3, 3) -> rotation vectors (..., 3) [rad] (axis x angle, angle
+    in [0, pi]); robust near 0 and pi (:func:`planners.kernels.rotation_log`)."""
     R = np.asarray(R, dtype=float)
-    return np.linalg.norm(Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec(), axis=-1).reshape(
-        R.shape[:-2]
-    )
+    flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
+    return kernels.rotation_logs(flat).reshape(R.shape[:-2] + (3,))
+
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Geodesic angle [rad] of rotations (..., 3, 3), in [0, pi]: |:func:`rotation_log`|."""
+    return np.linalg.norm(rotation_log(R), axis=-1)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:

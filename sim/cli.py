@@ -62,7 +62,10 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     print(f"success    {result.success}")
     print(f"pos error  {result.position_error:.3e} m")
     print(f"rot error  {result.orientation_error:.3e} rad")
-    print(f"iterations {result.iterations} (PSO), stopped: {result.reason}")
+    print(
+        f"iterations {result.iterations} PSO ({result.pso_reason}), "
+        f"{result.refine_iterations} LM; stopped: {result.reason}"
+    )
     return 0 if result.success else 1
 
 

@@ -1,0 +1,746 @@
+"""Compiled inner loops (numba): the one implementation of each hot geometric rule.
+
+Planning calls forward kinematics, the IK error and its Jacobian, and capsule distances tens of
+thousands of times on small batches, where numpy's per-call overhead (~1 us a ufunc) is most of
+the cost. Each rule below is written once, as a scalar numba function, and looped over the
+batch in compiled code; the public numpy-facing functions (:mod:`planners.kinematics`,
+:mod:`planners.collision`, :mod:`planners.ik`, :mod:`planners.transforms`) are thin wrappers
+that shape the arrays and call these. No ``fastmath``: the arithmetic is IEEE, as numpy's.
+
+Conventions: transforms are 4x4 row-major; DH parameters as in :class:`planners.robots.Robot`
+(``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, Eq. 1). The compiled code is cached on disk
+(``cache=True``), so only the first import on a machine compiles it (a few seconds).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+# Rotation-error modes (see planners.ik): a full rotation log, none, or a free axis k = 0, 1, 2.
+ROT_FULL = -1
+ROT_NONE = -2
+
+# Obstacle shape codes for obstacle_distances.
+SPHERE, CAPSULE, BOX, CYLINDER = 0, 1, 2, 3
+SHAPE_CODES = {"sphere": SPHERE, "capsule": CAPSULE, "box": BOX, "cylinder": CYLINDER}
+
+
+# --- kinematics -----------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def dh_matrix(theta, a, alpha, d, out):
+    """The DH link transform A (Eq. 1) into out (4, 4)."""
+    ct, st = math.cos(theta), math.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    out[0, 0] = ct
+    out[0, 1] = -st * ca
+    out[0, 2] = st * sa
+    out[0, 3] = a * ct
+    out[1, 0] = st
+    out[1, 1] = ct * ca
+    out[1, 2] = -ct * sa
+    out[1, 3] = a * st
+    out[2, 0] = 0.0
+    out[2, 1] = sa
+    out[2, 2] = ca
+    out[2, 3] = d
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True)
+def link_transforms(theta, a, alpha, d):
+    """theta (m, n) [rad] (joint angle + offset) -> A (m, n, 4, 4)."""
+    m, n = theta.shape
+    out = np.empty((m, n, 4, 4))
+    for k in range(m):
+        for i in range(n):
+            dh_matrix(theta[k, i], a[i], alpha[i], d[i], out[k, i])
+    return out
+
+
+@njit(cache=True)
+def _affine_product(T, A, out):
+    """out = T @ A for rigid transforms (last rows 0 0 0 1)."""
+    for r in range(3):
+        t0, t1, t2 = T[r, 0], T[r, 1], T[r, 2]
+        for c in range(4):
+            out[r, c] = t0 * A[0, c] + t1 * A[1, c] + t2 * A[2, c]
+        out[r, 3] += T[r, 3]
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True)
+def _chain(q, offset, a, alpha, d, base, frames, A):
+    """Every DH frame of one configuration q (n,) into frames (n + 1, 4, 4); A is scratch."""
+    frames[0] = base
+    for i in range(q.shape[0]):
+        dh_matrix(q[i] + offset[i], a[i], alpha[i], d[i], A)
+        _affine_product(frames[i], A, frames[i + 1])
+
+
+@njit(cache=True)
+def dh_frames(q, offset, a, alpha, d, base):
+    """q (m, n) [rad] -> every DH frame in the world (m, n + 1, 4, 4); index 0 is the base."""
+    m, n = q.shape
+    frames = np.empty((m, n + 1, 4, 4))
+    A = np.empty((4, 4))
+    for k in range(m):
+        _chain(q[k], offset, a, alpha, d, base, frames[k], A)
+    return frames
+
+
+@njit(cache=True)
+def _jacobian_from_frames(frames, p, J):
+    """Geometric Jacobian (6, n) of the point p (3,) from the frames (n + 1, 4, 4) of one
+    configuration: joint i turns about z of frame i-1 through its origin."""
+    n = frames.shape[0] - 1
+    for i in range(n):
+        zx, zy, zz = frames[i, 0, 2], frames[i, 1, 2], frames[i, 2, 2]
+        rx = p[0] - frames[i, 0, 3]
+        ry = p[1] - frames[i, 1, 3]
+        rz = p[2] - frames[i, 2, 3]
+        J[0, i] = zy * rz - zz * ry
+        J[1, i] = zz * rx - zx * rz
+        J[2, i] = zx * ry - zy * rx
+        J[3, i] = zx
+        J[4, i] = zy
+        J[5, i] = zz
+
+
+@njit(cache=True)
+def jacobians(q, offset, a, alpha, d, base, tool):
+    """Geometric Jacobians of the tool frame in the world, q (m, n) -> (m, 6, n)."""
+    m, n = q.shape
+    frames = np.empty((n + 1, 4, 4))
+    A = np.empty((4, 4))
+    T = np.empty((4, 4))
+    J = np.empty((m, 6, n))
+    for k in range(m):
+        _chain(q[k], offset, a, alpha, d, base, frames, A)
+        _affine_product(frames[n], tool, T)
+        _jacobian_from_frames(frames, T[:3, 3], J[k])
+    return J
+
+
+# --- rotations ------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def rotation_log(R, out):
+    """The log map of a rotation R (3, 3) into out (3,) [rad]: axis times angle, robust at 0 and
+    near pi (where the skew part loses the axis and the symmetric part keeps it)."""
+    vx = 0.5 * (R[2, 1] - R[1, 2])
+    vy = 0.5 * (R[0, 2] - R[2, 0])
+    vz = 0.5 * (R[1, 0] - R[0, 1])
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    theta = math.atan2(s, c)
+    if c >= -0.99:
+        scale = theta / max(s, 1e-300)
+        out[0], out[1], out[2] = vx * scale, vy * scale, vz * scale
+        return
+    # (R + R^T)/2 - c I = (1 - c) u u^T: the column with the largest diagonal gives u.
+    best, col = -1.0, 0
+    for j in range(3):
+        if R[j, j] - c > best:
+            best, col = R[j, j] - c, j
+    root = math.sqrt(max(best, 1e-300))
+    ux = (0.5 * (R[0, col] + R[col, 0]) - (c if col == 0 else 0.0)) / root
+    uy = (0.5 * (R[1, col] + R[col, 1]) - (c if col == 1 else 0.0)) / root
+    uz = (0.5 * (R[2, col] + R[col, 2]) - (c if col == 2 else 0.0)) / root
+    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+    sign = -1.0 if ux * vx + uy * vy + uz * vz < 0.0 else 1.0
+    f = sign * theta / norm
+    out[0], out[1], out[2] = ux * f, uy * f, uz * f
+
+
+@njit(cache=True)
+def rotation_logs(R):
+    """R (m, 3, 3) -> rotation vectors (m, 3) [rad]."""
+    m = R.shape[0]
+    out = np.empty((m, 3))
+    for k in range(m):
+        rotation_log(R[k], out[k])
+    return out
+
+
+# --- the IK error (planners.ik's objective, Eq. 5) ----------------------------------------------
+
+
+@njit(cache=True)
+def pose_error(Tinv, T, mode, E, e):
+    """e (6,) of the tool pose T against the target (Tinv = target_T_world): E = Tinv @ T;
+    e[:3] its translation, e[3:] the rotation error of ``mode`` (planners.ik's docstring)."""
+    _affine_product(Tinv, T, E)
+    e[0], e[1], e[2] = E[0, 3], E[1, 3], E[2, 3]
+    if mode == ROT_FULL:
+        rotation_log(E[:3, :3], e[3:])
+    elif mode == ROT_NONE:
+        e[3] = e[4] = e[5] = 0.0
+    else:
+        k = mode
+        ax, ay, az = E[0, k], E[1, k], E[2, k]  # tool axis k in the target frame
+        # axis_k x a
+        if k == 0:
+            cx, cy, cz = 0.0, -az, ay
+        elif k == 1:
+            cx, cy, cz = az, 0.0, -ax
+        else:
+            cx, cy, cz = -ay, ax, 0.0
+        s = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if s > 1e-300:
+            f = math.atan2(s, E[k, k]) / s
+            e[3], e[4], e[5] = cx * f, cy * f, cz * f
+        else:
+            e[3] = e[4] = e[5] = 0.0
+            if E[k, k] < 0.0:  # axes exactly opposed: any perpendicular direction
+                e[3 + (k + 1) % 3] = math.pi
+
+
+@njit(cache=True)
+def _error_jacobian(frames, T, Tinv, E, mode, J):
+    """J (6, n): d e / d q at the configuration of ``frames``, in the target frame (e as in
+    pose_error, whose E = Tinv @ T is given). The position rows are exact; the rotation rows are
+    the Gauss-Newton ones, exact at the solution (e_r -> 0): the angular velocity for the full
+    log, axis_k x (w x a) for a free axis."""
+    n = frames.shape[0] - 1
+    _jacobian_from_frames(frames, T[:3, 3], J)
+    for i in range(n):  # into the target frame: v_t = R_inv v, w_t = R_inv w
+        v0 = Tinv[0, 0] * J[0, i] + Tinv[0, 1] * J[1, i] + Tinv[0, 2] * J[2, i]
+        v1 = Tinv[1, 0] * J[0, i] + Tinv[1, 1] * J[1, i] + Tinv[1, 2] * J[2, i]
+        v2 = Tinv[2, 0] * J[0, i] + Tinv[2, 1] * J[1, i] + Tinv[2, 2] * J[2, i]
+        w0 = Tinv[0, 0] * J[3, i] + Tinv[0, 1] * J[4, i] + Tinv[0, 2] * J[5, i]
+        w1 = Tinv[1, 0] * J[3, i] + Tinv[1, 1] * J[4, i] + Tinv[1, 2] * J[5, i]
+        w2 = Tinv[2, 0] * J[3, i] + Tinv[2, 1] * J[4, i] + Tinv[2, 2] * J[5, i]
+        J[0, i], J[1, i], J[2, i] = v0, v1, v2
+        if mode == ROT_FULL:
+            J[3, i], J[4, i], J[5, i] = w0, w1, w2
+        elif mode == ROT_NONE:
+            J[3, i] = J[4, i] = J[5, i] = 0.0
+        else:
+            k = mode  # d(axis_k x a)/dq_i = axis_k x (w_i x a), a the tool's axis k
+            ax, ay, az = E[0, k], E[1, k], E[2, k]
+            dx, dy, dz = w1 * az - w2 * ay, w2 * ax - w0 * az, w0 * ay - w1 * ax
+            if k == 0:
+                J[3, i], J[4, i], J[5, i] = 0.0, -dz, dy
+            elif k == 1:
+                J[3, i], J[4, i], J[5, i] = dz, 0.0, -dx
+            else:
+                J[3, i], J[4, i], J[5, i] = -dy, dx, 0.0
+
+
+@njit(cache=True)
+def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
+    """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target."""
+    B, K, n = q.shape
+    frames = np.empty((n + 1, 4, 4))
+    A = np.empty((4, 4))
+    T = np.empty((4, 4))
+    E = np.empty((4, 4))
+    out = np.empty((B, K, 6))
+    for b in range(B):
+        for k in range(K):
+            _chain(q[b, k], offset, a, alpha, d, base, frames, A)
+            _affine_product(frames[n], tool, T)
+            pose_error(target_inv[b], T, mode, E, out[b, k])
+    return out
+
+
+@njit(cache=True)
+def ik_fitness(q, target_inv, offset, a, alpha, d, base, tool, mode, weights):
+    """The Eq. 5 fitness sqrt(sum_k w_k e_k^2): q (B, K, n), target_inv (B, 4, 4) -> (B, K)."""
+    e = ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode)
+    B, K = q.shape[0], q.shape[1]
+    out = np.empty((B, K))
+    for b in range(B):
+        for k in range(K):
+            s = 0.0
+            for j in range(6):
+                s += weights[j] * e[b, k, j] * e[b, k, j]
+            out[b, k] = math.sqrt(s)
+    return out
+
+
+@njit(cache=True)
+def _residual(q, Tinv, offset, a, alpha, d, base, tool, mode, sw, frames, A, T, E, e, J):
+    """e and J of one configuration, weighted by sqrt(weights); returns the cost sum w e^2."""
+    n = q.shape[0]
+    _chain(q, offset, a, alpha, d, base, frames, A)
+    _affine_product(frames[n], tool, T)
+    pose_error(Tinv, T, mode, E, e)
+    _error_jacobian(frames, T, Tinv, E, mode, J)
+    cost = 0.0
+    for j in range(6):
+        cost += sw[j] * sw[j] * e[j] * e[j]
+    return cost
+
+
+@njit(cache=True)
+def _solve_spd(A, g, x):
+    """x = A^-1 g for a symmetric positive definite A (n, n), by Cholesky (A is overwritten)."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        s = math.sqrt(max(s, 1e-300))
+        A[j, j] = s
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= A[i, k] * A[j, k]
+            A[i, j] = t / s
+    for i in range(n):
+        t = g[i]
+        for k in range(i):
+            t -= A[i, k] * x[k]
+        x[i] = t / A[i, i]
+    for i in range(n - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, n):
+            t -= A[k, i] * x[k]
+        x[i] = t / A[i, i]
+
+
+@njit(cache=True)
+def lm_refine(
+    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
+    max_iterations,
+):
+    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik).
+
+    q0 (B, K, n): K starts per target, target_inv (B, 4, 4). A target stops once one of its
+    starts has |e_xyz|^2 <= tol_p2 and |e_r|^2 <= tol_r2. A step that would cross a joint limit
+    holds that joint at the limit and re-solves the others with it fixed (an active-set step).
+
+    Returns:
+        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,).
+    """
+    B, K, n = q0.shape
+    q = q0.copy()
+    sw = np.sqrt(weights)
+    frames = np.empty((n + 1, 4, 4))
+    A4 = np.empty((4, 4))
+    T = np.empty((4, 4))
+    E = np.empty((4, 4))
+    e = np.empty((K, 6))
+    J = np.empty((K, 6, n))
+    e_new = np.empty(6)
+    J_new = np.empty((6, n))
+    H = np.empty((n, n))
+    M = np.empty((n, n))
+    g = np.empty(n)
+    rhs = np.empty(n)
+    step = np.empty(n)
+    q_new = np.empty(n)
+    blocked = np.zeros(n, dtype=np.bool_)
+    cost = np.empty((B, K))
+    lam = np.empty(K)
+    counts = np.zeros(B, dtype=np.int64)
+    for b in range(B):
+        Tinv = target_inv[b]
+        for k in range(K):
+            cost[b, k] = _residual(
+                q[b, k], Tinv, offset, a, alpha, d, base, tool, mode, sw, frames, A4, T, E,
+                e[k], J[k],
+            )
+            lam[k] = 1e-3
+        for _ in range(max_iterations):
+            done = False
+            for k in range(K):
+                ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
+                er = e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2
+                if ep <= tol_p2 and er <= tol_r2:
+                    done = True
+            if done:
+                break
+            counts[b] += 1
+            for k in range(K):
+                # H = (W^1/2 J)^T (W^1/2 J), g = (W^1/2 J)^T (W^1/2 e)
+                for i in range(n):
+                    gi = 0.0
+                    for r in range(6):
+                        gi += sw[r] * J[k, r, i] * sw[r] * e[k, r]
+                    g[i] = gi
+                    for j in range(i, n):
+                        h = 0.0
+                        for r in range(6):
+                            h += sw[r] * J[k, r, i] * sw[r] * J[k, r, j]
+                        H[i, j] = h
+                        H[j, i] = h
+                for i in range(n):
+                    for j in range(n):
+                        M[i, j] = H[i, j]
+                    M[i, i] += lam[k] * (H[i, i] + 1e-9)
+                    rhs[i] = -g[i]
+                _solve_spd(M, rhs, step)
+                any_blocked = False
+                for i in range(n):
+                    x = q[b, k, i] + step[i]
+                    xc = min(max(x, lower[i]), upper[i])
+                    blocked[i] = xc != x
+                    any_blocked = any_blocked or blocked[i]
+                    q_new[i] = xc
+                if any_blocked:
+                    # Fixed joints take their clipped step; the free ones solve
+                    # A_ff s_f = -(g_f + A_fb s_b) with A the damped matrix.
+                    for i in range(n):
+                        step[i] = q_new[i] - q[b, k, i] if blocked[i] else 0.0
+                    for i in range(n):
+                        if blocked[i]:
+                            rhs[i] = step[i]
+                        else:
+                            t = g[i]
+                            for j in range(n):
+                                if blocked[j]:
+                                    Aij = H[i, j] + (lam[k] * (H[i, i] + 1e-9) if i == j else 0.0)
+                                    t += Aij * step[j]
+                            rhs[i] = -t
+                        for j in range(n):
+                            if blocked[i] or blocked[j]:
+                                M[i, j] = 1.0 if i == j else 0.0
+                            else:
+                                M[i, j] = H[i, j]
+                        if not blocked[i]:
+                            M[i, i] += lam[k] * (H[i, i] + 1e-9)
+                    _solve_spd(M, rhs, step)
+                    for i in range(n):
+                        q_new[i] = min(max(q[b, k, i] + step[i], lower[i]), upper[i])
+                c_new = _residual(
+                    q_new, Tinv, offset, a, alpha, d, base, tool, mode, sw, frames, A4, T, E,
+                    e_new, J_new,
+                )
+                if c_new < cost[b, k]:
+                    q[b, k] = q_new
+                    e[k] = e_new
+                    J[k] = J_new
+                    cost[b, k] = c_new
+                    lam[k] = max(lam[k] / 3.0, 1e-9)
+                else:
+                    lam[k] = min(lam[k] * 4.0, 1e9)
+    return q, np.sqrt(cost), counts
+
+
+# --- distances ------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
+    """Distance from the point p to the segment [a, b]."""
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    t = ((px - ax) * dx + (py - ay) * dy + (pz - az) * dz) / max(dx * dx + dy * dy + dz * dz, 1e-300)
+    t = min(max(t, 0.0), 1.0)
+    ex, ey, ez = ax + t * dx - px, ay + t * dy - py, az + t * dz - pz
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@njit(cache=True)
+def segment_segment(p1, q1, p2, q2):
+    """Distance between segments [p1, q1] and [p2, q2] (each (3,)), after Ericson, Real-Time
+    Collision Detection 5.1.9; handles parallel and degenerate segments."""
+    d1x, d1y, d1z = q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]
+    d2x, d2y, d2z = q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]
+    rx, ry, rz = p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    c = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    tiny = 1e-300
+    point1, point2 = a <= 1e-24, e <= 1e-24
+    if point1 and point2:
+        s, t = 0.0, 0.0
+    elif point1:
+        s, t = 0.0, min(max(f / max(e, tiny), 0.0), 1.0)
+    elif point2:
+        s, t = min(max(-c / max(a, tiny), 0.0), 1.0), 0.0
+    else:
+        denom = a * e - b * b
+        # s on the infinite lines, clamped; parallel lines (denom ~ 0) take s = 0.
+        s = min(max((b * f - c * e) / max(denom, tiny), 0.0), 1.0) if denom > 1e-14 * a * e else 0.0
+        t = (b * s + f) / max(e, tiny)
+        if t < 0.0 or t > 1.0:  # clamp t and recompute s for it
+            t = min(max(t, 0.0), 1.0)
+            s = min(max((t * b - c) / max(a, tiny), 0.0), 1.0)
+    ex = p1[0] + s * d1x - p2[0] - t * d2x
+    ey = p1[1] + s * d1y - p2[1] - t * d2y
+    ez = p1[2] + s * d1z - p2[2] - t * d2z
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@njit(cache=True)
+def box_sdf(x, y, z, hx, hy, hz):
+    """Signed distance of the point (x, y, z), in the box frame, to a box of half extents h."""
+    qx, qy, qz = abs(x) - hx, abs(y) - hy, abs(z) - hz
+    ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+    return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(max(qx, qy), qz), 0.0)
+
+
+@njit(cache=True)
+def cylinder_sdf(x, y, z, radius, half_length):
+    """Signed distance of the point (x, y, z), in the cylinder frame (axis z), to the solid."""
+    w0 = math.sqrt(x * x + y * y) - radius
+    w1 = abs(z) - half_length
+    o0, o1 = max(w0, 0.0), max(w1, 0.0)
+    return math.sqrt(o0 * o0 + o1 * o1) + min(max(w0, w1), 0.0)
+
+
+@njit(cache=True)
+def _sdf(shape, x, y, z, size):
+    if shape == BOX:
+        return box_sdf(x, y, z, size[0], size[1], size[2])
+    return cylinder_sdf(x, y, z, size[0], size[1])
+
+
+@njit(cache=True)
+def min_sdf_along_segment(shape, la, lb, size, iterations):
+    """min over t in [0, 1] of the convex SDF(la + t (lb - la)) of a box or cylinder (points in
+    its frame), by golden-section search (bracket GOLDEN^iterations of the segment)."""
+    dx, dy, dz = lb[0] - la[0], lb[1] - la[1], lb[2] - la[2]
+    lo, hi = 0.0, 1.0
+    x1 = hi - GOLDEN * (hi - lo)
+    x2 = lo + GOLDEN * (hi - lo)
+    f1 = _sdf(shape, la[0] + x1 * dx, la[1] + x1 * dy, la[2] + x1 * dz, size)
+    f2 = _sdf(shape, la[0] + x2 * dx, la[1] + x2 * dy, la[2] + x2 * dz, size)
+    for _ in range(iterations):
+        if f1 < f2:  # the minimum lies in [lo, x2]
+            hi = x2
+            x2 = x1
+            x1 = hi - GOLDEN * (hi - lo)
+            f2 = f1
+            f1 = _sdf(shape, la[0] + x1 * dx, la[1] + x1 * dy, la[2] + x1 * dz, size)
+        else:
+            lo = x1
+            x1 = x2
+            x2 = lo + GOLDEN * (hi - lo)
+            f1 = f2
+            f2 = _sdf(shape, la[0] + x2 * dx, la[1] + x2 * dy, la[2] + x2 * dz, size)
+    ends = min(_sdf(shape, la[0], la[1], la[2], size), _sdf(shape, lb[0], lb[1], lb[2], size))
+    return min(min(f1, f2), ends)
+
+
+@njit(cache=True)
+def capsule_obstacle(p0, p1, radius, shape, pos, rot, size, iterations, cutoff, la, lb):
+    """Signed distance [m] of the capsule [p0, p1] (radius) to one obstacle (shape code, centre
+    pos (3,), rotation rot (3, 3), size (3,) as planners.geometry.Obstacle). Boxes and cylinders
+    whose bounding-sphere lower bound exceeds ``cutoff`` return that bound. la, lb: scratch (3,)."""
+    if shape == SPHERE:
+        return (
+            point_segment(pos[0], pos[1], pos[2], p0[0], p0[1], p0[2], p1[0], p1[1], p1[2])
+            - radius
+            - size[0]
+        )
+    if shape == CAPSULE:
+        for j in range(3):
+            la[j] = pos[j] - rot[j, 2] * size[1]
+            lb[j] = pos[j] + rot[j, 2] * size[1]
+        return segment_segment(p0, p1, la, lb) - radius - size[0]
+    for j in range(3):  # into the obstacle's frame: x_local = R^T (x - c)
+        la[j] = rot[0, j] * (p0[0] - pos[0]) + rot[1, j] * (p0[1] - pos[1]) + rot[2, j] * (p0[2] - pos[2])
+        lb[j] = rot[0, j] * (p1[0] - pos[0]) + rot[1, j] * (p1[1] - pos[1]) + rot[2, j] * (p1[2] - pos[2])
+    if shape == BOX:
+        bound = math.sqrt(size[0] ** 2 + size[1] ** 2 + size[2] ** 2)
+    else:
+        bound = math.hypot(size[0], size[1])
+    mx, my, mz = 0.5 * (la[0] + lb[0]), 0.5 * (la[1] + lb[1]), 0.5 * (la[2] + lb[2])
+    half_len = 0.5 * math.sqrt((lb[0] - la[0]) ** 2 + (lb[1] - la[1]) ** 2 + (lb[2] - la[2]) ** 2)
+    lower = math.sqrt(mx * mx + my * my + mz * mz) - half_len - bound - radius
+    if lower > cutoff:
+        return lower
+    return min_sdf_along_segment(shape, la, lb, size, iterations) - radius
+
+
+@njit(cache=True)
+def obstacle_distances(p0, p1, radii, shapes, pos, rot, size, iterations, cutoff):
+    """Capsules (m, C, 3) endpoints and radii (C,) against obstacles (O,) -> (m, C, O) [m]."""
+    m, C = p0.shape[0], p0.shape[1]
+    O = shapes.shape[0]
+    out = np.empty((m, C, O))
+    la = np.empty(3)
+    lb = np.empty(3)
+    for k in range(m):
+        for c in range(C):
+            for o in range(O):
+                out[k, c, o] = capsule_obstacle(
+                    p0[k, c], p1[k, c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations,
+                    cutoff, la, lb,
+                )
+    return out
+
+
+@njit(cache=True)
+def pair_distances(p0, p1, radii, pairs):
+    """Signed distances between capsule pairs (P, 2) of capsules (m, C, 3) -> (m, P) [m]."""
+    m, P = p0.shape[0], pairs.shape[0]
+    out = np.empty((m, P))
+    for k in range(m):
+        for j in range(P):
+            i0, i1 = pairs[j, 0], pairs[j, 1]
+            out[k, j] = segment_segment(p0[k, i0], p1[k, i0], p0[k, i1], p1[k, i1]) - (
+                radii[i0] + radii[i1]
+            )
+    return out
+
+
+@njit(cache=True)
+def segment_segment_many(p1, q1, p2, q2):
+    """Row-wise segment_segment over (N, 3) arrays -> (N,)."""
+    N = p1.shape[0]
+    out = np.empty(N)
+    for k in range(N):
+        out[k] = segment_segment(p1[k], q1[k], p2[k], q2[k])
+    return out
+
+
+@njit(cache=True)
+def point_segment_many(p, a, b):
+    """Row-wise point_segment over (N, 3) arrays -> (N,)."""
+    N = p.shape[0]
+    out = np.empty(N)
+    for k in range(N):
+        out[k] = point_segment(p[k, 0], p[k, 1], p[k, 2], a[k, 0], a[k, 1], a[k, 2], b[k, 0], b[k, 1], b[k, 2])
+    return out
+
+
+@njit(cache=True)
+def sdf_many(shape, p, size):
+    """Row-wise box or cylinder SDF of points p (N, 3) with sizes (N, 3) -> (N,)."""
+    N = p.shape[0]
+    out = np.empty(N)
+    for k in range(N):
+        out[k] = _sdf(shape, p[k, 0], p[k, 1], p[k, 2], size[k])
+    return out
+
+
+@njit(cache=True)
+def capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1):
+    """Capsule endpoints p0, p1 (C, 3) from one configuration's DH frames (n + 1, 4, 4), as
+    planners.geometry.capsule_segments: link i's ``d`` capsule runs from the origin of frame
+    i-1 along its z by d_i, its ``a`` capsule from there to the origin of frame i."""
+    for c in range(cap_link.shape[0]):
+        i = cap_link[c]  # 1-based link
+        for j in range(3):
+            mid = frames[i - 1, j, 3] + d[i - 1] * frames[i - 1, j, 2]
+            if cap_is_d[c]:
+                p0[c, j] = frames[i - 1, j, 3]
+                p1[c, j] = mid
+            else:
+                p0[c, j] = mid
+                p1[c, j] = frames[i, j, 3]
+
+
+@njit(cache=True, parallel=True)
+def world_slack(
+    q, offset, a, alpha, d, base, tool, cap_link, cap_is_d, radii, shapes, pos, rot, size,
+    iterations, floor_caps, floor_height, pairs, margin_obstacle, margin_floor, margin_self,
+    cutoff,
+):
+    """One pass per configuration q (m, n): forward kinematics, the capsules, and the smallest
+    of (obstacle distance - margin_obstacle, floor distance - margin_floor, self distance -
+    margin_self) -> slack (m,) [m] and the tool positions (m, 3) [m].
+
+    Exact wherever the slack is below ``cutoff - margin_obstacle`` (a box or cylinder pair whose
+    lower bound exceeds the cutoff, or the smallest slack found so far, is not solved exactly:
+    it cannot be the minimum).
+    """
+    m, n = q.shape
+    C, O, P = cap_link.shape[0], shapes.shape[0], pairs.shape[0]
+    slack = np.empty(m)
+    tip = np.empty((m, 3))
+    chunk = 64
+    for block in prange((m + chunk - 1) // chunk):  # configurations are independent: threads
+        frames = np.empty((n + 1, 4, 4))  # change no bit
+        A = np.empty((4, 4))
+        T = np.empty((4, 4))
+        p0 = np.empty((C, 3))
+        p1 = np.empty((C, 3))
+        la = np.empty(3)
+        lb = np.empty(3)
+        for k in range(block * chunk, min(m, (block + 1) * chunk)):
+            _chain(q[k], offset, a, alpha, d, base, frames, A)
+            _affine_product(frames[n], tool, T)
+            tip[k, 0], tip[k, 1], tip[k, 2] = T[0, 3], T[1, 3], T[2, 3]
+            capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
+            s = np.inf
+            for j in range(floor_caps.shape[0]):
+                f = floor_caps[j]
+                s = min(s, min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height - margin_floor)
+            for j in range(P):
+                i0, i1 = pairs[j, 0], pairs[j, 1]
+                dist = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
+                s = min(s, dist - margin_self)
+            for c in range(C):
+                for o in range(O):
+                    cut = min(cutoff, s + margin_obstacle)
+                    dist = capsule_obstacle(
+                        p0[c], p1[c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations, cut,
+                        la, lb,
+                    )
+                    s = min(s, dist - margin_obstacle)
+            slack[k] = s
+    return slack, tip
+
+
+@njit(cache=True, parallel=True)
+def world_minima(
+    q, offset, a, alpha, d, base, cap_link, cap_is_d, radii, shapes, pos, rot, size, iterations,
+    floor_caps, floor_height, pairs, cutoff,
+):
+    """The smallest distance of each kind per configuration q (m, n), and where it is.
+
+    Returns:
+        obstacle (m,) [m] (+inf without obstacles), its obstacle (m,) and capsule (m,) index;
+        floor (m,) [m] and its capsule (m,); self (m,) [m] and its pair (m,) index into pairs.
+        Obstacle distances are exact below ``cutoff`` (as obstacle_distances).
+    """
+    m, n = q.shape
+    C, O, P, F = cap_link.shape[0], shapes.shape[0], pairs.shape[0], floor_caps.shape[0]
+    obstacle = np.full(m, np.inf)
+    obstacle_index = np.zeros(m, dtype=np.int64)
+    obstacle_cap = np.zeros(m, dtype=np.int64)
+    floor = np.full(m, np.inf)
+    floor_cap = np.zeros(m, dtype=np.int64)
+    self_d = np.full(m, np.inf)
+    self_pair = np.zeros(m, dtype=np.int64)
+    chunk = 64
+    for block in prange((m + chunk - 1) // chunk):  # independent configurations
+        frames = np.empty((n + 1, 4, 4))
+        A = np.empty((4, 4))
+        p0 = np.empty((C, 3))
+        p1 = np.empty((C, 3))
+        la = np.empty(3)
+        lb = np.empty(3)
+        for k in range(block * chunk, min(m, (block + 1) * chunk)):
+            _chain(q[k], offset, a, alpha, d, base, frames, A)
+            capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
+            for j in range(F):
+                f = floor_caps[j]
+                v = min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height
+                if v < floor[k]:
+                    floor[k], floor_cap[k] = v, f
+            for j in range(P):
+                i0, i1 = pairs[j, 0], pairs[j, 1]
+                v = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
+                if v < self_d[k]:
+                    self_d[k], self_pair[k] = v, j
+            for c in range(C):
+                for o in range(O):
+                    v = capsule_obstacle(
+                        p0[c], p1[c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations,
+                        min(cutoff, obstacle[k]), la, lb,
+                    )
+                    if v < obstacle[k]:
+                        obstacle[k], obstacle_index[k], obstacle_cap[k] = v, o, c
+    return obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair

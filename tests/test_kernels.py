@@ -1,0 +1,99 @@
+"""The compiled kernels against independent computations: scipy's rotation log, finite
+differences of the IK error, and the numpy-level collision queries built on other kernels."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from planners import kernels
+from planners.collision import CollisionModel, Margins
+from planners.generate import SuiteOptions, generate_suite
+from planners.ik import IKProblem, default_weights
+from planners.kinematics import fkine
+from planners.robots import get_robot
+from planners.scenario import scenario_from_dict
+from planners.transforms import rotation_log
+
+
+def test_rotation_log_matches_scipy_everywhere_including_near_pi():
+    rng = np.random.default_rng(0)
+    axes = rng.normal(size=(400, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.concatenate(
+        [rng.uniform(0, np.pi, 100), np.pi - 10.0 ** -rng.uniform(1, 12, 200), np.zeros(100)]
+    )
+    rv = axes * angles[:, None]
+    R = Rotation.from_rotvec(rv).as_matrix()
+    ours = rotation_log(R)
+    # Near pi the sign of the axis is a free choice: compare the rotations the vectors make.
+    np.testing.assert_allclose(Rotation.from_rotvec(ours).as_matrix(), R, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(ours, axis=1), angles, atol=1e-9)
+    away = angles < np.pi - 1e-3
+    np.testing.assert_allclose(ours[away], rv[away], atol=1e-9)
+
+
+@pytest.mark.parametrize("name, weights", [("puma560", None), ("vx300", None), ("vx300", [1, 1, 1, 0, 0, 0])])
+def test_ik_error_jacobian_matches_finite_differences(name, weights):
+    """The LM's analytic Jacobian of the IK error (every rotation mode) against central
+    differences of the compiled error itself: the position rows everywhere; the rotation rows
+    are the Jacobian at the solution (exact as the error goes to 0), so near it."""
+    robot = get_robot(name)
+    rng = np.random.default_rng(1)
+    q_t = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (20, robot.n))
+    problem = IKProblem.make(robot, fkine(robot, q_t), weights)
+    for spread, rows, atol in ((0.3, slice(0, 3), 1e-6), (1e-4, slice(3, 6), 1e-3)):
+        _check_jacobian(robot, problem, q_t + rng.normal(0.0, spread, q_t.shape), rows, atol)
+
+
+def _check_jacobian(robot, problem, q, rows, atol):
+    frames = np.empty((robot.n + 1, 4, 4))
+    A, T, E = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    J = np.empty((6, robot.n))
+    e = np.empty(6)
+    h = 1e-6
+    for b in range(len(q)):
+        kernels._residual(
+            q[b], problem.target_inv[b], robot.offset, robot.a, robot.alpha, robot.d, robot.base,
+            robot.tool, problem.mode, np.sqrt(problem.weights), frames, A, T, E, e, J,
+        )  # fmt: skip
+        steps = q[b] + h * np.eye(robot.n)[:, None, :] * np.array([1.0, -1.0])[None, :, None]
+        err = problem.errors(steps.reshape(1, -1, robot.n), np.array([b])).reshape(robot.n, 2, 6)
+        fd = ((err[:, 0] - err[:, 1]) / (2 * h)).T
+        np.testing.assert_allclose(J[rows], fd[rows], atol=atol)
+
+
+def test_world_slack_is_the_full_world_query():
+    """The fused one-pass slack (the swarm's fitness) equals world().slack on random scenes, and
+    with a cutoff it is exact wherever it matters (slack < 0) and never flips a free sign."""
+    for name in ("puma560", "vx300"):
+        for table in generate_suite(SuiteOptions(robot=name, obstacles=2), 3, seed=9):
+            sc = scenario_from_dict(table, source="x")
+            cm = CollisionModel.make(sc.robot, sc.obstacles)
+            r = sc.robot
+            q = np.random.default_rng(2).uniform(r.qlim[:, 0], r.qlim[:, 1], (3000, r.n))
+            margins = Margins(0.02, 0.01, 0.01)
+            exact = cm.world(q).slack(margins)
+            slack, tool = cm.slack_and_tool(q, margins)
+            np.testing.assert_allclose(slack, exact, atol=1e-12)
+            np.testing.assert_allclose(tool, fkine(r, q)[:, :3, 3], atol=1e-12)
+            cut, _ = cm.slack_and_tool(q, margins, cutoff=margins.obstacle)
+            hit = exact < 0
+            assert hit.any() and (~hit).any()
+            np.testing.assert_allclose(cut[hit], exact[hit], atol=1e-12)
+            assert np.all(cut[~hit] >= 0)
+
+
+def test_lm_answers_do_not_depend_on_the_batch():
+    """Each target's LM stops on its own: solving it alone or among others gives the same bits."""
+    robot = get_robot("puma560")
+    rng = np.random.default_rng(3)
+    q_t = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (6, robot.n))
+    problem = IKProblem.make(robot, fkine(robot, q_t), default_weights(robot))
+    starts = q_t[:, None] + rng.normal(0, 0.2, (6, 3, robot.n))
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    together, _, its = problem.refine(np.clip(starts, lo, hi), np.arange(6), lo, hi, 1e-6, 1e-6, 30)
+    for b in range(6):
+        alone, _, its_b = problem.refine(
+            np.clip(starts[b : b + 1], lo, hi), np.array([b]), lo, hi, 1e-6, 1e-6, 30
+        )
+        assert np.array_equal(alone[0], together[b]) and its_b[0] == its[b]
