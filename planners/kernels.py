@@ -744,3 +744,140 @@ def world_minima(
                     if v < obstacle[k]:
                         obstacle[k], obstacle_index[k], obstacle_cap[k] = v, o, c
     return obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair
+
+
+# --- straight-line tracking (planners.trajectory.cartesian_segment) ---------------------------
+
+
+@njit(cache=True)
+def slerp_matrix(qa, qb, s, out):
+    """The rotation (3, 3) into out at fraction s of the short-way slerp between unit
+    quaternions qa, qb ([w, x, y, z]; qb already on qa's side)."""
+    dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3]
+    if dot > 1.0 - 1e-12:
+        w = qa[0] + s * (qb[0] - qa[0])
+        x = qa[1] + s * (qb[1] - qa[1])
+        y = qa[2] + s * (qb[2] - qa[2])
+        z = qa[3] + s * (qb[3] - qa[3])
+    else:
+        theta = math.acos(dot)
+        f0 = math.sin((1.0 - s) * theta) / math.sin(theta)
+        f1 = math.sin(s * theta) / math.sin(theta)
+        w, x, y, z = (f0 * qa[0] + f1 * qb[0], f0 * qa[1] + f1 * qb[1],
+                      f0 * qa[2] + f1 * qb[2], f0 * qa[3] + f1 * qb[3])  # fmt: skip
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[0, 1] = 2.0 * (x * y - z * w)
+    out[0, 2] = 2.0 * (x * z + y * w)
+    out[1, 0] = 2.0 * (x * y + z * w)
+    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[1, 2] = 2.0 * (y * z - x * w)
+    out[2, 0] = 2.0 * (x * z - y * w)
+    out[2, 1] = 2.0 * (y * z + x * w)
+    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True)
+def _line_target_inv(p0, p1, qa, qb, s, rotation_free, R_fixed, R, Tinv):
+    """target_T_world of the line's pose at fraction s (position linear, orientation slerp, or
+    R_fixed where the rotation is free)."""
+    if rotation_free:
+        R[:, :] = R_fixed
+    else:
+        slerp_matrix(qa, qb, s, R)
+    for i in range(3):
+        for j in range(3):
+            Tinv[i, j] = R[j, i]
+    for i in range(3):
+        Tinv[i, 3] = -(
+            R[0, i] * (p0[0] + s * (p1[0] - p0[0]))
+            + R[1, i] * (p0[1] + s * (p1[1] - p0[1]))
+            + R[2, i] * (p0[2] + s * (p1[2] - p0[2]))
+        )
+    Tinv[3, 0] = Tinv[3, 1] = Tinv[3, 2] = 0.0
+    Tinv[3, 3] = 1.0
+
+
+@njit(cache=True)
+def track_line(
+    q_start, p0, p1, qa, qb, rotation_free, R_fixed, offset, a, alpha, d, base, tool, mode,
+    weights, lower, upper, ds0, fine_step, max_jump, tol_p, tol_r,
+):
+    """IK along the straight line from p0 to p1 (orientation slerp qa -> qb), each point started
+    from the last extrapolated by its velocity; a step whose joints move more than fine_step is
+    halved (down to 1e-6 of the line), a larger move than max_jump is a branch jump.
+
+    Returns:
+        s (M,), q (M, n), status (0 ok; 1 out of reach at s_fail; 2 branch jump of ``value`` rad
+        between s_prev and s_fail), s_prev, s_fail, value (the jump [rad], or the position
+        error [m] for status 1), orientation error [rad] for status 1.
+    """
+    n = q_start.shape[0]
+    cap = 1024
+    s_out = np.empty(cap)
+    q_out = np.empty((cap, n))
+    s_out[0] = 0.0
+    q_out[0] = q_start
+    M = 1
+    prev = q_start.copy()
+    velocity = np.zeros(n)
+    guess = np.empty((1, 1, n))
+    Tinv = np.empty((1, 4, 4))
+    R = np.empty((3, 3))
+    e = np.empty(6)
+    frames = np.empty((n + 1, 4, 4))
+    A4 = np.empty((4, 4))
+    T = np.empty((4, 4))
+    E = np.empty((4, 4))
+    tp2, tr2 = (0.01 * tol_p) ** 2, (0.01 * tol_r) ** 2
+    s_now, ds = 0.0, ds0
+    while s_now < 1.0 - 1e-12:
+        s_next = s_now + ds if s_now + ds < 1.0 - 1e-9 else 1.0
+        step_frac = (s_next - s_now) / ds0
+        _line_target_inv(p0, p1, qa, qb, s_next, rotation_free, R_fixed, R, Tinv[0])
+        for i in range(n):
+            guess[0, 0, i] = min(max(prev[i] + velocity[i] * step_frac, lower[i]), upper[i])
+        ok = False
+        for attempt in range(2):
+            if attempt == 1:  # from the last point itself, with more iterations
+                for i in range(n):
+                    guess[0, 0, i] = min(max(prev[i], lower[i]), upper[i])
+            its = 30 if attempt == 0 else 100
+            qs, _, _ = lm_refine(
+                guess, Tinv, offset, a, alpha, d, base, tool, mode, weights, lower, upper,
+                tp2, tr2, its,
+            )
+            _chain(qs[0, 0], offset, a, alpha, d, base, frames, A4)
+            _affine_product(frames[n], tool, T)
+            pose_error(Tinv[0], T, mode, E, e)
+            pe = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
+            oe = math.sqrt(e[3] ** 2 + e[4] ** 2 + e[5] ** 2)
+            if pe <= tol_p and oe <= tol_r:
+                ok = True
+                break
+        if not ok:
+            return s_out[:M], q_out[:M], 1, s_now, s_next, pe, oe
+        q = qs[0, 0]
+        jump = 0.0
+        for i in range(n):
+            jump = max(jump, abs(q[i] - prev[i]))
+        if jump > fine_step and s_next - s_now > 1e-6:
+            ds = 0.5 * (s_next - s_now)
+            continue
+        if jump > max_jump:
+            return s_out[:M], q_out[:M], 2, s_now, s_next, jump, 0.0
+        for i in range(n):
+            velocity[i] = (q[i] - prev[i]) / step_frac
+            prev[i] = q[i]
+        if M == s_out.shape[0]:
+            s_big = np.empty(2 * M)
+            q_big = np.empty((2 * M, n))
+            s_big[:M] = s_out
+            q_big[:M] = q_out
+            s_out, q_out = s_big, q_big
+        s_out[M] = s_next
+        q_out[M] = prev
+        M += 1
+        s_now, ds = s_next, min(ds0, 2.0 * ds)
+    return s_out[:M], q_out[:M], 0, s_now, 1.0, 0.0, 0.0

@@ -28,7 +28,9 @@ from typing import Protocol, Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from planners import kernels
 from planners.errors import TrajectoryError
+from planners.ik import IKProblem, track_ik
 from planners.kinematics import fkine
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat, quat_to_matrix, slerp
@@ -341,8 +343,6 @@ class CartesianSegment:
         """IK on the line at path fractions s (N,), from guesses (N, n) -> q (N, n) [rad].
 
         Raises TrajectoryError if a point cannot be solved to 1e-6 m / 1e-6 rad."""
-        from planners.ik import track_ik
-
         poses = ctraj(self.start, self.end, s)
         if not np.any(self.weights[3:]):
             poses[:, :3, :3] = fkine(self.robot, q_guess)[:, :3, :3]
@@ -448,8 +448,6 @@ def cartesian_segment(
     Raises TrajectoryError if IK fails along the line or two consecutive grid solutions differ
     by more than ``max_joint_step`` [rad] in any joint (an IK branch jump).
     """
-    from planners.ik import track_ik
-
     T_start = fkine(robot, q_start)
     length = float(np.linalg.norm(T_end[:3, 3] - T_start[:3, 3]))
     angle = float(np.linalg.norm(matrix_to_quat(T_start[:3, :3]) - matrix_to_quat(T_end[:3, :3])))
@@ -457,46 +455,32 @@ def cartesian_segment(
     ds0 = 1.0 / (M - 1)
     rotation_free = not np.any(weights[3:])
 
-    def target(s: float) -> np.ndarray:
-        T = ctraj(T_start, T_end, np.array([s]))
-        if rotation_free:
-            T[:, :3, :3] = T_start[:3, :3]
-        return T
-
-    # Adaptive steps along the line: a step whose joints move more than FINE_JOINT_STEP is
-    # halved (down to 1e-6 of the line), so the spline through the grid follows the joint path
-    # where it turns fast (near a singularity) instead of cutting the corner.
-    s_list, q_list = [0.0], [np.asarray(q_start, float)]
-    prev = q_list[0]
-    velocity = np.zeros(robot.n)
-    s_now, ds = 0.0, ds0
-    while s_now < 1.0 - 1e-12:  # sequential by nature: each point starts from the last
-        s_next = s_now + ds if s_now + ds < 1.0 - 1e-9 else 1.0
-        step_frac = (s_next - s_now) / ds0
-        guess = prev + velocity * step_frac
-        q, pe, oe = track_ik(robot, target(s_next), guess[None], weights=weights)
-        if pe[0] > 1e-6 or oe[0] > 1e-6:
-            q, pe, oe = track_ik(robot, target(s_next), prev[None], weights=weights, iterations=100)
-        if pe[0] > 1e-6 or oe[0] > 1e-6:
-            raise TrajectoryError(
-                f"{label}: the straight line leaves the arm's reach at s = {s_next:.3f} "
-                f"(IK error {pe[0]:.2e} m, {oe[0]:.2e} rad)"
-            )
-        jump = float(np.max(np.abs(q[0] - prev)))
-        if jump > FINE_JOINT_STEP and s_next - s_now > 1e-6:
-            ds = 0.5 * (s_next - s_now)
-            continue
-        if jump > max_joint_step:
-            raise TrajectoryError(
-                f"{label}: IK branch jump of {jump:.3f} rad between s = {s_now:.3f} and "
-                f"{s_next:.3f} (limit {max_joint_step} rad); the line passes a singularity"
-            )
-        velocity = (q[0] - prev) / step_frac
-        prev = q[0]
-        s_list.append(s_next)
-        q_list.append(prev)
-        s_now, ds = s_next, min(ds0, 2.0 * ds)
-    s_grid, q_grid = np.array(s_list), np.stack(q_list)
+    qa, qb = matrix_to_quat(T_start[:3, :3]), matrix_to_quat(np.asarray(T_end)[:3, :3])
+    if qa @ qb < 0.0:  # the short way round, as ctraj's slerp
+        qb = -qb
+    problem = IKProblem.make(robot, np.asarray(T_end, float)[None], weights)
+    # Adaptive steps along the line (compiled, sequential by nature: each point starts from the
+    # last): a step whose joints move more than FINE_JOINT_STEP is halved (down to 1e-6 of the
+    # line), so the spline through the grid follows the joint path where it turns fast (near a
+    # singularity) instead of cutting the corner.
+    s_grid, q_grid, status, s_prev, s_fail, value, value2 = kernels.track_line(
+        np.clip(np.asarray(q_start, float), robot.qlim[:, 0], robot.qlim[:, 1]),
+        np.ascontiguousarray(T_start[:3, 3]), np.asarray(T_end, float)[:3, 3].copy(), qa, qb,
+        rotation_free, np.ascontiguousarray(T_start[:3, :3]),
+        robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool, problem.mode,
+        problem.weights, robot.qlim[:, 0], robot.qlim[:, 1], ds0, FINE_JOINT_STEP,
+        max_joint_step, 1e-6, 1e-6,
+    )  # fmt: skip
+    if status == 1:
+        raise TrajectoryError(
+            f"{label}: the straight line leaves the arm's reach at s = {s_fail:.3f} "
+            f"(IK error {value:.2e} m, {value2:.2e} rad)"
+        )
+    if status == 2:
+        raise TrajectoryError(
+            f"{label}: IK branch jump of {value:.3f} rad between s = {s_prev:.3f} and "
+            f"{s_fail:.3f} (limit {max_joint_step} rad); the line passes a singularity"
+        )
     spline = CubicSpline(s_grid, q_grid, axis=0)
     law = None
     if timing == "time_optimal":
