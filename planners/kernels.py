@@ -34,10 +34,9 @@ SHAPE_CODES = {"sphere": SPHERE, "capsule": CAPSULE, "box": BOX, "cylinder": CYL
 
 
 @njit(cache=True)
-def dh_matrix(theta, a, alpha, d, out):
-    """The DH link transform A (Eq. 1) into out (4, 4)."""
+def dh_matrix(theta, a, ca, sa, d, out):
+    """The DH link transform A (Eq. 1) into out (4, 4); ca, sa = cos, sin of alpha."""
     ct, st = math.cos(theta), math.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
     out[0, 0] = ct
     out[0, 1] = -st * ca
     out[0, 2] = st * sa
@@ -63,7 +62,7 @@ def link_transforms(theta, a, alpha, d):
     out = np.empty((m, n, 4, 4))
     for k in range(m):
         for i in range(n):
-            dh_matrix(theta[k, i], a[i], alpha[i], d[i], out[k, i])
+            dh_matrix(theta[k, i], a[i], math.cos(alpha[i]), math.sin(alpha[i]), d[i], out[k, i])
     return out
 
 
@@ -82,22 +81,24 @@ def _affine_product(T, A, out):
 
 
 @njit(cache=True)
-def _chain(q, offset, a, alpha, d, base, frames, A):
-    """Every DH frame of one configuration q (n,) into frames (n + 1, 4, 4); A is scratch."""
+def _chain(q, offset, a, ca, sa, d, base, frames, A):
+    """Every DH frame of one configuration q (n,) into frames (n + 1, 4, 4); ca, sa: cos and
+    sin of the DH alphas (n,); A is scratch."""
     frames[0] = base
     for i in range(q.shape[0]):
-        dh_matrix(q[i] + offset[i], a[i], alpha[i], d[i], A)
+        dh_matrix(q[i] + offset[i], a[i], ca[i], sa[i], d[i], A)
         _affine_product(frames[i], A, frames[i + 1])
 
 
 @njit(cache=True)
 def dh_frames(q, offset, a, alpha, d, base):
     """q (m, n) [rad] -> every DH frame in the world (m, n + 1, 4, 4); index 0 is the base."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
     m, n = q.shape
     frames = np.empty((m, n + 1, 4, 4))
     A = np.empty((4, 4))
     for k in range(m):
-        _chain(q[k], offset, a, alpha, d, base, frames[k], A)
+        _chain(q[k], offset, a, ca, sa, d, base, frames[k], A)
     return frames
 
 
@@ -122,13 +123,14 @@ def _jacobian_from_frames(frames, p, J):
 @njit(cache=True)
 def jacobians(q, offset, a, alpha, d, base, tool):
     """Geometric Jacobians of the tool frame in the world, q (m, n) -> (m, 6, n)."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
     m, n = q.shape
     frames = np.empty((n + 1, 4, 4))
     A = np.empty((4, 4))
     T = np.empty((4, 4))
     J = np.empty((m, 6, n))
     for k in range(m):
-        _chain(q[k], offset, a, alpha, d, base, frames, A)
+        _chain(q[k], offset, a, ca, sa, d, base, frames, A)
         _affine_product(frames[n], tool, T)
         _jacobian_from_frames(frames, T[:3, 3], J[k])
     return J
@@ -244,6 +246,7 @@ def _error_jacobian(frames, T, Tinv, E, mode, J):
 @njit(cache=True)
 def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
     """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
     B, K, n = q.shape
     frames = np.empty((n + 1, 4, 4))
     A = np.empty((4, 4))
@@ -252,7 +255,7 @@ def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
     out = np.empty((B, K, 6))
     for b in range(B):
         for k in range(K):
-            _chain(q[b, k], offset, a, alpha, d, base, frames, A)
+            _chain(q[b, k], offset, a, ca, sa, d, base, frames, A)
             _affine_product(frames[n], tool, T)
             pose_error(target_inv[b], T, mode, E, out[b, k])
     return out
@@ -274,10 +277,10 @@ def ik_fitness(q, target_inv, offset, a, alpha, d, base, tool, mode, weights):
 
 
 @njit(cache=True)
-def _residual(q, Tinv, offset, a, alpha, d, base, tool, mode, sw, frames, A, T, E, e, J):
+def _residual(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A, T, E, e, J):
     """e and J of one configuration, weighted by sqrt(weights); returns the cost sum w e^2."""
     n = q.shape[0]
-    _chain(q, offset, a, alpha, d, base, frames, A)
+    _chain(q, offset, a, ca, sa, d, base, frames, A)
     _affine_product(frames[n], tool, T)
     pose_error(Tinv, T, mode, E, e)
     _error_jacobian(frames, T, Tinv, E, mode, J)
@@ -328,6 +331,7 @@ def lm_refine(
     Returns:
         q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,).
     """
+    ca, sa = np.cos(alpha), np.sin(alpha)
     B, K, n = q0.shape
     q = q0.copy()
     sw = np.sqrt(weights)
@@ -353,7 +357,7 @@ def lm_refine(
         Tinv = target_inv[b]
         for k in range(K):
             cost[b, k] = _residual(
-                q[b, k], Tinv, offset, a, alpha, d, base, tool, mode, sw, frames, A4, T, E,
+                q[b, k], Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
                 e[k], J[k],
             )
             lam[k] = 1e-3
@@ -419,7 +423,7 @@ def lm_refine(
                     for i in range(n):
                         q_new[i] = min(max(q[b, k, i] + step[i], lower[i]), upper[i])
                 c_new = _residual(
-                    q_new, Tinv, offset, a, alpha, d, base, tool, mode, sw, frames, A4, T, E,
+                    q_new, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
                     e_new, J_new,
                 )
                 if c_new < cost[b, k]:
@@ -641,6 +645,18 @@ def capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1):
                 p1[c, j] = frames[i, j, 3]
 
 
+@njit(cache=True)
+def _sphere_gap(a0, a1, b0, b1):
+    """A lower bound of the distance between segments [a0, a1] and [b0, b1]: the distance of
+    their midpoints less both half lengths."""
+    ha = 0.5 * math.sqrt((a1[0] - a0[0]) ** 2 + (a1[1] - a0[1]) ** 2 + (a1[2] - a0[2]) ** 2)
+    hb = 0.5 * math.sqrt((b1[0] - b0[0]) ** 2 + (b1[1] - b0[1]) ** 2 + (b1[2] - b0[2]) ** 2)
+    dx = 0.5 * (a0[0] + a1[0] - b0[0] - b1[0])
+    dy = 0.5 * (a0[1] + a1[1] - b0[1] - b1[1])
+    dz = 0.5 * (a0[2] + a1[2] - b0[2] - b1[2])
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - ha - hb
+
+
 @njit(cache=True, parallel=True)
 def world_slack(
     q, offset, a, alpha, d, base, tool, cap_link, cap_is_d, radii, shapes, pos, rot, size,
@@ -655,6 +671,7 @@ def world_slack(
     lower bound exceeds the cutoff, or the smallest slack found so far, is not solved exactly:
     it cannot be the minimum).
     """
+    ca, sa = np.cos(alpha), np.sin(alpha)
     m, n = q.shape
     C, O, P = cap_link.shape[0], shapes.shape[0], pairs.shape[0]
     slack = np.empty(m)
@@ -669,7 +686,7 @@ def world_slack(
         la = np.empty(3)
         lb = np.empty(3)
         for k in range(block * chunk, min(m, (block + 1) * chunk)):
-            _chain(q[k], offset, a, alpha, d, base, frames, A)
+            _chain(q[k], offset, a, ca, sa, d, base, frames, A)
             _affine_product(frames[n], tool, T)
             tip[k, 0], tip[k, 1], tip[k, 2] = T[0, 3], T[1, 3], T[2, 3]
             capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
@@ -679,6 +696,11 @@ def world_slack(
                 s = min(s, min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height - margin_floor)
             for j in range(P):
                 i0, i1 = pairs[j, 0], pairs[j, 1]
+                # Bounding spheres first: a pair that cannot beat the smallest slack so far is
+                # not solved (the minimum stays exact).
+                gap = _sphere_gap(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
+                if gap - margin_self >= s:
+                    continue
                 dist = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
                 s = min(s, dist - margin_self)
             for c in range(C):
@@ -705,6 +727,7 @@ def world_minima(
         floor (m,) [m] and its capsule (m,); self (m,) [m] and its pair (m,) index into pairs.
         Obstacle distances are exact below ``cutoff`` (as obstacle_distances).
     """
+    ca, sa = np.cos(alpha), np.sin(alpha)
     m, n = q.shape
     C, O, P, F = cap_link.shape[0], shapes.shape[0], pairs.shape[0], floor_caps.shape[0]
     obstacle = np.full(m, np.inf)
@@ -723,7 +746,7 @@ def world_minima(
         la = np.empty(3)
         lb = np.empty(3)
         for k in range(block * chunk, min(m, (block + 1) * chunk)):
-            _chain(q[k], offset, a, alpha, d, base, frames, A)
+            _chain(q[k], offset, a, ca, sa, d, base, frames, A)
             capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
             for j in range(F):
                 f = floor_caps[j]
@@ -813,6 +836,7 @@ def track_line(
         between s_prev and s_fail), s_prev, s_fail, value (the jump [rad], or the position
         error [m] for status 1), orientation error [rad] for status 1.
     """
+    ca, sa = np.cos(alpha), np.sin(alpha)
     n = q_start.shape[0]
     cap = 1024
     s_out = np.empty(cap)
@@ -848,7 +872,7 @@ def track_line(
                 guess, Tinv, offset, a, alpha, d, base, tool, mode, weights, lower, upper,
                 tp2, tr2, its,
             )
-            _chain(qs[0, 0], offset, a, alpha, d, base, frames, A4)
+            _chain(qs[0, 0], offset, a, ca, sa, d, base, frames, A4)
             _affine_product(frames[n], tool, T)
             pose_error(Tinv[0], T, mode, E, e)
             pe = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)

@@ -53,7 +53,8 @@ def _check_jacobian(robot, problem, q, rows, atol):
     h = 1e-6
     for b in range(len(q)):
         kernels._residual(
-            q[b], problem.target_inv[b], robot.offset, robot.a, robot.alpha, robot.d, robot.base,
+            q[b], problem.target_inv[b], robot.offset, robot.a, np.cos(robot.alpha),
+            np.sin(robot.alpha), robot.d, robot.base,
             robot.tool, problem.mode, np.sqrt(problem.weights), frames, A, T, E, e, J,
         )  # fmt: skip
         steps = q[b] + h * np.eye(robot.n)[:, None, :] * np.array([1.0, -1.0])[None, :, None]
