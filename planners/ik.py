@@ -123,7 +123,8 @@ class IKProblem:
         a target stops once one of its starts is within LM_MARGIN of both tolerances.
 
         Returns:
-            q (b, K, n), fitness (b, K), iterations (b,).
+            q (b, K, n), fitness (b, K), iterations (b,), trace (b, max_iterations + 1, 6):
+            the error of each target's best start per iteration (NaN after it stopped).
         """
         return kernels.lm_refine(
             np.ascontiguousarray(q, dtype=float),
@@ -154,7 +155,9 @@ class IKResult:
         pso_reason: why the swarm stopped (``tolerance``, ``stalled``, ``max_iterations``).
         history: per PSO iteration (index 0 = initial swarm) of the global best: ``fitness``,
             ``position_error`` [m] and ``axis_error`` (iterations, 3) [m], the x, y, z error in
-            the target frame (the paper's Table 1 curves).
+            the target frame (the paper's Table 1 curves); ``lm_error`` (steps, 6): the error
+            vector (x, y, z [m], rotation [rad]) of the best LM start at each LM iteration,
+            round after round (empty without refinement).
     """
 
     q: np.ndarray
@@ -272,6 +275,7 @@ def solve_ik_batch(
 
     q_best = np.stack([run.position for run in runs])
     lm_its = np.zeros(B, dtype=int)
+    lm_trace: list[list[np.ndarray]] = [[] for _ in range(B)]
     refine = options.refine and options.lm.rounds > 0
     if refine:
         # The first LM round starts from the swarm's best (it can only improve on it) and
@@ -306,7 +310,7 @@ def solve_ik_batch(
                 used += K
             else:  # personal bests used up: random restarts, as a random-restart LM would
                 starts = lower + rng.random((pending.size, K, n)) * (upper - lower)
-            cand, _, its = problem.refine(
+            cand, _, its, trace = problem.refine(
                 starts,
                 pending,
                 lower,
@@ -316,6 +320,8 @@ def solve_ik_batch(
                 options.lm.iterations,
             )
             lm_its[pending] += its
+            for row, b in enumerate(pending):  # the LM's own convergence curve, round by round
+                lm_trace[b].append(trace[row, : its[row] + 1])
             qc, okc, fitc, pec, rec = evaluate(cand, pending)
             better = okc | (~ok_best[pending] & (fitc < fit_best[pending]))
             upd = pending[better]
@@ -348,6 +354,7 @@ def solve_ik_batch(
                 "fitness": runs[b].history["best_fitness"],
                 "position_error": np.linalg.norm(pso_error[b], axis=-1),
                 "axis_error": pso_error[b],
+                "lm_error": np.concatenate(lm_trace[b]) if lm_trace[b] else np.empty((0, 6)),
             },
         )
         for b in rows
@@ -401,6 +408,6 @@ def track_ik(
     B = problem.target_inv.shape[0]
     q = np.clip(np.asarray(q_start, dtype=float).reshape(B, 1, robot.n), lower, upper)
     rows = np.arange(B)
-    q, _, _ = problem.refine(q, rows, lower, upper, tol_position, tol_orientation, iterations)
+    q, _, _, _ = problem.refine(q, rows, lower, upper, tol_position, tol_orientation, iterations)
     e = problem.errors(q, rows)[:, 0]
     return q[:, 0], np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)

@@ -329,10 +329,13 @@ def lm_refine(
     holds that joint at the limit and re-solves the others with it fixed (an active-set step).
 
     Returns:
-        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,).
+        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,), and trace
+        (B, max_iterations + 1, 6): per iteration the error e of the target's best start
+        (NaN once the target has stopped).
     """
     ca, sa = np.cos(alpha), np.sin(alpha)
     B, K, n = q0.shape
+    trace = np.full((B, max_iterations + 1, 6), np.nan)
     q = q0.copy()
     sw = np.sqrt(weights)
     frames = np.empty((n + 1, 4, 4))
@@ -361,7 +364,14 @@ def lm_refine(
                 e[k], J[k],
             )
             lam[k] = 1e-3
-        for _ in range(max_iterations):
+        for it in range(max_iterations + 1):
+            kbest = 0
+            for k in range(K):
+                if cost[b, k] < cost[b, kbest]:
+                    kbest = k
+            trace[b, it] = e[kbest]
+            if it == max_iterations:
+                break
             done = False
             for k in range(K):
                 ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
@@ -434,7 +444,7 @@ def lm_refine(
                     lam[k] = max(lam[k] / 3.0, 1e-9)
                 else:
                     lam[k] = min(lam[k] * 4.0, 1e9)
-    return q, np.sqrt(cost), counts
+    return q, np.sqrt(cost), counts, trace
 
 
 # --- distances ------------------------------------------------------------------------------
@@ -868,7 +878,7 @@ def track_line(
                 for i in range(n):
                     guess[0, 0, i] = min(max(prev[i], lower[i]), upper[i])
             its = 30 if attempt == 0 else 100
-            qs, _, _ = lm_refine(
+            qs, _, _, _ = lm_refine(
                 guess, Tinv, offset, a, alpha, d, base, tool, mode, weights, lower, upper,
                 tp2, tr2, its,
             )

@@ -34,9 +34,9 @@ import numpy as np
 
 from planners.collision import CollisionModel, Margins, WorldDistances
 from planners.errors import PlanningError, TrajectoryError
-from planners.ik import IKResult, solve_ik, weights_for
+from planners.ik import POSITION_ONLY, IKOptions, IKResult, solve_ik, solve_ik_batch, weights_for
 from planners.kinematics import fkine, reach
-from planners.pso import PSOOptions, pso
+from planners.pso import RING_CONSTRICTION, PSOOptions, pso
 from planners.robots import Robot
 from planners.scenario import Scenario
 from planners.trajectory import (
@@ -515,16 +515,20 @@ def _summarise(name, robot, collision, margins, traj: Trajectory, q_wp, vias, wp
     )
 
 
-def pure_pso_study(result: PlanResult) -> list[IKResult]:
-    """The paper's method alone at every waypoint (pure PSO, 50 particles, 200 iterations, no
-    refinement), to draw its convergence (Table 1); the paths use the refined solutions."""
-    from planners.ik import IKOptions, solve_ik_batch
+PURE_PSO = replace(RING_CONSTRICTION, particles=50, max_iterations=100)  # the paper's ranges
 
+
+def pure_pso_study(result: PlanResult, options: PSOOptions = PURE_PSO) -> list[IKResult]:
+    """PSO alone at every waypoint's position (no refinement), as the paper's Table 1 plots it:
+    by default the reliable variant (:data:`planners.pso.RING_CONSTRICTION`, 50 particles x 100
+    iterations); ``planners.pso.ALGORITHM_I`` gives the paper's method as written. The paths use
+    the refined solutions (:attr:`PlanResult.ik`)."""
     sc = result.scenario
     poses = np.stack([sc.waypoints[i].pose for i in result.order])
-    weights = weights_for(sc.robot, all(sc.waypoints[i].rpy is not None for i in result.order))
-    opts = IKOptions().with_(particles=50, max_iterations=200, refine=False, stall_iterations=None)
-    return solve_ik_batch(sc.robot, poses, weights=weights, seed=sc.planner.seed, options=opts)
+    opts = IKOptions(pso=options, refine=False)
+    return solve_ik_batch(
+        sc.robot, poses, weights=POSITION_ONLY, seed=sc.planner.seed, options=opts
+    )
 
 
 def plan(scenario: Scenario) -> PlanResult:

@@ -14,15 +14,26 @@ Algorithm I with its typos fixed (k = 1 ... max_iterations):
 7. stop at ``max_iterations``, or when f(g) <= ``tol`` ("tolerance"), or when f(g) improved by
    less than ``stall_tol`` over the last ``stall_iterations`` iterations ("stalled").
 
-That is the default and stays bit-for-bit the paper's method. Two measured variants
-(``bench/ik.py``; pure position-only IK, 50 particles x 100 iterations, 300 random targets):
+That is the default (:data:`ALGORITHM_I`) and stays bit for bit the paper's method. The
+variants, each an option (measured by ``bench/ik.py``: pure position-only IK, 50 particles x
+100 iterations, 1,000 random reachable targets per arm, share within 1 mm):
 
 * ``velocity_clamp`` < 1: |V| <= that fraction of the range (Algorithm I clamps to the whole
-  range). 0.1: Puma 89.7 -> 96.0 %, vx300 86.7 -> 96.0 % within 1 mm.
-* ``topology = "ring"``: each particle follows the best of its ``neighbours`` on either side
-  (lbest) instead of the global best: Puma 89.7 -> 80.0 %, vx300 86.7 -> 93.3 %.
-* The constriction form (Clerc-Kennedy, chi = 0.7298, c1 = c2 = 2.05 chi) is the choice
-  ``w_max = w_min = 0.7298, c1 = c2 = 1.49618``: Puma 93.7 %, vx300 94.0 %.
+  range); ``velocity_clamp_final``: the clamp shrinks linearly to that fraction by the last
+  iteration (exploration first, then a fine search).
+* ``topology = "ring"``: each particle follows the best personal best among its
+  ``neighbours`` on either side (lbest) instead of the global best: the swarm keeps several
+  candidate basins alive for longer.
+* The constriction form (Clerc and Kennedy 2002): ``V = chi (V + phi1 r1 (P - X) + phi2 r2
+  (g - X))`` with phi = phi1 + phi2 > 4 and ``chi = 2 / |2 - phi - sqrt(phi^2 - 4 phi)|`` is the
+  inertia form with a constant ``w = chi`` and ``c_i = chi phi_i`` (:func:`constriction`);
+  phi1 = phi2 = 2.05 (the paper's c range) gives w = 0.7298, c1 = c2 = 1.4962.
+
+:data:`RING_CONSTRICTION` combines the three (constriction with phi_i = 2.05, a ring of 3 on
+either side, the clamp 0.1 -> 0.005 of the range): position-only IK within 1 mm by 100
+iterations on 99 % (Puma 560) and 99.7 % (ViperX 300) of the targets, against 85 % and 84 % for
+Algorithm I; stagnation restarts (re-drawing the swarm when the best stalls) were measured too
+and lost 1-30 points, so they are not offered.
 
 The fitness takes the whole swarm at once: X of shape (problems, particles, dims) -> (problems,
 particles). Randomness comes only from ``seed`` (an int or a ``numpy.random.Generator``).
@@ -59,6 +70,8 @@ class PSOOptions:
     topology: str = "global"  # or "ring": each particle follows its ring neighbourhood's best
     neighbours: int = 2  # ring: particles on each side
     velocity_clamp: float = 1.0  # |V| <= velocity_clamp x the box's range, per dimension
+    velocity_clamp_final: float | None = None  # the clamp at the last iteration, reached
+    # linearly from velocity_clamp (None: constant)
 
     def validate(self) -> None:
         if not isinstance(self.particles, (int, np.integer)) or self.particles < 2:
@@ -69,6 +82,10 @@ class PSOOptions:
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise PSOError(f"{name} must be finite and >= 0, got {value!r}")
+        if not 0 < self.velocity_clamp or not (
+            self.velocity_clamp_final is None or 0 < self.velocity_clamp_final
+        ):
+            raise PSOError("velocity_clamp and velocity_clamp_final must be > 0")
         if self.w_min > self.w_max:
             raise PSOError(f"w_min ({self.w_min}) must be <= w_max ({self.w_max})")
         if self.tol is not None and not np.isfinite(self.tol):
@@ -99,6 +116,27 @@ class PSOResult:
     history: dict[str, np.ndarray] = field(default_factory=dict)
     swarm_best: np.ndarray | None = None  # (particles, dims) personal bests at the end
     swarm_fitness: np.ndarray | None = None  # (particles,)
+
+
+def constriction(phi1: float = 2.05, phi2: float = 2.05) -> dict[str, float]:
+    """Clerc-Kennedy constriction as inertia-form parameters: ``{w_max, w_min, c1, c2}`` with
+    w = chi and c_i = chi phi_i, chi = 2 / |2 - phi - sqrt(phi^2 - 4 phi)|, phi = phi1 + phi2 > 4.
+    """
+    phi = phi1 + phi2
+    if phi <= 4.0:
+        raise PSOError(f"constriction needs phi1 + phi2 > 4, got {phi}")
+    chi = 2.0 / abs(2.0 - phi - np.sqrt(phi * phi - 4.0 * phi))
+    return {"w_max": chi, "w_min": chi, "c1": chi * phi1, "c2": chi * phi2}
+
+
+ALGORITHM_I = PSOOptions()  # the paper's method as written (module docstring)
+RING_CONSTRICTION = PSOOptions(
+    **constriction(),
+    topology="ring",
+    neighbours=3,
+    velocity_clamp=0.1,
+    velocity_clamp_final=0.005,
+)
 
 
 BatchFitness = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -202,6 +240,9 @@ def pso_batch(
             social = gbest[sel][:, None, :]
         Va = w * Va + options.c1 * r1 * (pb - Xa) + options.c2 * r2 * (social - Xa)
         va_max = vmax[sel]
+        if options.velocity_clamp_final is not None:  # linear from velocity_clamp to final
+            shrink = options.velocity_clamp_final / options.velocity_clamp - 1.0
+            va_max = va_max * (1.0 + k / options.max_iterations * shrink)
         np.clip(Va, -va_max, va_max, out=Va)
         Xa = Xa + Va
         lo_a, hi_a = lo[sel][:, None, :], hi[sel][:, None, :]

@@ -127,15 +127,20 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
             )
         plans = {name: result.path(name) for name in PATHS}
         t0 = time.perf_counter()
-        plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name)
-        plots.acceleration_plot(tmp / "acceleration.png", sims, plans, scenario.name)
+        arm = scenario.robot
+        plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name, arm.max_velocity)
+        plots.acceleration_plot(
+            tmp / "acceleration.png", sims, plans, scenario.name, arm.max_acceleration
+        )
         plots.angular_displacement_plot(
             tmp / "angular_displacement.png",
             plans,
             [len(v) for v in result.avoiding.via_points],
             scenario.name,
         )
-        plots.ik_convergence_plot(tmp / "ik_convergence.png", result.order, study, scenario.name)
+        plots.ik_convergence_plot(
+            tmp / "ik_convergence.png", result.order, study, result.ik, scenario.name
+        )
         plots.paths_3d_plot(tmp / "paths_3d.png", plans, scenario, scenario.name)
         timing["plots"] = time.perf_counter() - t0
         if options.render:

@@ -17,30 +17,39 @@ COLOURS = {"shortest": "black", "avoiding": "tab:blue"}
 
 
 def _per_joint(
-    out: Path, sims, plans, attr_plan: str, attr_sim: str, ylabel: str, title: str
+    out: Path, sims, plans, attr_plan: str, attr_sim: str, ylabel: str, title: str, limits
 ) -> None:
+    """Planned (dashed) and tracked (solid) curves per joint for both paths, with the joint's
+    limit as red lines. The y-axis is set by the planned curves and the limit (+25 %), not by
+    contact spikes: tracked values beyond it are drawn at the edge as triangles, and the span
+    where a path touched something (its first to last contact) is shaded in that path's
+    colour."""
     n = sims["shortest"].qpos.shape[1]
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.7 * n + 1), sharex=True)
-    for j, ax in enumerate(np.atleast_1d(axes)):
+    axes = np.atleast_1d(axes)
+    for j, ax in enumerate(axes):
+        top = max(float(limits[j]), *(np.abs(getattr(plans[m].trajectory, attr_plan)[:, j]).max()
+                                      for m in ("shortest", "avoiding")))  # fmt: skip
+        top *= 1.25
         for name in ("shortest", "avoiding"):
             traj, sim = plans[name].trajectory, sims[name]
-            ax.plot(
-                traj.t,
-                getattr(traj, attr_plan)[:, j],
-                "--",
-                color=COLOURS[name],
-                lw=1.2,
-                label=f"{name} planned",
-            )
-            ax.plot(
-                sim.t,
-                getattr(sim, attr_sim)[:, j],
-                "-",
-                color=COLOURS[name],
-                lw=0.8,
-                alpha=0.6,
-                label=f"{name} tracked",
-            )
+            ax.plot(traj.t, getattr(traj, attr_plan)[:, j], "--", color=COLOURS[name], lw=1.2,
+                    label=f"{name} planned")  # fmt: skip
+            y = getattr(sim, attr_sim)[:, j]
+            ax.plot(sim.t, np.clip(y, -top, top), "-", color=COLOURS[name], lw=0.8, alpha=0.6,
+                    label=f"{name} tracked")  # fmt: skip
+            over = np.abs(y) > top
+            if over.any():
+                ax.scatter(sim.t[over], np.sign(y[over]) * top * 0.97, marker="^", s=8,
+                           color=COLOURS[name], label=f"{name} clipped" if j == 0 else None)  # fmt: skip
+            touched = sim.contacts.time
+            if touched.size:
+                ax.axvspan(touched.min(), touched.max(), color=COLOURS[name], alpha=0.08,
+                           label=f"{name} in contact" if j == 0 else None)  # fmt: skip
+        for sign in (-1, 1):
+            ax.axhline(sign * limits[j], color="red", lw=0.7, ls=":",
+                       label="limit" if (j == 0 and sign == 1) else None)  # fmt: skip
+        ax.set_ylim(-top, top)
         ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=4, fontsize=7, loc="upper right")
@@ -51,12 +60,16 @@ def _per_joint(
     plt.close(fig)
 
 
-def velocity_plot(out: Path, sims, plans, scenario_name: str) -> None:
-    _per_joint(out, sims, plans, "qd", "qvel", "[rad/s]", f"{scenario_name}: joint velocity")
+def velocity_plot(out: Path, sims, plans, scenario_name: str, limits) -> None:
+    """Joint velocities; ``limits`` (n,) [rad/s] the arm's maximum velocities."""
+    _per_joint(out, sims, plans, "qd", "qvel", "[rad/s]", f"{scenario_name}: joint velocity",
+               limits)  # fmt: skip
 
 
-def acceleration_plot(out: Path, sims, plans, scenario_name: str) -> None:
-    _per_joint(out, sims, plans, "qdd", "qdd", "[rad/s²]", f"{scenario_name}: joint acceleration")
+def acceleration_plot(out: Path, sims, plans, scenario_name: str, limits) -> None:
+    """Joint accelerations; ``limits`` (n,) [rad/s^2] the arm's maximum accelerations."""
+    _per_joint(out, sims, plans, "qdd", "qdd", "[rad/s²]",
+               f"{scenario_name}: joint acceleration", limits)  # fmt: skip
 
 
 def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name: str) -> None:
@@ -96,19 +109,37 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
     plt.close(fig)
 
 
-def ik_convergence_plot(out: Path, order, study, scenario_name: str) -> None:
-    """Position error and fitness of the global best per PSO iteration (the paper's Table 1)."""
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    for i, res in zip(order, study, strict=True):
-        it = np.arange(len(res.history["fitness"]))
-        a.semilogy(it, np.maximum(res.history["position_error"], 1e-12), label=f"position {i + 1}")
-        b.semilogy(it, np.maximum(res.history["fitness"], 1e-12), label=f"position {i + 1}")
-    a.set(xlabel="iteration", ylabel="position error [m]", title="position error (pure PSO)")
-    b.set(xlabel="iteration", ylabel="fitness (Eq. 5)", title="fitness (pure PSO)")
-    for ax in (a, b):
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-    fig.suptitle(f"{scenario_name}: IK convergence per waypoint")
+def ik_convergence_plot(out: Path, order, study, solved, scenario_name: str) -> None:
+    """The paper's Table 1 per waypoint: |x|, |y| and |z| position error (target frame) of the
+    global best per iteration of pure PSO (``study``), with its fitness; beside it, the solver
+    the paths used (``solved``: a short PSO, then Levenberg-Marquardt) on the same axes."""
+    k = len(study)
+    fig, axes = plt.subplots(2, k, figsize=(3.0 * k + 1, 6), sharey="row", squeeze=False)
+    for col, (i, pure, used) in enumerate(zip(order, study, solved, strict=True)):
+        top, bottom = axes[0, col], axes[1, col]
+        it = np.arange(len(pure.history["fitness"]))
+        for a, colour in zip(range(3), ("tab:red", "tab:green", "tab:blue"), strict=True):
+            top.semilogy(it, np.maximum(np.abs(pure.history["axis_error"][:, a]), 1e-12),
+                         color=colour, lw=1.2, label=f"{'xyz'[a]} (pure PSO)")  # fmt: skip
+        bottom.semilogy(it, np.maximum(pure.history["fitness"], 1e-12), color="black", lw=1.2,
+                        label="fitness (pure PSO)")  # fmt: skip
+        # The solver used: its PSO iterations, then every LM step, on the same axes.
+        pso_used = used.history["axis_error"]
+        lm = used.history["lm_error"]
+        err = np.vstack([pso_used, lm[:, :3]]) if lm.size else pso_used
+        steps = np.arange(len(err))
+        top.semilogy(steps, np.maximum(np.linalg.norm(err, axis=1), 1e-12), color="grey",
+                     ls="--", lw=1.0, label="|xyz| (PSO + LM, used)")  # fmt: skip
+        top.axvline(len(pso_used) - 1, color="grey", lw=0.5, ls=":")
+        top.set_title(f"position {i + 1}", fontsize=10)
+        bottom.set_xlabel("iteration")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("position error [m]")
+    axes[1, 0].set_ylabel("fitness (Eq. 5)")
+    axes[0, 0].legend(fontsize=7)
+    axes[1, 0].legend(fontsize=7)
+    fig.suptitle(f"{scenario_name}: IK convergence per waypoint (pure PSO; dashed: the solver used)")
     fig.tight_layout()
     fig.savefig(out, dpi=90)
     plt.close(fig)

@@ -178,3 +178,66 @@ def test_variants_converge_and_keep_their_rules(variant):
     assert np.abs(steps).max() <= opts.velocity_clamp * 6 + 1e-12
     with pytest.raises(Exception, match="topology"):
         pso(sphere, [-1], [1], PSOOptions(topology="star"), seed=0)
+
+
+def test_constriction_is_the_inertia_form_with_chi():
+    """Clerc-Kennedy's chi for phi = 4.1 is 0.72984; the inertia-form swarm with w = chi and
+    c_i = chi phi_i moves exactly as the constriction update V = chi (V + phi1 r1 (P - X) +
+    phi2 r2 (g - X)) written out here independently, draw for draw."""
+    from planners.pso import PSOOptions, constriction, pso
+
+    p = constriction(2.05, 2.05)
+    assert p["w_max"] == p["w_min"] == pytest.approx(0.7298437881, abs=1e-9)
+    assert p["c1"] == p["c2"] == pytest.approx(0.7298437881 * 2.05, abs=1e-9)
+    with pytest.raises(Exception, match="phi1"):
+        constriction(2.0, 2.0)
+
+    def f(X):
+        return ((X - 0.3) ** 2).sum(-1) + 0.1 * np.sin(7 * X).sum(-1)
+
+    lo, hi, P, D, iters = np.full(3, -2.0), np.full(3, 2.0), 12, 3, 40
+    ours = pso(f, lo, hi, PSOOptions(particles=P, max_iterations=iters, **p), seed=5)
+    rng = np.random.default_rng(5)  # the reference: the same draws in the same order
+    span = hi - lo
+    X = lo + rng.random((1, P, D)) * span
+    V = 0.1 * span * (2.0 * rng.random((1, P, D)) - 1.0)
+    X, V = X[0], V[0]
+    F = f(X)
+    pb, pbf = X.copy(), F.copy()
+    chi, phi = p["w_max"], 2.05
+    for _ in range(iters):
+        g = pb[np.argmin(pbf)]
+        r1, r2 = rng.random((1, P, D))[0], rng.random((1, P, D))[0]
+        V = chi * (V + phi * r1 * (pb - X) + phi * r2 * (g - X))
+        V = np.clip(V, -span, span)
+        X = X + V
+        out = (X < lo) | (X > hi)
+        X = np.clip(X, lo, hi)
+        V[out] = 0.0
+        F = f(X)
+        better = F < pbf
+        pb[better], pbf[better] = X[better], F[better]
+    np.testing.assert_allclose(ours.position, pb[np.argmin(pbf)], rtol=0, atol=1e-12)
+
+
+def test_ring_constriction_reaches_position_targets_algorithm_one_misses():
+    """Seeded, on 40 random reachable Puma positions: the reliable variant brings nearly all
+    within 1 mm by 100 iterations of 50 particles, and more than Algorithm I as written."""
+    from dataclasses import replace
+
+    from planners import fkine, get_robot
+    from planners.ik import POSITION_ONLY, IKProblem
+    from planners.pso import ALGORITHM_I, RING_CONSTRICTION, pso_batch
+
+    robot = get_robot("puma560")
+    q = np.random.default_rng(4).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (40, robot.n))
+    problem = IKProblem.make(robot, fkine(robot, q), POSITION_ONLY)
+    share = {}
+    for name, opts in (("ring", RING_CONSTRICTION), ("alg1", ALGORITHM_I)):
+        runs = pso_batch(
+            problem.fitness, robot.qlim[:, 0], robot.qlim[:, 1], 40,
+            replace(opts, particles=50, max_iterations=100), seed=1,
+        )  # fmt: skip
+        share[name] = np.mean([r.fitness <= 1e-3 for r in runs])
+    assert share["ring"] >= 0.95
+    assert share["ring"] > share["alg1"]
