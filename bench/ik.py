@@ -1,6 +1,7 @@
-"""PSO inverse kinematics: 1,000 reachable full-pose targets per arm (fkine of uniform random q
-within limits, seed 0), side by side with pyswarms (global-best PSO on the identical objective,
-same particles and iterations) and the Robotics Toolbox's ``ikine_LM``.
+"""PSO inverse kinematics: 1,000 reachable targets per arm (fkine of uniform random q within
+limits, seed 0): PSO+LM single and batched; pure PSO (Algorithm I as written and the
+ring-constriction variant) position-only at 50 x 100 and full pose at 100 x 500; pyswarms'
+GlobalBestPSO and LocalBestPSO on the identical objective; the Robotics Toolbox's ``ikine_LM``.
 
 Run: ``python bench/ik.py`` (``--quick`` for 200 targets). Success is always judged by our
 ``fkine`` of the returned q, at the stated tolerances.
@@ -8,6 +9,7 @@ Run: ``python bench/ik.py`` (``--quick`` for 200 targets). Success is always jud
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -16,14 +18,14 @@ import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 
 from planners import fkine, get_robot  # noqa: E402
-from planners.ik import IKOptions, _Problem, _rotation_mode, solve_ik, solve_ik_batch  # noqa: E402
+from planners.ik import POSITION_ONLY, IKOptions, IKProblem, solve_ik, solve_ik_batch  # noqa: E402
 from planners.kinematics import orientation_error, position_error  # noqa: E402
-from planners.transforms import invert_transform  # noqa: E402
+from planners.pso import ALGORITHM_I, RING_CONSTRICTION  # noqa: E402
 
 N = 200 if "--quick" in sys.argv else 1000
 N_SLOW = 50  # targets for the slow comparisons (pyswarms)
 W = np.ones(6)
-PAPER = dict(particles=50, max_iterations=500)  # within the paper's ranges
+ROT_W = 0.01  # (0.1 m/rad)^2: 1 rad of rotation error weighs as 10 cm, as 0.01 rad to 1 mm
 
 
 def errors(robot, q, T):
@@ -68,64 +70,62 @@ for name in ("puma560", "vx300"):
         f"({med / (tb / N):.1f}x faster than single)"
     )
 
-    # 3. Pure PSO (the paper's method alone), batched, paper parameters.
-    opts = IKOptions(refine=False, stall_iterations=None, **PAPER)
-    t0 = time.perf_counter()
-    pure = solve_ik_batch(robot, T, weights=W, seed=0, options=opts)
-    tp = time.perf_counter() - t0
-    pe_p, oe_p = errors(robot, np.stack([r.q for r in pure]), T)
-    hist = np.stack([r.history["position_error"] for r in pure])
-    reach_mm = np.argmax(hist <= 1e-3, axis=1).astype(float)
-    reach_mm[~(hist <= 1e-3).any(axis=1)] = np.nan
-    print(
-        f"pure PSO {PAPER['particles']}x{PAPER['max_iterations']}  success {rate(pe_p, oe_p, 1e-3, 1e-2):6.2f} % at 1 mm/0.01 rad, "
-        f"{rate(pe_p, oe_p, 1e-6, 1e-6):5.2f} % at 1e-6   median pos err {np.median(pe_p):.1e} m   "
-        f"iterations to 1 mm: median {np.nanmedian(reach_mm):.0f}   {1e3 * tp / N:6.2f} ms/target (batched)"
-    )
-    curve = np.median(hist, axis=0)
-    print(
-        "  median position error [m] of the global best at iteration "
-        + ", ".join(f"{i}: {curve[i]:.1e}" for i in (0, 10, 50, 100, 200, 500) if i < len(curve))
-    )
-    pos_only = solve_ik_batch(robot, T, weights=[1, 1, 1, 0, 0, 0], seed=0, options=opts)
-    hist_p = np.stack([r.history["position_error"] for r in pos_only])
-    ok_p = hist_p[:, -1] <= 1e-3
-    print(
-        f"  position-only pure PSO (the paper's Table 1 curve): {100 * ok_p.mean():.1f} % within 1 mm; median error at "
-        + ", ".join(f"{i}: {np.median(hist_p[:, i]):.1e}" for i in (0, 50, 100, 200, 500))
-    )
+    # 3. Pure PSO (no refinement), batched: Algorithm I as written against RING_CONSTRICTION.
+    #    Position only at 50 x 100 (the paper's Table 1), and the full pose at 100 x 500, the
+    #    latter also with the rotation gains scaled to the success criteria (ROT_W).
+    cases = [
+        ("position", POSITION_ONLY, (50, 100), 1e-3, np.inf),
+        ("full pose", W, (100, 500), 1e-3, 1e-2),
+        ("full pose, rot x0.01", np.r_[1.0, 1, 1, ROT_W, ROT_W, ROT_W], (100, 500), 1e-3, 1e-2),
+    ]
+    for label, weights, (P_, I_), tp_, to_ in cases:
+        for vname, variant in (("Algorithm I", ALGORITHM_I), ("ring-constriction", RING_CONSTRICTION)):
+            opts = IKOptions(pso=replace(variant, particles=P_, max_iterations=I_), refine=False)
+            t0 = time.perf_counter()
+            pure = solve_ik_batch(robot, T, weights=weights, seed=0, options=opts)
+            tp = time.perf_counter() - t0
+            pe_p, oe_p = errors(robot, np.stack([r.q for r in pure]), T)
+            if not np.isfinite(to_):
+                oe_p = np.zeros_like(oe_p)
+            hist = np.stack([r.history["position_error"] for r in pure])
+            print(
+                f"pure PSO {label:21s} {P_:3d}x{I_:<3d} {vname:17s} within 1 mm{'' if not np.isfinite(to_) else '/0.01 rad'}: "
+                f"{rate(pe_p, oe_p, tp_, to_):6.2f} %   median pos err {np.median(pe_p):.1e} m   "
+                f"median error at it 0/25/50/100: " + "/".join(f"{np.median(hist[:, i]):.0e}" for i in (0, 25, 50, 100))
+                + f"   {1e3 * tp / N:5.2f} ms/target"
+            )
 
-    # 4. pyswarms on the identical objective (same particles and iterations), a subset.
+    # 4. pyswarms' GlobalBestPSO and LocalBestPSO on the identical objective (IKProblem's
+    #    compiled fitness), same particles and iterations, a subset of the targets.
     try:
         import pyswarms as ps
 
-        problem = _Problem(robot, invert_transform(T[:N_SLOW]), W, _rotation_mode(W), True)
-        t_ps, q_ps = [], []
-        t_ours = []
-        for k in range(N_SLOW):
+        for label, weights, (P_, I_), tp_, to_ in cases[::2]:
+            problem = IKProblem.make(robot, T[:N_SLOW], weights)
+            for cls, extra in ((ps.single.GlobalBestPSO, {}), (ps.single.LocalBestPSO, {"k": 7, "p": 2})):
+                t_ps, q_ps = [], []
+                for k in range(N_SLOW):
 
-            def f(X, k=k, problem=problem):
-                return problem.fitness_of(problem.tool(X[None], np.array([k]))[0])[0]
+                    def f(X, k=k, problem=problem):
+                        return problem.fitness(X[None], np.array([k]))[0]
 
-            opt = ps.single.GlobalBestPSO(
-                n_particles=PAPER["particles"],
-                dimensions=robot.n,
-                options={"c1": 2.0, "c2": 2.0, "w": 0.65},
-                bounds=(robot.qlim[:, 0], robot.qlim[:, 1]),
-            )
-            t0 = time.perf_counter()
-            _, pos = opt.optimize(f, iters=PAPER["max_iterations"], verbose=False)
-            t_ps.append(time.perf_counter() - t0)
-            q_ps.append(pos)
-            t0 = time.perf_counter()
-            solve_ik(robot, T[k], weights=W, seed=k, options=opts)
-            t_ours.append(time.perf_counter() - t0)
-        pe_s, oe_s = errors(robot, np.array(q_ps), T[:N_SLOW])
-        print(
-            f"pyswarms {PAPER['particles']}x{PAPER['max_iterations']}  success {rate(pe_s, oe_s, 1e-3, 1e-2):6.2f} % at 1 mm/0.01 rad "
-            f"({N_SLOW} targets)   median {1e3 * np.median(t_ps):7.1f} ms/target; our pure PSO single "
-            f"{1e3 * np.median(t_ours):7.1f} ms -> ratio {np.median(t_ps) / np.median(t_ours):.2f}x"
-        )
+                    opt = cls(
+                        n_particles=P_,
+                        dimensions=robot.n,
+                        options={"c1": 2.0, "c2": 2.0, "w": 0.65, **extra},
+                        bounds=(robot.qlim[:, 0], robot.qlim[:, 1]),
+                    )
+                    t0 = time.perf_counter()
+                    _, pos = opt.optimize(f, iters=I_, verbose=False)
+                    t_ps.append(time.perf_counter() - t0)
+                    q_ps.append(pos)
+                pe_s, oe_s = errors(robot, np.array(q_ps), T[:N_SLOW])
+                if not np.isfinite(to_):
+                    oe_s = np.zeros_like(oe_s)
+                print(
+                    f"pyswarms {cls.__name__:14s} {label:21s} {P_:3d}x{I_:<3d} ({N_SLOW} targets): "
+                    f"{rate(pe_s, oe_s, tp_, to_):6.2f} %   median {1e3 * np.median(t_ps):6.1f} ms/target"
+                )
     except ImportError:
         print("pyswarms not installed (pip install -e '.[bench]'): skipped")
 
