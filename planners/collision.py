@@ -232,25 +232,34 @@ class CollisionModel:
             np.ascontiguousarray(p0), np.ascontiguousarray(p1), radii, self.self_pairs
         )
 
-    def world(self, q: np.ndarray, cutoff: float | None = None) -> WorldDistances:
-        """Smallest distance per kind for q (m, n); obstacle distances exact below ``cutoff``
-        (one compiled pass, :func:`planners.kernels.world_minima`)."""
+    def _query(self, q, margins: Margins, cutoff: float | None, slack_only: bool):
         r = self.robot
         q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
         shapes, pos, rot, size = self.packed
-        obstacle, o_idx, o_cap, floor, f_cap, self_d, pair = kernels.world_minima(
-            q, r.offset, r.a, r.alpha, r.d, r.base,
+        return kernels.world_query(
+            q, r.offset, r.a, r.alpha, r.d, r.base, r.tool,
             self.cap_links, self.cap_is_d, self.radii, shapes, pos, rot, size, self.iterations,
             self.floor_caps, FLOOR_HEIGHT, self.self_pairs,
-            np.inf if cutoff is None else float(cutoff),
+            np.array([margins.obstacle, margins.floor, margins.self], dtype=float),
+            np.inf if cutoff is None else float(cutoff), slack_only,
         )  # fmt: skip
+
+    def world(self, q: np.ndarray, cutoff: float | None = None) -> WorldDistances:
+        """Smallest distance per kind for q (m, n); obstacle distances exact below ``cutoff``
+        (one compiled pass, :func:`planners.kernels.world_query`)."""
+        obstacle, o_idx, o_cap, floor, f_cap, self_d, pair, _, _ = self._query(
+            q, Margins(), cutoff, False
+        )
         self_links = (
             self.cap_links[self.self_pairs[pair]]
             if self.self_pairs.size
-            else np.zeros((q.shape[0], 2), dtype=int)
+            else np.zeros((obstacle.shape[0], 2), dtype=int)
         )
+        none = np.zeros(obstacle.shape[0], dtype=int)  # no obstacle / floor: link 0
+        obstacle_link = self.cap_links[o_cap] if self.obstacles else none
+        floor_link = self.cap_links[f_cap] if self.floor_caps.size else none
         return WorldDistances(
-            obstacle, floor, self_d, o_idx, self.cap_links[o_cap], self.cap_links[f_cap], self_links
+            obstacle, floor, self_d, o_idx, obstacle_link, floor_link, self_links
         )
 
     def slack(self, q: np.ndarray, margins: Margins, cutoff: float | None = None) -> np.ndarray:
@@ -262,17 +271,10 @@ class CollisionModel:
         self, q: np.ndarray, margins: Margins, cutoff: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`slack` (m,) [m] and the tool positions (m, 3) [m] of q (m, n), from one
-        forward-kinematics pass (:func:`planners.kernels.world_slack`)."""
-        r = self.robot
-        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
-        shapes, pos, rot, size = self.packed
-        return kernels.world_slack(
-            q, r.offset, r.a, r.alpha, r.d, r.base, r.tool,
-            self.cap_links, self.cap_is_d, self.radii, shapes, pos, rot, size, self.iterations,
-            self.floor_caps, FLOOR_HEIGHT, self.self_pairs,
-            float(margins.obstacle), float(margins.floor), float(margins.self),
-            np.inf if cutoff is None else float(cutoff),
-        )  # fmt: skip
+        forward-kinematics pass in which only the slack is solved exactly (pairs that cannot
+        lower it are skipped)."""
+        out = self._query(q, margins, cutoff, True)
+        return out[7], out[8]
 
     def distances(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
         """Signed distance of every arm capsule to every obstacle: q (m, n) -> (m, C, O) [m]."""

@@ -668,26 +668,43 @@ def _sphere_gap(a0, a1, b0, b1):
 
 
 @njit(cache=True, parallel=True)
-def world_slack(
+def world_query(
     q, offset, a, alpha, d, base, tool, cap_link, cap_is_d, radii, shapes, pos, rot, size,
-    iterations, floor_caps, floor_height, pairs, margin_obstacle, margin_floor, margin_self,
-    cutoff,
+    iterations, floor_caps, floor_height, pairs, margins, cutoff, slack_only,
 ):
     """One pass per configuration q (m, n): forward kinematics, the capsules, and the smallest
-    of (obstacle distance - margin_obstacle, floor distance - margin_floor, self distance -
-    margin_self) -> slack (m,) [m] and the tool positions (m, 3) [m].
+    distance of each kind with where it is, the slack and the tool position.
 
-    Exact wherever the slack is below ``cutoff - margin_obstacle`` (a box or cylinder pair whose
-    lower bound exceeds the cutoff, or the smallest slack found so far, is not solved exactly:
-    it cannot be the minimum).
+    Args:
+        margins: (3,) [m] obstacle, floor and self margins (for the slack).
+        cutoff: obstacle distances are exact below it (boxes and cylinders whose bounding-sphere
+            lower bound exceeds it return that bound).
+        slack_only: only the slack needs to be exact: a pair that cannot lower the smallest
+            slack so far is skipped, so the per-kind minima may then be larger than the truth
+            (never smaller). Without it every per-kind minimum is exact (a pair whose lower
+            bound exceeds its kind's smallest so far is skipped, which changes no minimum).
+
+    Returns:
+        obstacle (m,) [m] (+inf without obstacles), its obstacle (m,) and capsule (m,) index;
+        floor (m,) [m] and its capsule (m,); self (m,) [m] and its pair (m,) index into pairs;
+        slack (m,) [m] = min(obstacle - margins[0], floor - margins[1], self - margins[2]);
+        tool positions (m, 3) [m].
     """
     ca, sa = np.cos(alpha), np.sin(alpha)
     m, n = q.shape
-    C, O, P = cap_link.shape[0], shapes.shape[0], pairs.shape[0]
+    C, O, P, F = cap_link.shape[0], shapes.shape[0], pairs.shape[0], floor_caps.shape[0]
+    mo, mf, ms = margins[0], margins[1], margins[2]
+    obstacle = np.full(m, np.inf)
+    obstacle_index = np.zeros(m, dtype=np.int64)
+    obstacle_cap = np.zeros(m, dtype=np.int64)
+    floor = np.full(m, np.inf)
+    floor_cap = np.zeros(m, dtype=np.int64)
+    self_d = np.full(m, np.inf)
+    self_pair = np.zeros(m, dtype=np.int64)
     slack = np.empty(m)
     tip = np.empty((m, 3))
     chunk = 64
-    for block in prange((m + chunk - 1) // chunk):  # configurations are independent: threads
+    for block in prange((m + chunk - 1) // chunk):  # independent configurations: threads
         frames = np.empty((n + 1, 4, 4))  # change no bit
         A = np.empty((4, 4))
         T = np.empty((4, 4))
@@ -700,83 +717,37 @@ def world_slack(
             _affine_product(frames[n], tool, T)
             tip[k, 0], tip[k, 1], tip[k, 2] = T[0, 3], T[1, 3], T[2, 3]
             capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
-            s = np.inf
-            for j in range(floor_caps.shape[0]):
-                f = floor_caps[j]
-                s = min(s, min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height - margin_floor)
-            for j in range(P):
-                i0, i1 = pairs[j, 0], pairs[j, 1]
-                # Bounding spheres first: a pair that cannot beat the smallest slack so far is
-                # not solved (the minimum stays exact).
-                gap = _sphere_gap(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
-                if gap - margin_self >= s:
-                    continue
-                dist = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
-                s = min(s, dist - margin_self)
-            for c in range(C):
-                for o in range(O):
-                    cut = min(cutoff, s + margin_obstacle)
-                    dist = capsule_obstacle(
-                        p0[c], p1[c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations, cut,
-                        la, lb,
-                    )
-                    s = min(s, dist - margin_obstacle)
-            slack[k] = s
-    return slack, tip
-
-
-@njit(cache=True, parallel=True)
-def world_minima(
-    q, offset, a, alpha, d, base, cap_link, cap_is_d, radii, shapes, pos, rot, size, iterations,
-    floor_caps, floor_height, pairs, cutoff,
-):
-    """The smallest distance of each kind per configuration q (m, n), and where it is.
-
-    Returns:
-        obstacle (m,) [m] (+inf without obstacles), its obstacle (m,) and capsule (m,) index;
-        floor (m,) [m] and its capsule (m,); self (m,) [m] and its pair (m,) index into pairs.
-        Obstacle distances are exact below ``cutoff`` (as obstacle_distances).
-    """
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    m, n = q.shape
-    C, O, P, F = cap_link.shape[0], shapes.shape[0], pairs.shape[0], floor_caps.shape[0]
-    obstacle = np.full(m, np.inf)
-    obstacle_index = np.zeros(m, dtype=np.int64)
-    obstacle_cap = np.zeros(m, dtype=np.int64)
-    floor = np.full(m, np.inf)
-    floor_cap = np.zeros(m, dtype=np.int64)
-    self_d = np.full(m, np.inf)
-    self_pair = np.zeros(m, dtype=np.int64)
-    chunk = 64
-    for block in prange((m + chunk - 1) // chunk):  # independent configurations
-        frames = np.empty((n + 1, 4, 4))
-        A = np.empty((4, 4))
-        p0 = np.empty((C, 3))
-        p1 = np.empty((C, 3))
-        la = np.empty(3)
-        lb = np.empty(3)
-        for k in range(block * chunk, min(m, (block + 1) * chunk)):
-            _chain(q[k], offset, a, ca, sa, d, base, frames, A)
-            capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
+            s = np.inf  # the smallest slack so far
             for j in range(F):
                 f = floor_caps[j]
                 v = min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height
                 if v < floor[k]:
                     floor[k], floor_cap[k] = v, f
+            s = min(s, floor[k] - mf)
             for j in range(P):
                 i0, i1 = pairs[j, 0], pairs[j, 1]
-                v = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - radii[i0] - radii[i1]
+                # Bounding spheres first: a pair that cannot beat what is needed is not solved.
+                need = min(self_d[k], s + ms) if slack_only else self_d[k]
+                r01 = radii[i0] + radii[i1]
+                if _sphere_gap(p0[i0], p1[i0], p0[i1], p1[i1]) - r01 >= need:
+                    continue
+                v = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - r01
                 if v < self_d[k]:
                     self_d[k], self_pair[k] = v, j
+            s = min(s, self_d[k] - ms)
             for c in range(C):
                 for o in range(O):
+                    need = min(obstacle[k], s + mo) if slack_only else obstacle[k]
                     v = capsule_obstacle(
                         p0[c], p1[c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations,
-                        min(cutoff, obstacle[k]), la, lb,
+                        min(cutoff, need), la, lb,
                     )
                     if v < obstacle[k]:
                         obstacle[k], obstacle_index[k], obstacle_cap[k] = v, o, c
-    return obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair
+            slack[k] = min(s, obstacle[k] - mo)
+    return (
+        obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair, slack, tip
+    )
 
 
 # --- straight-line tracking (planners.trajectory.cartesian_segment) ---------------------------
@@ -812,24 +783,37 @@ def slerp_matrix(qa, qb, s, out):
 
 
 @njit(cache=True)
-def _line_target_inv(p0, p1, qa, qb, s, rotation_free, R_fixed, R, Tinv):
-    """target_T_world of the line's pose at fraction s (position linear, orientation slerp, or
-    R_fixed where the rotation is free)."""
+def line_pose(p0, p1, qa, qb, s, rotation_free, R_fixed, T):
+    """world_T_target (4, 4) into T of the straight line's pose at fraction s: position linear
+    from p0 to p1, orientation the slerp from qa to qb (or R_fixed where it is free)."""
     if rotation_free:
-        R[:, :] = R_fixed
+        T[:3, :3] = R_fixed
     else:
-        slerp_matrix(qa, qb, s, R)
+        slerp_matrix(qa, qb, s, T[:3, :3])
+    for i in range(3):
+        T[i, 3] = p0[i] + s * (p1[i] - p0[i])
+    T[3, 0] = T[3, 1] = T[3, 2] = 0.0
+    T[3, 3] = 1.0
+
+
+@njit(cache=True)
+def line_poses(p0, p1, qa, qb, s):
+    """Poses (N, 4, 4) of the straight line at fractions s (N,) (planners.trajectory.ctraj)."""
+    out = np.empty((s.shape[0], 4, 4))
+    for k in range(s.shape[0]):
+        line_pose(p0, p1, qa, qb, s[k], False, out[k, :3, :3], out[k])
+    return out
+
+
+@njit(cache=True)
+def _invert_rigid(T, out):
+    """out = T^-1 for a rigid transform T (4, 4)."""
     for i in range(3):
         for j in range(3):
-            Tinv[i, j] = R[j, i]
-    for i in range(3):
-        Tinv[i, 3] = -(
-            R[0, i] * (p0[0] + s * (p1[0] - p0[0]))
-            + R[1, i] * (p0[1] + s * (p1[1] - p0[1]))
-            + R[2, i] * (p0[2] + s * (p1[2] - p0[2]))
-        )
-    Tinv[3, 0] = Tinv[3, 1] = Tinv[3, 2] = 0.0
-    Tinv[3, 3] = 1.0
+            out[i, j] = T[j, i]
+        out[i, 3] = -(T[0, i] * T[0, 3] + T[1, i] * T[1, 3] + T[2, i] * T[2, 3])
+    out[3, 0] = out[3, 1] = out[3, 2] = 0.0
+    out[3, 3] = 1.0
 
 
 @njit(cache=True)
@@ -858,7 +842,7 @@ def track_line(
     velocity = np.zeros(n)
     guess = np.empty((1, 1, n))
     Tinv = np.empty((1, 4, 4))
-    R = np.empty((3, 3))
+    Tline = np.empty((4, 4))
     e = np.empty(6)
     frames = np.empty((n + 1, 4, 4))
     A4 = np.empty((4, 4))
@@ -869,7 +853,8 @@ def track_line(
     while s_now < 1.0 - 1e-12:
         s_next = s_now + ds if s_now + ds < 1.0 - 1e-9 else 1.0
         step_frac = (s_next - s_now) / ds0
-        _line_target_inv(p0, p1, qa, qb, s_next, rotation_free, R_fixed, R, Tinv[0])
+        line_pose(p0, p1, qa, qb, s_next, rotation_free, R_fixed, Tline)
+        _invert_rigid(Tline, Tinv[0])
         for i in range(n):
             guess[0, 0, i] = min(max(prev[i] + velocity[i] * step_frac, lower[i]), upper[i])
         ok = False

@@ -33,7 +33,7 @@ from planners.errors import TrajectoryError
 from planners.ik import IKProblem, track_ik
 from planners.kinematics import fkine
 from planners.robots import Robot
-from planners.transforms import matrix_to_quat, quat_to_matrix, slerp
+from planners.transforms import matrix_to_quat
 
 V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
 A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
@@ -295,17 +295,21 @@ def quintic_scaling(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return s, ds, dds
 
 
+def line_quaternions(T0: np.ndarray, T1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The end orientations of a straight line as unit quaternions [w, x, y, z], the second on
+    the first's side (the slerp between them takes the short way round)."""
+    qa, qb = matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3])
+    return qa, (-qb if qa @ qb < 0.0 else qb)
+
+
 def ctraj(T0: np.ndarray, T1: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Poses along the straight line from T0 to T1 (position linear, orientation slerp) at path
-    fractions s (N,) in [0, 1] -> (N, 4, 4), like the toolbox's ``ctraj``."""
-    s = np.atleast_1d(np.asarray(s, float))
-    p = T0[:3, 3] + s[:, None] * (T1[:3, 3] - T0[:3, 3])
-    q = slerp(matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3]), s)
-    out = np.zeros((len(s), 4, 4))
-    out[:, :3, :3] = quat_to_matrix(q)
-    out[:, :3, 3] = p
-    out[:, 3, 3] = 1.0
-    return out
+    fractions s (N,) in [0, 1] -> (N, 4, 4), like the toolbox's ``ctraj``
+    (:func:`planners.kernels.line_poses`, the rule the line tracker follows)."""
+    s = np.ascontiguousarray(np.atleast_1d(np.asarray(s, float)))
+    T0, T1 = np.asarray(T0, float), np.asarray(T1, float)
+    qa, qb = line_quaternions(T0, T1)
+    return kernels.line_poses(T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s)
 
 
 @dataclass(frozen=True, eq=False)
@@ -455,9 +459,7 @@ def cartesian_segment(
     ds0 = 1.0 / (M - 1)
     rotation_free = not np.any(weights[3:])
 
-    qa, qb = matrix_to_quat(T_start[:3, :3]), matrix_to_quat(np.asarray(T_end)[:3, :3])
-    if qa @ qb < 0.0:  # the short way round, as ctraj's slerp
-        qb = -qb
+    qa, qb = line_quaternions(T_start, np.asarray(T_end, float))
     problem = IKProblem.make(robot, np.asarray(T_end, float)[None], weights)
     # Adaptive steps along the line (compiled, sequential by nature: each point starts from the
     # last): a step whose joints move more than FINE_JOINT_STEP is halved (down to 1e-6 of the

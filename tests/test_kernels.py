@@ -63,7 +63,7 @@ def _check_jacobian(robot, problem, q, rows, atol):
         np.testing.assert_allclose(J[rows], fd[rows], atol=atol)
 
 
-def test_world_slack_is_the_full_world_query():
+def test_the_slack_pass_equals_the_full_world_query():
     """The fused one-pass slack (the swarm's fitness) equals world().slack on random scenes, and
     with a cutoff it is exact wherever it matters (slack < 0) and never flips a free sign."""
     for name in ("puma560", "vx300"):
