@@ -245,14 +245,15 @@ def _error_jacobian(frames, T, Tinv, E, mode, J):
 
 @njit(cache=True)
 def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
-    """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target."""
+    """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target (serial:
+    a thread launch costs ~10 us, more than a swarm of 16 takes)."""
     ca, sa = np.cos(alpha), np.sin(alpha)
     B, K, n = q.shape
+    out = np.empty((B, K, 6))
     frames = np.empty((n + 1, 4, 4))
     A = np.empty((4, 4))
     T = np.empty((4, 4))
     E = np.empty((4, 4))
-    out = np.empty((B, K, 6))
     for b in range(B):
         for k in range(K):
             _chain(q[b, k], offset, a, ca, sa, d, base, frames, A)
@@ -318,26 +319,12 @@ def _solve_spd(A, g, x):
 
 
 @njit(cache=True)
-def lm_refine(
-    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
-    max_iterations,
-):
-    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik).
-
-    q0 (B, K, n): K starts per target, target_inv (B, 4, 4). A target stops once one of its
-    starts has |e_xyz|^2 <= tol_p2 and |e_r|^2 <= tol_r2. A step that would cross a joint limit
-    holds that joint at the limit and re-solves the others with it fixed (an active-set step).
-
-    Returns:
-        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,), and trace
-        (B, max_iterations + 1, 6): per iteration the error e of the target's best start
-        (NaN once the target has stopped).
-    """
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    B, K, n = q0.shape
-    trace = np.full((B, max_iterations + 1, 6), np.nan)
-    q = q0.copy()
-    sw = np.sqrt(weights)
+def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper, tol_p2, tol_r2,
+              max_iterations, cost, trace):  # fmt: skip
+    """Projected Levenberg-Marquardt for one target (see lm_refine), in place: q (K, n) its
+    starts, cost (K,) their weighted squared errors, trace (max_iterations + 1, 6) the best
+    start's error per iteration. Returns the iterations run."""
+    K, n = q.shape
     frames = np.empty((n + 1, 4, 4))
     A4 = np.empty((4, 4))
     T = np.empty((4, 4))
@@ -353,97 +340,126 @@ def lm_refine(
     step = np.empty(n)
     q_new = np.empty(n)
     blocked = np.zeros(n, dtype=np.bool_)
-    cost = np.empty((B, K))
     lam = np.empty(K)
-    counts = np.zeros(B, dtype=np.int64)
-    for b in range(B):
-        Tinv = target_inv[b]
+    count = 0
+    for k in range(K):
+        cost[k] = _residual(
+            q[k], Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
+            e[k], J[k],
+        )
+        lam[k] = 1e-3
+    for it in range(max_iterations + 1):
+        kbest = 0
         for k in range(K):
-            cost[b, k] = _residual(
-                q[b, k], Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
-                e[k], J[k],
-            )
-            lam[k] = 1e-3
-        for it in range(max_iterations + 1):
-            kbest = 0
-            for k in range(K):
-                if cost[b, k] < cost[b, kbest]:
-                    kbest = k
-            trace[b, it] = e[kbest]
-            if it == max_iterations:
-                break
-            done = False
-            for k in range(K):
-                ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
-                er = e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2
-                if ep <= tol_p2 and er <= tol_r2:
-                    done = True
-            if done:
-                break
-            counts[b] += 1
-            for k in range(K):
-                # H = (W^1/2 J)^T (W^1/2 J), g = (W^1/2 J)^T (W^1/2 e)
-                for i in range(n):
-                    gi = 0.0
+            if cost[k] < cost[kbest]:
+                kbest = k
+        trace[it] = e[kbest]
+        if it == max_iterations:
+            break
+        done = False
+        for k in range(K):
+            ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
+            er = e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2
+            if ep <= tol_p2 and er <= tol_r2:
+                done = True
+        if done:
+            break
+        count += 1
+        for k in range(K):
+            # H = (W^1/2 J)^T (W^1/2 J), g = (W^1/2 J)^T (W^1/2 e)
+            for i in range(n):
+                gi = 0.0
+                for r in range(6):
+                    gi += sw[r] * J[k, r, i] * sw[r] * e[k, r]
+                g[i] = gi
+                for j in range(i, n):
+                    h = 0.0
                     for r in range(6):
-                        gi += sw[r] * J[k, r, i] * sw[r] * e[k, r]
-                    g[i] = gi
-                    for j in range(i, n):
-                        h = 0.0
-                        for r in range(6):
-                            h += sw[r] * J[k, r, i] * sw[r] * J[k, r, j]
-                        H[i, j] = h
-                        H[j, i] = h
+                        h += sw[r] * J[k, r, i] * sw[r] * J[k, r, j]
+                    H[i, j] = h
+                    H[j, i] = h
+            for i in range(n):
+                for j in range(n):
+                    M[i, j] = H[i, j]
+                M[i, i] += lam[k] * (H[i, i] + 1e-9)
+                rhs[i] = -g[i]
+            _solve_spd(M, rhs, step)
+            any_blocked = False
+            for i in range(n):
+                x = q[k, i] + step[i]
+                xc = min(max(x, lower[i]), upper[i])
+                blocked[i] = xc != x
+                any_blocked = any_blocked or blocked[i]
+                q_new[i] = xc
+            if any_blocked:
+                # Fixed joints take their clipped step; the free ones solve
+                # A_ff s_f = -(g_f + A_fb s_b) with A the damped matrix.
                 for i in range(n):
-                    for j in range(n):
-                        M[i, j] = H[i, j]
-                    M[i, i] += lam[k] * (H[i, i] + 1e-9)
-                    rhs[i] = -g[i]
-                _solve_spd(M, rhs, step)
-                any_blocked = False
+                    step[i] = q_new[i] - q[k, i] if blocked[i] else 0.0
                 for i in range(n):
-                    x = q[b, k, i] + step[i]
-                    xc = min(max(x, lower[i]), upper[i])
-                    blocked[i] = xc != x
-                    any_blocked = any_blocked or blocked[i]
-                    q_new[i] = xc
-                if any_blocked:
-                    # Fixed joints take their clipped step; the free ones solve
-                    # A_ff s_f = -(g_f + A_fb s_b) with A the damped matrix.
-                    for i in range(n):
-                        step[i] = q_new[i] - q[b, k, i] if blocked[i] else 0.0
-                    for i in range(n):
-                        if blocked[i]:
-                            rhs[i] = step[i]
-                        else:
-                            t = g[i]
-                            for j in range(n):
-                                if blocked[j]:
-                                    Aij = H[i, j] + (lam[k] * (H[i, i] + 1e-9) if i == j else 0.0)
-                                    t += Aij * step[j]
-                            rhs[i] = -t
+                    if blocked[i]:
+                        rhs[i] = step[i]
+                    else:
+                        t = g[i]
                         for j in range(n):
-                            if blocked[i] or blocked[j]:
-                                M[i, j] = 1.0 if i == j else 0.0
-                            else:
-                                M[i, j] = H[i, j]
-                        if not blocked[i]:
-                            M[i, i] += lam[k] * (H[i, i] + 1e-9)
-                    _solve_spd(M, rhs, step)
-                    for i in range(n):
-                        q_new[i] = min(max(q[b, k, i] + step[i], lower[i]), upper[i])
-                c_new = _residual(
-                    q_new, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
-                    e_new, J_new,
-                )
-                if c_new < cost[b, k]:
-                    q[b, k] = q_new
-                    e[k] = e_new
-                    J[k] = J_new
-                    cost[b, k] = c_new
-                    lam[k] = max(lam[k] / 3.0, 1e-9)
-                else:
-                    lam[k] = min(lam[k] * 4.0, 1e9)
+                            if blocked[j]:
+                                Aij = H[i, j] + (lam[k] * (H[i, i] + 1e-9) if i == j else 0.0)
+                                t += Aij * step[j]
+                        rhs[i] = -t
+                    for j in range(n):
+                        if blocked[i] or blocked[j]:
+                            M[i, j] = 1.0 if i == j else 0.0
+                        else:
+                            M[i, j] = H[i, j]
+                    if not blocked[i]:
+                        M[i, i] += lam[k] * (H[i, i] + 1e-9)
+                _solve_spd(M, rhs, step)
+                for i in range(n):
+                    q_new[i] = min(max(q[k, i] + step[i], lower[i]), upper[i])
+            c_new = _residual(
+                q_new, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
+                e_new, J_new,
+            )
+            if c_new < cost[k]:
+                q[k] = q_new
+                e[k] = e_new
+                J[k] = J_new
+                cost[k] = c_new
+                lam[k] = max(lam[k] / 3.0, 1e-9)
+            else:
+                lam[k] = min(lam[k] * 4.0, 1e9)
+    return count
+
+
+@njit(cache=True, parallel=True)
+def lm_refine(
+    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
+    max_iterations,
+):
+    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik), targets in
+    parallel (each on its own: the same bits whatever the batch or the threads).
+
+    q0 (B, K, n): K starts per target, target_inv (B, 4, 4). A target stops once one of its
+    starts has |e_xyz|^2 <= tol_p2 and |e_r|^2 <= tol_r2. A step that would cross a joint limit
+    holds that joint at the limit and re-solves the others with it fixed (an active-set step).
+
+    Returns:
+        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,), and trace
+        (B, max_iterations + 1, 6): per iteration the error e of the target's best start
+        (NaN once the target has stopped).
+    """
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    B, K, n = q0.shape
+    trace = np.full((B, max_iterations + 1, 6), np.nan)
+    q = q0.copy()
+    sw = np.sqrt(weights)
+    cost = np.empty((B, K))
+    counts = np.zeros(B, dtype=np.int64)
+    for b in prange(B):
+        counts[b] = lm_target(
+            q[b], target_inv[b], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
+            tol_p2, tol_r2, max_iterations, cost[b], trace[b],
+        )
     return q, np.sqrt(cost), counts, trace
 
 
@@ -849,6 +865,9 @@ def track_line(
     T = np.empty((4, 4))
     E = np.empty((4, 4))
     tp2, tr2 = (0.01 * tol_p) ** 2, (0.01 * tol_r) ** 2
+    sw = np.sqrt(weights)
+    cost = np.empty(1)
+    trace = np.empty((101, 6))
     s_now, ds = 0.0, ds0
     while s_now < 1.0 - 1e-12:
         s_next = s_now + ds if s_now + ds < 1.0 - 1e-9 else 1.0
@@ -863,11 +882,11 @@ def track_line(
                 for i in range(n):
                     guess[0, 0, i] = min(max(prev[i], lower[i]), upper[i])
             its = 30 if attempt == 0 else 100
-            qs, _, _, _ = lm_refine(
-                guess, Tinv, offset, a, alpha, d, base, tool, mode, weights, lower, upper,
-                tp2, tr2, its,
+            lm_target(
+                guess[0], Tinv[0], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
+                tp2, tr2, its, cost, trace[: its + 1],
             )
-            _chain(qs[0, 0], offset, a, ca, sa, d, base, frames, A4)
+            _chain(guess[0, 0], offset, a, ca, sa, d, base, frames, A4)
             _affine_product(frames[n], tool, T)
             pose_error(Tinv[0], T, mode, E, e)
             pe = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
@@ -877,7 +896,7 @@ def track_line(
                 break
         if not ok:
             return s_out[:M], q_out[:M], 1, s_now, s_next, pe, oe
-        q = qs[0, 0]
+        q = guess[0, 0]
         jump = 0.0
         for i in range(n):
             jump = max(jump, abs(q[i] - prev[i]))
@@ -900,3 +919,52 @@ def track_line(
         M += 1
         s_now, ds = s_next, min(ds0, 2.0 * ds)
     return s_out[:M], q_out[:M], 0, s_now, 1.0, 0.0, 0.0
+
+
+# --- the swarm's update (planners.pso, Algorithm I steps 4-6) ----------------------------------
+
+
+@njit(cache=True)
+def swarm_move(X, V, pb, social, r1, r2, w, c1, c2, vmax, lo, hi):
+    """In place, for X, V, pb, r1, r2 (b, P, D): ``V = w V + c1 r1 (pb - X) + c2 r2 (social -
+    X)`` (social (b, 1, D): the global best, or (b, P, D): each particle's neighbourhood best),
+    V clamped to +-vmax (b, D), ``X = X + V`` clipped to [lo, hi] (b, D), and V zeroed in every
+    clipped component. The same operations in the same order as numpy's, so the same bits."""
+    b, P, D = X.shape
+    shared = social.shape[1] == 1
+    for i in range(b):
+        for p in range(P):
+            sp = 0 if shared else p
+            for j in range(D):
+                x = X[i, p, j]
+                v = w * V[i, p, j] + c1 * r1[i, p, j] * (pb[i, p, j] - x) + c2 * r2[i, p, j] * (
+                    social[i, sp, j] - x
+                )
+                v = min(max(v, -vmax[i, j]), vmax[i, j])
+                x = x + v
+                if x < lo[i, j] or x > hi[i, j]:
+                    x = min(max(x, lo[i, j]), hi[i, j])
+                    v = 0.0
+                X[i, p, j] = x
+                V[i, p, j] = v
+
+
+@njit(cache=True)
+def swarm_bests(X, F, pb, pbf, gbest, gbest_f):
+    """In place: personal bests pb (b, P, D), pbf (b, P) take X, F where F < pbf; the global
+    best gbest (b, D), gbest_f (b,) takes the best personal best (the first of equals) where it
+    is better."""
+    b, P, D = X.shape
+    for i in range(b):
+        g = 0
+        for p in range(P):
+            if F[i, p] < pbf[i, p]:
+                pbf[i, p] = F[i, p]
+                for j in range(D):
+                    pb[i, p, j] = X[i, p, j]
+            if pbf[i, p] < pbf[i, g]:
+                g = p
+        if pbf[i, g] < gbest_f[i]:
+            gbest_f[i] = pbf[i, g]
+            for j in range(D):
+                gbest[i, j] = pb[i, g, j]

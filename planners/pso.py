@@ -46,6 +46,7 @@ from typing import Callable
 
 import numpy as np
 
+from planners import kernels
 from planners.errors import ArmsimError
 
 
@@ -237,31 +238,20 @@ def pso_batch(
             best_in_hood = hood[np.arange(P), np.argmin(pbf[:, hood], axis=2)]  # (b, P)
             social = np.take_along_axis(pb, best_in_hood[..., None], axis=1)
         else:
-            social = gbest[sel][:, None, :]
-        Va = w * Va + options.c1 * r1 * (pb - Xa) + options.c2 * r2 * (social - Xa)
+            social = gbest[sel][:, None, :].copy()
         va_max = vmax[sel]
         if options.velocity_clamp_final is not None:  # linear from velocity_clamp to final
             shrink = options.velocity_clamp_final / options.velocity_clamp - 1.0
             va_max = va_max * (1.0 + k / options.max_iterations * shrink)
-        np.clip(Va, -va_max, va_max, out=Va)
-        Xa = Xa + Va
-        lo_a, hi_a = lo[sel][:, None, :], hi[sel][:, None, :]
-        clipped = (Xa < lo_a) | (Xa > hi_a)
-        np.clip(Xa, lo_a, hi_a, out=Xa)
-        Va[clipped] = 0.0
-        Fa = np.asarray(fitness(Xa, idx), dtype=float)
-        better = Fa < pbf
-        pb[better] = Xa[better]
-        pbf[better] = Fa[better]
-        X[sel], V[sel] = Xa, Va
+        # Steps 4-5 in one compiled pass (in place; gathered copies when some have stopped).
+        kernels.swarm_move(Xa, Va, pb, social, r1, r2, w, options.c1, options.c2,
+                           np.ascontiguousarray(va_max[:, 0]), lo[sel], hi[sel])  # fmt: skip
+        Fa = np.ascontiguousarray(fitness(Xa, idx), dtype=float)
+        gb, gbf = (gbest, gbest_f) if whole else (gbest[idx], gbest_f[idx])
+        kernels.swarm_bests(Xa, Fa, pb, pbf, gb, gbf)  # step 6
         if not whole:
-            pbest[idx], pbest_f[idx] = pb, pbf
-        rows = np.arange(idx.size)
-        gi = np.argmin(pbf, axis=1)
-        cand_f = pbf[rows, gi]
-        improved = cand_f < gbest_f[idx]
-        gbest[idx[improved]] = pb[rows, gi][improved]
-        gbest_f[idx[improved]] = cand_f[improved]
+            X[idx], V[idx], pbest[idx], pbest_f[idx] = Xa, Va, pb, pbf
+            gbest[idx], gbest_f[idx] = gb, gbf
         iterations[idx] = k
         hist["best_fitness"].append(gbest_f.copy())
         hist["best_position"].append(gbest.copy())
