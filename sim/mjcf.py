@@ -45,6 +45,7 @@ from planners.geometry import (
     excluded_link_pairs,
     link_collision_bits,
 )
+from planners.kinematics import link_transforms
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
 
@@ -55,20 +56,6 @@ ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
 LINK_RGBA = ((0.80, 0.80, 0.82, 1.0), (0.95, 0.55, 0.15, 1.0))
 JOINT_RGBA = (0.15, 0.15, 0.18, 1.0)
-
-
-def _dh_fixed(robot: Robot, i: int) -> np.ndarray:
-    """Rz(offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i): frame i in link i's body frame."""
-    a, alpha, d, off = robot.dh[i]
-    co, so, ca, sa = math.cos(off), math.sin(off), math.cos(alpha), math.sin(alpha)
-    return np.array(
-        [
-            [co, -so * ca, so * sa, a * co],
-            [so, co * ca, -co * sa, a * so],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
 
 
 def _physical_inertia(moments: np.ndarray) -> np.ndarray:
@@ -105,9 +92,12 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
     )
 
     caps = arm_capsules(robot)
+    # Frame i in link i's body frame (link i's joint turns the body): the DH transform A_i at
+    # q_i = 0, the same rule the planner's kinematics use.
+    fixed = link_transforms(robot, np.zeros((1, robot.n)))[0]
     parent = root.worldbody
     for i in range(robot.n):
-        T_parent = robot.base if i == 0 else _dh_fixed(robot, i - 1)
+        T_parent = robot.base if i == 0 else fixed[i - 1]
         body = parent.add(
             "body",
             name=f"link{i + 1}",
@@ -150,7 +140,7 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
                 rgba=LINK_RGBA[i % 2],
             )
         if robot.link_mass is not None:
-            T_i = _dh_fixed(robot, i)
+            T_i = fixed[i]
             # MuJoCo needs a positive mass on a moving body; the toolbox's m1 = 0 becomes 1 g.
             body.add(
                 "inertial",
@@ -164,7 +154,7 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
             mass = float(robot.density * 4.0 / 3.0 * math.pi * r**3)
             body.add("inertial", pos=[0, 0, 0], mass=mass, diaginertia=[0.4 * mass * r * r] * 3)
         parent = body
-    T_tool = _dh_fixed(robot, robot.n - 1) @ robot.tool
+    T_tool = fixed[robot.n - 1] @ robot.tool
     parent.add(
         "site",
         name="attachment_site",
