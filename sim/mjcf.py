@@ -76,6 +76,11 @@ def _fmt(x) -> list[float]:
     return [0.0 if abs(float(v)) < 1e-15 else float(v) for v in np.ravel(x)]
 
 
+def link_body_name(link: int) -> str:
+    """The MJCF body of 1-based link ``link`` (its joint turns it)."""
+    return f"link{link}"
+
+
 def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
     main = root.default.add("default", dclass=robot.name)
     main.joint.set_attributes(type="hinge", axis=[0, 0, 1])
@@ -100,7 +105,7 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
         T_parent = robot.base if i == 0 else fixed[i - 1]
         body = parent.add(
             "body",
-            name=f"link{i + 1}",
+            name=link_body_name(i + 1),
             pos=_fmt(T_parent[:3, 3]),
             quat=_fmt(matrix_to_quat(T_parent[:3, :3])),
             gravcomp=1,

@@ -7,6 +7,7 @@ comparison video puts two runs side by side in sync; a run that ends first holds
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,7 @@ import mujoco
 import numpy as np
 
 from sim.errors import RenderError
+from sim.scene import SceneGeoms
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 
 HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])
@@ -73,10 +75,15 @@ def frame_steps(result: SimResult, fps: int, duration: float | None = None) -> n
 
 
 class FrameRenderer:
-    """A ``mujoco.Renderer`` over a scene, drawing sim states with trace and contact cues."""
+    """A ``mujoco.Renderer`` over its own copy of a scene's model and its own MjData, drawing
+    recorded sim states (``SimResult.qpos``) with trace and contact cues; it never steps
+    physics (that is :class:`sim.simulate.Simulator`'s alone)."""
 
     def __init__(self, model: mujoco.MjModel, options: RenderOptions):
         options.validate(model)
+        # Its own copy of the model: the renderer recolours touched obstacles and sets the
+        # visual scales and buffer size, which must not leak into the simulator's model.
+        model = copy.copy(model)
         if (
             model.vis.global_.offwidth < options.width
             or model.vis.global_.offheight < options.height
@@ -98,9 +105,7 @@ class FrameRenderer:
         self.opt = mujoco.MjvOption()
         self.opt.flags[mujoco.mjtVisFlag.mjVIS_CONTACTPOINT] = True
         self.opt.geomgroup[:] = [1, 1, 1, 0, 0, 0]  # world, obstacles, visual; not collision/sites
-        self.obstacle_geoms = [
-            g for g in range(model.ngeom) if model.geom(g).name.startswith("obstacle_")
-        ]
+        self.obstacle_geoms = SceneGeoms.of(model).obstacle_geoms
         self.base_rgba = model.geom_rgba.copy()
         model.vis.scale.contactwidth = 0.04
         model.vis.scale.contactheight = 0.01

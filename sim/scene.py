@@ -7,6 +7,8 @@ Cameras: ``overview`` (fixed, three-quarter view) and ``side`` (fixed, from -y).
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import dataclass
 from typing import Sequence
 
 import mujoco
@@ -24,7 +26,7 @@ from planners.geometry import (
 from planners.kinematics import reach
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
-from sim.mjcf import _fmt, robot_root, to_xml
+from sim.mjcf import _fmt, link_body_name, robot_root, to_xml
 
 OBSTACLE_RGBA = (0.85, 0.15, 0.15, 0.85)
 
@@ -75,7 +77,7 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
     base = robot.base[:3, 3]
     root.worldbody.add(
         "geom",
-        name="floor",
+        name=FLOOR_GEOM,
         type="plane",
         size=[2 * R, 2 * R, 0.05],
         pos=[0.0, 0.0, FLOOR_HEIGHT] if FLOOR_HEIGHT else None,
@@ -113,7 +115,7 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
     for k, obs in enumerate(obstacles):
         root.worldbody.add(
             "geom",
-            name=f"obstacle_{k}",
+            name=obstacle_geom_name(k),
             type=obs.shape,
             size=_fmt(obs.size),
             pos=_fmt(obs.position),
@@ -124,6 +126,55 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
             group=1,
         )
     return root
+
+
+FLOOR_GEOM = "floor"
+
+
+def obstacle_geom_name(k: int) -> str:
+    """The name of the scene's geom for obstacle k (0-based, the scenario's order)."""
+    return f"obstacle_{k}"
+
+
+@dataclass(frozen=True, eq=False)
+class SceneGeoms:
+    """What each geom of a compiled scene is, looked up by the names this module and
+    :mod:`sim.mjcf` give them (never parsed back from a name).
+
+    Attributes:
+        link: (ngeom,) 1-based robot link of each geom, 0 if not the robot's.
+        obstacle: (ngeom,) obstacle index of each geom, -1 if not an obstacle.
+        floor: (ngeom,) whether the geom is the floor.
+        obstacle_geoms: (O,) geom id of obstacle k at index k.
+    """
+
+    link: np.ndarray
+    obstacle: np.ndarray
+    floor: np.ndarray
+    obstacle_geoms: np.ndarray
+
+    @staticmethod
+    def of(model: mujoco.MjModel) -> SceneGeoms:
+        geom, body = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_BODY
+        link = np.zeros(model.ngeom, dtype=int)
+        for i in itertools.count(1):
+            b = mujoco.mj_name2id(model, body, link_body_name(i))
+            if b < 0:
+                break
+            link[model.geom_bodyid == b] = i
+        obstacle_geoms = []
+        for k in itertools.count():
+            g = mujoco.mj_name2id(model, geom, obstacle_geom_name(k))
+            if g < 0:
+                break
+            obstacle_geoms.append(g)
+        obstacle = np.full(model.ngeom, -1)
+        obstacle[obstacle_geoms] = np.arange(len(obstacle_geoms))
+        floor = np.zeros(model.ngeom, dtype=bool)
+        f = mujoco.mj_name2id(model, geom, FLOOR_GEOM)
+        if f >= 0:
+            floor[f] = True
+        return SceneGeoms(link, obstacle, floor, np.array(obstacle_geoms, dtype=int))
 
 
 def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> str:

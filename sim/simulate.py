@@ -1,6 +1,7 @@
 """Run a planned :class:`~planners.trajectory.Trajectory` in MuJoCo under the position servos.
 
-:class:`Simulator` is the one door to ``MjModel`` / ``MjData``. Control: every physics step
+:class:`Simulator` is the one door to physics: it alone steps ``MjData`` on the scene's
+``MjModel`` (the renderer draws recorded states on its own copy of the model). Control: every physics step
 (1 ms, so the control rate is 1 kHz) the servo target is the reference, with velocity
 feed-forward by default: a position actuator applies ``kp (ctrl - q) - kv qd``, so
 ``ctrl = q_ref + (kv / kp) qd_ref`` gives ``kp (q_ref - q) + kv (qd_ref - qd)``, a PD servo on
@@ -23,6 +24,7 @@ import numpy as np
 from planners.robots import Robot
 from planners.trajectory import Trajectory
 from sim.errors import SimulationError
+from sim.scene import SceneGeoms
 
 ROBOT_OBSTACLE, ROBOT_FLOOR, ROBOT_SELF, OTHER = 0, 1, 2, 3
 CONTACT_KINDS = ("robot-obstacle", "robot-floor", "robot-self", "other")
@@ -118,22 +120,7 @@ class Simulator:
         self.kp = model.actuator_gainprm[:, 0].copy()
         self.kv = -model.actuator_biasprm[:, 2].copy()
         self.site = model.site("attachment_site").id
-        self._classify_geoms()
-
-    def _classify_geoms(self) -> None:
-        m = self.model
-        self.geom_link = np.zeros(m.ngeom, dtype=int)  # 1-based link of robot geoms, else 0
-        self.geom_obstacle = np.full(m.ngeom, -1)
-        self.geom_floor = np.zeros(m.ngeom, dtype=bool)
-        for g in range(m.ngeom):
-            name = m.geom(g).name
-            body = m.body(m.geom_bodyid[g]).name
-            if name.startswith("obstacle_"):
-                self.geom_obstacle[g] = int(name.split("_")[1])
-            elif name == "floor":
-                self.geom_floor[g] = True
-            elif body.startswith("link"):
-                self.geom_link[g] = int(body[4:])
+        self.geoms = SceneGeoms.of(model)
 
     def run(self, traj: Trajectory, *, feedforward: bool = True, settle: float = 0.3) -> SimResult:
         """Simulate the trajectory from rest at its start, then hold the end for ``settle`` [s].
@@ -248,9 +235,10 @@ class Simulator:
         step = np.concatenate(steps)
         a, b = np.concatenate(g1), np.concatenate(g2)
         depth = -np.concatenate(dist)
-        la, lb = self.geom_link[a], self.geom_link[b]
-        oa, ob = self.geom_obstacle[a], self.geom_obstacle[b]
-        fa, fb = self.geom_floor[a], self.geom_floor[b]
+        G = self.geoms
+        la, lb = G.link[a], G.link[b]
+        oa, ob = G.obstacle[a], G.obstacle[b]
+        fa, fb = G.floor[a], G.floor[b]
         kind = np.full(step.shape, OTHER)
         robot_a, robot_b = la > 0, lb > 0
         kind[(robot_a & (ob >= 0)) | (robot_b & (oa >= 0))] = ROBOT_OBSTACLE

@@ -178,3 +178,25 @@ def test_user_robot_with_base_and_tool_agrees_with_fkine(tmp_path):
     for _ in range(1000):
         mujoco.mj_step(model, data)
     assert np.abs(data.qpos - robot.home).max() < 1e-3
+
+
+def test_scene_geoms_say_what_each_geom_is():
+    """SceneGeoms (looked up by the names the scene writes): obstacle k is the k-th obstacle's
+    geom, every collision capsule belongs to its planner capsule's link, the floor is one geom."""
+    import mujoco
+
+    from planners.geometry import arm_capsules
+    from sim.scene import SceneGeoms
+
+    for name in ("puma560", "vx300"):
+        robot = get_robot(name)
+        model, _ = scene_model(robot, OBSTACLES)
+        G = SceneGeoms.of(model)
+        assert len(G.obstacle_geoms) == len(OBSTACLES)
+        for k, g in enumerate(G.obstacle_geoms):
+            assert G.obstacle[g] == k
+            np.testing.assert_allclose(model.geom_pos[g], OBSTACLES[k].position)
+        for cap in arm_capsules(robot):
+            g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{cap.name}_collision")
+            assert G.link[g] == cap.link and G.obstacle[g] == -1 and not G.floor[g]
+        assert G.floor.sum() == 1 and G.link[G.floor].item() == 0

@@ -72,3 +72,23 @@ def test_bad_render_options(run):
         RenderError, match=r"camera 'top' does not exist. Available: \['overview', 'side'\]"
     ):
         FrameRenderer(model, RenderOptions(camera="top"))
+
+
+def test_the_renderer_leaves_the_simulators_model_alone():
+    """The renderer recolours touched obstacles and sets visual scales on its own copy: the
+    model the simulator steps keeps its colours and settings."""
+    from planners.geometry import Obstacle
+    from planners.robots import get_robot
+    from sim.render import FrameRenderer, RenderOptions
+    from sim.scene import SceneGeoms, scene_model
+
+    model, _ = scene_model(get_robot("vx300"), [Obstacle.make("sphere", [0.3, 0.2, 0.3], [0.05])])
+    rgba, width = model.geom_rgba.copy(), float(model.vis.scale.contactwidth)
+    try:
+        renderer = FrameRenderer(model, RenderOptions(width=64, height=48))
+    except Exception as exc:  # no GL here: nothing to check
+        pytest.skip(f"no off-screen GL: {exc}")
+    renderer.model.geom_rgba[SceneGeoms.of(model).obstacle_geoms[0]] = [1, 0, 0, 1]
+    renderer.close()
+    assert np.array_equal(model.geom_rgba, rgba)
+    assert float(model.vis.scale.contactwidth) == width
