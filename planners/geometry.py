@@ -163,16 +163,37 @@ class Obstacle:
 
     @staticmethod
     def make(shape: str, position, size, euler=None, name: str = "obstacle") -> Obstacle:
-        """Validated constructor; ``euler`` [rad] follows MuJoCo's default eulerseq="xyz"."""
-        if shape not in SHAPES:
-            raise ScenarioError(f"shape: {shape!r} is not one of {sorted(SHAPES)}")
+        """Validated constructor (:func:`obstacle_problem`); ``euler`` [rad] follows MuJoCo's
+        default eulerseq="xyz"."""
+        problem = obstacle_problem(shape, position, size, euler)
+        if problem is not None:
+            raise ScenarioError(f"{problem[0]}: {problem[1]}")
         size = np.asarray(size, dtype=float).reshape(-1)
-        if size.size != SHAPES[shape]:
-            raise ScenarioError(f"size: a {shape} takes {SHAPES[shape]} values, got {size.size}")
-        if not np.all(np.isfinite(size)) or np.any(size <= 0):
-            raise ScenarioError(f"size: every value must be finite and > 0, got {size.tolist()}")
         position = np.asarray(position, dtype=float).reshape(-1)
-        if position.size != 3 or not np.all(np.isfinite(position)):
-            raise ScenarioError(f"position: expected 3 finite numbers, got {position.tolist()}")
         R = np.eye(3) if euler is None else euler_to_matrix(euler)
         return Obstacle(shape, position, size, R, name)
+
+
+SIZE_FORMS = {"sphere": "[r]", "box": "[hx, hy, hz]", "capsule": "[r, half_length]",
+              "cylinder": "[r, half_length]"}  # fmt: skip
+
+
+def obstacle_problem(shape: str, position, size, euler=None) -> tuple[str, str] | None:
+    """What is wrong with an obstacle, as (field, message), or None: the one rule for obstacles
+    (the scenario reader reports it under the obstacle's key)."""
+    if not isinstance(shape, str) or shape not in SHAPES:
+        return "shape", f"expected one of {sorted(SHAPES)}, got {shape!r}"
+    size = np.asarray(size, dtype=float).reshape(-1)
+    if size.size != SHAPES[shape]:
+        k = SHAPES[shape]
+        return "size", f"a {shape} takes {k} value{'s' * (k > 1)} {SIZE_FORMS[shape]}, got {size.size}"
+    if not np.all(np.isfinite(size)):
+        return "size", f"every value must be finite, got {size.tolist()}"
+    if np.any(size <= 0):
+        return "size", f"every value must be > 0, got {size.tolist()}"
+    position = np.asarray(position, dtype=float).reshape(-1)
+    if position.size != 3 or not np.all(np.isfinite(position)):
+        return "position", f"expected 3 finite numbers, got {position.tolist()}"
+    if euler is not None and shape == "sphere":
+        return "euler", "a sphere takes no orientation"
+    return None

@@ -18,6 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from planners.errors import RobotFileError
+from planners.tables import TableChecker
 from planners.toml_io import read_toml
 from planners.transforms import pose
 
@@ -293,31 +294,11 @@ _OPTIONAL = (
 )
 
 
-def _numbers(value: Any, where: str, shape: tuple[int, ...], err) -> np.ndarray:
-    if len(shape) == 2 and isinstance(value, list):
-        for i, row in enumerate(value):
-            if not isinstance(row, list) or len(row) != shape[1]:
-                got = len(row) if isinstance(row, list) else repr(row)
-                raise err(f"{where}[{i}]: a row takes {shape[1]} values, got {got}")
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise err(f"{where}: expected numbers of shape {shape}, got {value!r}") from None
-    if arr.shape != shape:
-        raise err(f"{where}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise err(f"{where}: every value must be finite, got {value!r}")
-    return arr
-
-
-def _transform(value: Any, where: str, err) -> np.ndarray:
-    if not isinstance(value, dict):
-        raise err(f"{where}: expected a table {{position = [x, y, z], rpy = [r, p, y]}}")
-    unknown = set(value) - {"position", "rpy"}
-    if unknown:
-        raise err(f"{where}: unknown keys {sorted(unknown)}; allowed: ['position', 'rpy']")
-    position = _numbers(value.get("position", [0, 0, 0]), f"{where}.position", (3,), err)
-    rpy = _numbers(value.get("rpy", [0, 0, 0]), f"{where}.rpy", (3,), err)
+def _transform(value: Any, where: str, ck: TableChecker) -> np.ndarray:
+    """A ``{position = [x, y, z], rpy = [r, p, y]}`` table -> (4, 4)."""
+    ck.keys(value, where, {"position", "rpy"})
+    position = ck.numbers(value.get("position", [0, 0, 0]), f"{where}.position", (3,))
+    rpy = ck.numbers(value.get("rpy", [0, 0, 0]), f"{where}.rpy", (3,))
     return pose(position, rpy)
 
 
@@ -331,70 +312,63 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<robot>") -> Robot:
     ``armature``, ``force_limit``, ``description``.
     """
 
-    def err(msg: str) -> RobotFileError:
-        return RobotFileError(f"{source}: {msg}")
-
-    unknown = set(data) - set(_REQUIRED) - set(_OPTIONAL)
-    if unknown:
-        raise err(f"unknown keys {sorted(unknown)}; allowed: {sorted(_REQUIRED + _OPTIONAL)}")
-    missing = [k for k in _REQUIRED if k not in data]
-    if missing:
-        raise err(f"missing required keys {missing}")
+    ck = TableChecker(source, RobotFileError)
+    ck.keys(data, "", set(_REQUIRED) | set(_OPTIONAL), set(_REQUIRED))
     name = data["name"]
     if not isinstance(name, str) or not name.replace("_", "").isalnum():
-        raise err(f"name: expected letters, digits and '_', got {name!r}")
+        raise ck.fail("name", f"expected letters, digits and '_', got {name!r}")
     if not isinstance(data["dh"], list) or not data["dh"]:
-        raise err("dh: expected a list of rows [a, alpha, d, offset], one per joint")
+        raise ck.fail("dh", "expected a list of rows [a, alpha, d, offset], one per joint")
     n = len(data["dh"])
-    dh = _numbers(data["dh"], "dh", (n, 4), err)
-    qlim = _numbers(data["qlim"], "qlim", (n, 2), err)
+    dh = ck.numbers(data["dh"], "dh", (n, 4))
+    qlim = ck.numbers(data["qlim"], "qlim", (n, 2))
     bad = np.flatnonzero(qlim[:, 0] >= qlim[:, 1])
     if bad.size:
         i = int(bad[0])
-        raise err(f"qlim[{i}]: lower must be < upper, got {qlim[i].tolist()}")
+        raise ck.fail(f"qlim[{i}]", f"lower must be < upper, got {qlim[i].tolist()}")
     fields: dict[str, Any] = {}
     for key in ("max_velocity", "max_acceleration", "link_radii"):
-        arr = _numbers(data[key], key, (n,), err)
+        arr = ck.numbers(data[key], key, (n,))
         if np.any(arr <= 0):
-            raise err(f"{key}: every value must be > 0, got {arr.tolist()}")
+            raise ck.fail(key, f"every value must be > 0, got {arr.tolist()}")
         fields[key] = _frozen(arr)
     for key in ("armature", "force_limit", "link_mass"):
         if key in data:
-            arr = _numbers(data[key], key, (n,), err)
+            arr = ck.numbers(data[key], key, (n,))
             if np.any(arr < 0):
-                raise err(f"{key}: every value must be >= 0, got {arr.tolist()}")
+                raise ck.fail(key, f"every value must be >= 0, got {arr.tolist()}")
             fields[key] = _frozen(arr)
     for key in ("link_com", "link_inertia"):
         if key in data:
             if "link_mass" not in data:
-                raise err(f"{key}: needs link_mass")
-            fields[key] = _frozen(_numbers(data[key], key, (n, 3), err))
+                raise ck.fail(key, "needs link_mass")
+            fields[key] = _frozen(ck.numbers(data[key], key, (n, 3)))
     if "link_mass" in data:
         fields.setdefault("link_com", _frozen(np.zeros((n, 3))))
         fields.setdefault("link_inertia", _frozen(np.full((n, 3), 1e-4)))
     if "density" in data:
-        density = _numbers(data["density"], "density", (), err)
+        density = ck.numbers(data["density"], "density", ())
         if density <= 0:
-            raise err(f"density: must be > 0, got {float(density)}")
+            raise ck.fail("density", f"must be > 0, got {float(density)}")
         fields["density"] = float(density)
     configurations: dict[str, np.ndarray] = {}
     confs = data.get("configurations", {})
     if not isinstance(confs, dict):
-        raise err("configurations: expected a table of name = [q1, ..., qn]")
+        raise ck.fail("configurations", "expected a table of name = [q1, ..., qn]")
     for cname, q in confs.items():
-        arr = _numbers(q, f"configurations.{cname}", (n,), err)
+        arr = ck.numbers(q, f"configurations.{cname}", (n,))
         outside = np.flatnonzero((arr < qlim[:, 0]) | (arr > qlim[:, 1]))
         if outside.size:
             j = int(outside[0])
-            raise err(
-                f"configurations.{cname}[{j}] = {arr[j]} is outside qlim[{j}] = {qlim[j].tolist()}"
+            raise ck.fail(
+                f"configurations.{cname}[{j}]", f"{arr[j]} is outside qlim[{j}] = {qlim[j].tolist()}"
             )
         configurations[cname] = _frozen(arr)
     configurations.setdefault("home", _frozen(qlim.mean(axis=1)))
     if "base" in data:
-        fields["base"] = _frozen(_transform(data["base"], "base", err))
+        fields["base"] = _frozen(_transform(data["base"], "base", ck))
     if "tool" in data:
-        fields["tool"] = _frozen(_transform(data["tool"], "tool", err))
+        fields["tool"] = _frozen(_transform(data["tool"], "tool", ck))
     if "description" in data:
         fields["description"] = str(data["description"])
     return Robot(

@@ -7,16 +7,15 @@ See the README for the format; ``assets/scenarios/`` holds the demos.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from planners.errors import ArmsimError, ScenarioError
-from planners.geometry import SHAPES, Obstacle
+from planners.geometry import Obstacle, obstacle_problem
 from planners.robots import Robot, load_robot
+from planners.tables import TableChecker
 from planners.toml_io import read_toml
 from planners.transforms import pose
 
@@ -96,52 +95,11 @@ _CHOICES = {
 }
 
 
-class _Checker:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, msg: str) -> ScenarioError:
-        return ScenarioError(f"{self.source}: {key}: {msg}")
-
-    def keys(
-        self, table: Any, key: str, allowed: set[str], required: set[str] = frozenset()
-    ) -> dict:
-        if not isinstance(table, dict):
-            raise self.fail(key, f"expected a table, got {type(table).__name__}")
-        unknown = sorted(set(table) - allowed)
-        if unknown:
-            raise self.fail(key, f"unknown keys {unknown}; allowed: {sorted(allowed)}")
-        missing = sorted(required - set(table))
-        if missing:
-            raise self.fail(key, f"missing required keys {missing}")
-        return table
-
-    def vector(self, value: Any, key: str, size: int | None = None) -> np.ndarray:
-        if not isinstance(value, list) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-        ):
-            raise self.fail(key, f"expected a list of numbers, got {value!r}")
-        arr = np.array(value, dtype=float)
-        if size is not None and arr.size != size:
-            raise self.fail(key, f"expected {size} values, got {arr.size}")
-        if not np.all(np.isfinite(arr)):
-            raise self.fail(key, f"every value must be finite, got {value!r}")
-        return arr
-
-    def number(self, value: Any, key: str, lo: float, hi: float = math.inf, integer: bool = False):
-        ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-        if isinstance(value, bool) or not ok_type or not (lo <= value <= hi):
-            kind = "an integer" if integer else "a number"
-            rng = f">= {lo}" if hi == math.inf else f"in [{lo}, {hi}]"
-            raise self.fail(key, f"expected {kind} {rng}, got {value!r}")
-        return value
-
-
 def scenario_from_dict(
     data: dict, source: str = "<scenario>", base_dir: Path | None = None
 ) -> Scenario:
     """Validate a parsed TOML table into a :class:`Scenario` (robot paths relative to base_dir)."""
-    ck = _Checker(source)
+    ck = TableChecker(source, ScenarioError)
     ck.keys(data, "scenario", _TOP, {"name", "robot", "waypoints"})
     name = data["name"]
     if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in "_-" for ch in name):
@@ -180,28 +138,12 @@ def scenario_from_dict(
         key = f"obstacles[{k}]"
         ck.keys(ob, key, {"shape", "position", "size", "euler"}, {"shape", "position", "size"})
         shape = ob["shape"]
-        if shape not in SHAPES:
-            raise ck.fail(f"{key}.shape", f"expected one of {sorted(SHAPES)}, got {shape!r}")
         size = ck.vector(ob["size"], f"{key}.size")
-        if size.size != SHAPES[shape]:
-            what = {
-                "sphere": "[r]",
-                "box": "[hx, hy, hz]",
-                "capsule": "[r, half_length]",
-                "cylinder": "[r, half_length]",
-            }[shape]
-            raise ck.fail(
-                f"{key}.size",
-                f"a {shape} takes {SHAPES[shape]} value{'s' * (SHAPES[shape] > 1)} {what}, got {size.size}",
-            )
-        if np.any(size <= 0):
-            raise ck.fail(f"{key}.size", f"every value must be > 0, got {size.tolist()}")
         position = ck.vector(ob["position"], f"{key}.position", 3)
-        euler = None
-        if "euler" in ob:
-            if shape == "sphere":
-                raise ck.fail(f"{key}.euler", "a sphere takes no orientation")
-            euler = ck.vector(ob["euler"], f"{key}.euler", 3)
+        euler = ck.vector(ob["euler"], f"{key}.euler", 3) if "euler" in ob else None
+        problem = obstacle_problem(shape, position, size, euler)
+        if problem is not None:
+            raise ck.fail(f"{key}.{problem[0]}", problem[1])
         obstacles.append(Obstacle.make(shape, position, size, euler, name=f"obstacle_{k}"))
 
     limits = ck.keys(data.get("limits", {}), "limits", {"max_velocity", "max_acceleration"})

@@ -94,7 +94,7 @@ def test_good_robot_file(tmp_path):
         (_with(link_radii=[0.03]), r"link_radii: expected shape \(2,\), got \(1,\)"),
         (_with(colour="red"), r"unknown keys \['colour'\]"),
         ({k: v for k, v in GOOD.items() if k != "qlim"}, r"missing required keys \['qlim'\]"),
-        (_with(configurations={"home": [5.0, 0.0]}), r"configurations.home\[0\] = 5.0 is outside"),
+        (_with(configurations={"home": [5.0, 0.0]}), r"configurations.home\[0\]: 5.0 is outside"),
         (_with(dh=[[0.3, 0.0, 0.0, "x"], [0.2, 0.0, 0.0, 0.0]]), r"dh: expected numbers"),
         (
             _with(base={"position": [0, 0], "rpy": [0, 0, 0]}),

@@ -1,0 +1,77 @@
+"""Validation of parsed TOML tables (robot and scenario files): one checker whose every error
+names the file, the key and what is allowed, as ``<source>: <key>: <what is wrong>``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import numpy as np
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+class TableChecker:
+    """Checks values read from ``source``, raising ``error(message)`` (the caller's exception
+    type, e.g. ScenarioError or RobotFileError)."""
+
+    def __init__(self, source: str, error: Callable[[str], Exception]):
+        self.source = source
+        self.error = error
+
+    def fail(self, key: str, msg: str) -> Exception:
+        """The error for ``key`` (empty: the file's top level)."""
+        return self.error(f"{self.source}: {key}: {msg}" if key else f"{self.source}: {msg}")
+
+    def keys(
+        self, table: Any, key: str, allowed: set[str], required: set[str] = frozenset()
+    ) -> dict:
+        """``table`` is a table whose keys are among ``allowed`` and include ``required``."""
+        if not isinstance(table, dict):
+            raise self.fail(key, f"expected a table, got {type(table).__name__}")
+        unknown = sorted(set(table) - set(allowed))
+        if unknown:
+            raise self.fail(key, f"unknown keys {unknown}; allowed: {sorted(allowed)}")
+        missing = sorted(set(required) - set(table))
+        if missing:
+            raise self.fail(key, f"missing required keys {missing}")
+        return table
+
+    def numbers(self, value: Any, key: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+        """Finite numbers (booleans and strings refused): a flat list of any length with
+        ``shape`` None, else exactly ``shape`` (``()`` a single number; ``(rows, cols)`` a list
+        of rows, each checked for its length)."""
+        if shape is not None and len(shape) == 2 and isinstance(value, list):
+            for i, row in enumerate(value):
+                if not isinstance(row, list) or len(row) != shape[1]:
+                    got = len(row) if isinstance(row, list) else repr(row)
+                    raise self.fail(f"{key}[{i}]", f"a row takes {shape[1]} values, got {got}")
+        leaves = value if isinstance(value, list) else [value]
+        flat = [x for row in leaves for x in (row if isinstance(row, list) else [row])]
+        if (shape is None and not isinstance(value, list)) or not all(map(_is_number, flat)):
+            want = "a list of numbers" if shape is None else f"numbers of shape {shape}"
+            raise self.fail(key, f"expected {want}, got {value!r}")
+        arr = np.array(value, dtype=float)
+        if shape is not None and arr.shape != shape:
+            raise self.fail(key, f"expected shape {shape}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise self.fail(key, f"every value must be finite, got {value!r}")
+        return arr
+
+    def vector(self, value: Any, key: str, size: int | None = None) -> np.ndarray:
+        """A flat list of finite numbers, of ``size`` values if given."""
+        arr = self.numbers(value, key)
+        if size is not None and arr.size != size:
+            raise self.fail(key, f"expected {size} values, got {arr.size}")
+        return arr
+
+    def number(self, value: Any, key: str, lo: float, hi: float = math.inf, integer: bool = False):
+        """One number (an integer with ``integer``) in [lo, hi]."""
+        ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+        if isinstance(value, bool) or not ok_type or not (lo <= value <= hi):
+            kind = "an integer" if integer else "a number"
+            rng = f">= {lo}" if hi == math.inf else f"in [{lo}, {hi}]"
+            raise self.fail(key, f"expected {kind} {rng}, got {value!r}")
+        return value
