@@ -95,7 +95,7 @@ for label, sc, qa, qb, k in cases():
     try:
         traj, vias, clear = avoid_segment(sc, collision, coarse, qa, qb, k)
         ours_t = time.perf_counter() - t0
-        ours_len, _ = polyline_length(robot, traj.q_waypoints)
+        ours_len, _ = polyline_length(robot, traj.nodes)
         ours_ok = True
     except PlanningError:
         ours_t, ours_len, clear, ours_ok = time.perf_counter() - t0, np.nan, np.nan, False

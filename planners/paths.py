@@ -412,7 +412,7 @@ def avoid_segment(
                     )
                     first = replace(traj.segments[0], note=note)
                     traj = assemble(
-                        (first, *traj.segments[1:]), traj.q_waypoints, DENSE_DT, "joint", via
+                        (first, *traj.segments[1:]), traj.nodes, DENSE_DT, "joint", via
                     )
                 return traj, check.min_clearance
         return None
@@ -558,7 +558,7 @@ def plan(scenario: Scenario) -> PlanResult:
     t0 = time.perf_counter()
     shortest_traj = shortest_trajectory(scenario, order, q_wp, collision)
     timing["shortest_path"] = time.perf_counter() - t0
-    q_wp = shortest_traj.q_waypoints  # Cartesian tracking may end on the same pose, other bits
+    q_wp = shortest_traj.nodes  # Cartesian tracking may end on the same pose, other bits
     K = len(order) - 1
     t0 = time.perf_counter()
     shortest = _summarise(

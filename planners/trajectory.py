@@ -562,7 +562,8 @@ class Trajectory:
 
     Attributes:
         segments: the segments (quintic or Cartesian).
-        q_waypoints: (K+1, n) joint configurations at the waypoints [rad].
+        nodes: (K+1, n) joint configurations at the segments' ends [rad]: the waypoints, and
+            on an avoiding path its via points between them.
         waypoint_times: (K+1,) arrival times [s] (0 first).
         segment_durations: (K,) [s] (the paper's Table 2 "Path 1..4").
         dt: sample spacing [s].
@@ -573,7 +574,7 @@ class Trajectory:
     """
 
     segments: tuple
-    q_waypoints: np.ndarray
+    nodes: np.ndarray
     waypoint_times: np.ndarray
     segment_durations: np.ndarray
     dt: float
@@ -595,7 +596,7 @@ class Trajectory:
         seg = np.clip(
             np.searchsorted(self.waypoint_times, t, side="right") - 1, 0, len(self.segments) - 1
         )
-        n = self.q_waypoints.shape[1]
+        n = self.nodes.shape[1]
         q, qd, qdd = (np.empty((len(t), n)) for _ in range(3))
         for k, segment in enumerate(self.segments):  # a handful of segments
             mask = seg == k
@@ -615,7 +616,7 @@ class Trajectory:
 
     def angular_displacement(self) -> np.ndarray:
         """(K, n) theta_current - theta_previous per segment [rad] (the paper's bar charts)."""
-        return np.diff(self.q_waypoints, axis=0)
+        return np.diff(self.nodes, axis=0)
 
     def ee_path(self, robot: Robot) -> np.ndarray:
         """(N, 3) end-effector positions at the dense samples [m]."""
@@ -636,14 +637,14 @@ def path_length(points: np.ndarray) -> float:
 
 
 def assemble(
-    segments, q_waypoints, dt: float = 0.001, kind: str = "joint", via: str = "stop"
+    segments, nodes, dt: float = 0.001, kind: str = "joint", via: str = "stop"
 ) -> Trajectory:
     """A :class:`Trajectory` from segments laid end to end, sampled every dt [s]."""
     durations = np.array([s.duration for s in segments])
     times = np.concatenate([[0.0], np.cumsum(durations)])
     stub = Trajectory(
         tuple(segments),
-        np.asarray(q_waypoints, float),
+        np.asarray(nodes, float),
         times,
         durations,
         dt,
@@ -658,7 +659,7 @@ def assemble(
     notes = tuple(dict.fromkeys(n for seg in segments if (n := getattr(seg, "note", ""))))
     return Trajectory(
         stub.segments,
-        stub.q_waypoints,
+        stub.nodes,
         times,
         durations,
         dt,
@@ -674,12 +675,12 @@ def assemble(
 
 def concatenate(trajectories: Sequence[Trajectory], via: str | None = None) -> Trajectory:
     """Trajectories one after another (each must start where the previous ended)."""
-    segments, waypoints = [], [trajectories[0].q_waypoints[0]]
+    segments, waypoints = [], [trajectories[0].nodes[0]]
     for tr in trajectories:
-        if not np.allclose(tr.q_waypoints[0], waypoints[-1], atol=1e-9):
+        if not np.allclose(tr.nodes[0], waypoints[-1], atol=1e-9):
             raise TrajectoryError("trajectories do not join: each must start where the last ended")
         segments.extend(tr.segments)
-        waypoints.extend(tr.q_waypoints[1:])
+        waypoints.extend(tr.nodes[1:])
     kinds = {tr.kind for tr in trajectories}
     return assemble(
         segments,

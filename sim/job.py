@@ -123,7 +123,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
                 sim_ee=sim.ee,
                 ee=traj.ee_path(scenario.robot),
                 waypoint_times=traj.waypoint_times,
-                waypoint_q=traj.q_waypoints,
+                waypoint_q=traj.nodes,
             )
         plans = {name: result.path(name) for name in PATHS}
         t0 = time.perf_counter()

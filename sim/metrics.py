@@ -45,7 +45,7 @@ def path_metrics(
     moving = sim.t <= sim.duration + 1e-12
     err = sim.q_ref - sim.qpos
     waypoints = path.q_waypoints
-    nodes = path.trajectory.q_waypoints
+    nodes = path.trajectory.nodes
     return {
         "segment_durations_s": _list(path.segment_durations),
         "total_time_s": float(path.total_time),

@@ -77,7 +77,7 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
     (waypoints, and for the obstacle path its via points)."""
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.5))
     for ax, name in zip(axes, ("shortest", "avoiding"), strict=True):
-        nodes = plans[name].trajectory.q_waypoints
+        nodes = plans[name].trajectory.nodes
         disp = np.degrees(np.diff(nodes, axis=0))
         labels, k = [], 1
         vias = n_via if name == "avoiding" else [0] * len(n_via)

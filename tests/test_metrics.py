@@ -301,7 +301,7 @@ def test_contact_summaries_are_per_kind():
             t = sim.t
             q = sim.qpos
             qd = qdd = sim.qvel
-            q_waypoints = np.stack([robot.home, robot.home])
+            nodes = np.stack([robot.home, robot.home])
             notes = ()
             segments = ()
 
