@@ -40,14 +40,14 @@ from planners.pso import RING_CONSTRICTION, PSOOptions, pso
 from planners.robots import Robot
 from planners.scenario import Scenario
 from planners.trajectory import (
-    A_PEAK,
-    V_PEAK,
     Trajectory,
     assemble,
     cartesian_trajectory,
     concatenate,
     joint_trajectory,
     path_length,
+    rest_to_rest_duration,
+    segment_index,
 )
 
 DENSE_DT = 0.001  # [s]
@@ -320,9 +320,8 @@ def shortest_trajectory(
 
 def _segment_minima(values: np.ndarray, t: np.ndarray, waypoint_times: np.ndarray) -> np.ndarray:
     """Smallest of values (N,) at times t (N,) within each segment between waypoint_times."""
-    K = len(waypoint_times) - 1
-    idx = np.clip(np.searchsorted(waypoint_times, t, side="right") - 1, 0, K - 1)
-    out = np.full(K, np.inf)
+    idx = segment_index(waypoint_times, t)
+    out = np.full(len(waypoint_times) - 1, np.inf)
     np.minimum.at(out, idx, values)
     return out
 
@@ -352,8 +351,7 @@ def _polyline_fitness(
         slack, ee = slack.reshape(P, -1), ee.reshape(P, -1, 3)
         length = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1)
         # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
-        dq = np.abs(b - a)
-        seg_t = np.maximum(V_PEAK * dq / vmax, np.sqrt(A_PEAK * dq / amax)).max(axis=-1)
+        seg_t = rest_to_rest_duration(b - a, vmax, amax)
         violation = np.maximum(-slack, 0.0)
         return (
             length

@@ -225,14 +225,21 @@ def _peak_abs(c: np.ndarray, roots: np.ndarray) -> np.ndarray:
     return np.abs(val).max(axis=1)
 
 
-def rest_to_rest_duration(
-    dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray
-) -> float:
-    """Shortest T [s] of a rest-to-rest quintic moving by dq (n,) [rad] within the limits."""
+def rest_to_rest_duration(dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray):
+    """Shortest T [s] of a rest-to-rest quintic moving by dq (..., n) [rad] within the limits:
+    max over joints of max(V_PEAK |dq| / v, sqrt(A_PEAK |dq| / a)) -> a float for dq (n,),
+    else an array (...)."""
     dq = np.abs(np.asarray(dq, float))
     t_v = V_PEAK * dq / max_velocity
     t_a = np.sqrt(A_PEAK * dq / max_acceleration)
-    return float(np.max(np.maximum(t_v, t_a)))
+    T = np.max(np.maximum(t_v, t_a), axis=-1)
+    return float(T) if T.ndim == 0 else T
+
+
+def segment_index(boundaries: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Which of the len(boundaries) - 1 segments between sorted times ``boundaries`` each time
+    t (N,) falls in (a boundary belongs to the segment it starts; the ends clamp)."""
+    return np.clip(np.searchsorted(boundaries, t, side="right") - 1, 0, len(boundaries) - 2)
 
 
 def _round_up(T: float, step: float | None) -> float:
@@ -593,9 +600,7 @@ class Trajectory:
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, qd, qdd at times t (N,) [s] (clamped to [0, duration]) -> each (N, n)."""
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
-        seg = np.clip(
-            np.searchsorted(self.waypoint_times, t, side="right") - 1, 0, len(self.segments) - 1
-        )
+        seg = segment_index(self.waypoint_times, t)
         n = self.nodes.shape[1]
         q, qd, qdd = (np.empty((len(t), n)) for _ in range(3))
         for k, segment in enumerate(self.segments):  # a handful of segments
@@ -879,5 +884,6 @@ __all__ = [
     "quintic_coefficients",
     "quintic_scaling",
     "rest_to_rest_duration",
+    "segment_index",
     "via_velocities",
 ]
