@@ -33,6 +33,7 @@ from planners.errors import TrajectoryError
 from planners.ik import IKProblem, track_ik
 from planners.kinematics import fkine
 from planners.robots import Robot
+from planners.timing import QuinticOptimalLaw, quintic_optimal_law, time_optimal_law
 from planners.transforms import matrix_to_quat
 
 V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
@@ -161,8 +162,6 @@ class TimedLineSegment:
 
     @staticmethod
     def make(q0, q1, max_velocity, max_acceleration, note: str = "") -> TimedLineSegment:
-        from planners.timing import time_optimal_law
-
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
         dq = q1 - q0
         N = lambda s: np.zeros((len(s), len(dq)))  # noqa: E731
@@ -172,6 +171,7 @@ class TimedLineSegment:
             np.asarray(max_velocity, float),
             np.asarray(max_acceleration, float),
             spline=lambda s, nu=0: q0 + np.asarray(s)[:, None] * dq,
+            margin=0.0,  # a straight line's peaks are at checked samples: exact
         )
         return TimedLineSegment(q0, q1, law, note)
 
@@ -437,6 +437,17 @@ def demand_reparametrisation(
     return CubicSpline(sigma / sigma[-1], s)
 
 
+QUINTIC_GATE = 1.9  # the quintic in optimal time is built when T > this x velocity_bound
+
+
+def velocity_bound(spline, max_velocity: np.ndarray, samples: int = 8001) -> float:
+    """A lower bound [s] of any time law along the joint path Q(s) = ``spline``: the time at
+    the velocity limits alone, integral of max_j |Q'_j(s)| / v_j ds (trapezoid rule)."""
+    s = np.linspace(0.0, 1.0, samples)
+    rate = (np.abs(spline(s, 1)) / max_velocity).max(axis=1)
+    return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
+
+
 FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of a line
 
 
@@ -492,10 +503,9 @@ def cartesian_segment(
         )
     spline = CubicSpline(s_grid, q_grid, axis=0)
     law = None
-    if timing == "time_optimal":
-        from planners.timing import time_optimal_law
 
-        law = time_optimal_law(
+    def optimal():
+        return time_optimal_law(
             lambda x: spline(x, 1),
             lambda x: spline(x, 2),
             max_velocity,
@@ -503,6 +513,9 @@ def cartesian_segment(
             spline,
             knots=s_grid,
         )
+
+    if timing == "time_optimal":
+        law = optimal()
         reparam, T = None, law.duration
     else:
         reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
@@ -511,7 +524,18 @@ def cartesian_segment(
         )
         if T_plain <= T:  # of the two time laws, the faster
             reparam, T = None, T_plain
+        if T > QUINTIC_GATE * velocity_bound(spline, max_velocity):
+            # Possibly more than twice the time-optimal duration (a sharp spot the demand
+            # coordinate smooths away): the quintic in the time-optimal law's own time.
+            q_law = quintic_optimal_law(
+                optimal(), lambda x: spline(x, 1), lambda x: spline(x, 2), max_velocity,
+                max_acceleration,
+            )  # fmt: skip
+            if q_law.duration < T:
+                reparam, T, law = None, q_law.duration, q_law
         T = _round_up(T * (1 + 1e-6), step)
+        if law is not None:
+            law = QuinticOptimalLaw(law.optimal, T)  # a longer T only lowers every peak
     return CartesianSegment(
         robot,
         T_start,

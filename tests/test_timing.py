@@ -95,3 +95,41 @@ def test_time_optimal_demo_is_clean_and_faster(demo_plans):
         via="continuous",
     )
     assert stop.via == "stop" and stop.notes == ("time_optimal rests at every node",)
+
+
+def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
+    """A joint path with one sharp spot (joint 2 swings through a steep tanh at s = 0.5): a
+    quintic in the demand coordinate is held hostage by it (> 2x the time-optimal duration);
+    the quintic in the time-optimal law's own time is within 2x, rests smoothly at both ends and
+    keeps the limits on a dense check (1e-9 relative)."""
+    from scipy.interpolate import CubicSpline
+
+    from planners.timing import QuinticOptimalLaw, quintic_optimal_law, time_optimal_law
+    from planners.trajectory import demand_reparametrisation, path_duration, velocity_bound
+
+    s = np.linspace(0.0, 1.0, 801)
+    Q = np.stack([s, 0.4 * np.tanh((s - 0.5) / 0.004)], axis=1)
+    spline = CubicSpline(s, Q, axis=0)
+    v, a = np.array([1.0, 1.0]), np.array([2.0, 2.0])
+    d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
+    optimal = time_optimal_law(d1, d2, v, a, spline, knots=s)
+    demand = path_duration(spline, demand_reparametrisation(spline, v, a), v, a)
+    assert demand > 2.0 * optimal.duration  # the case this law exists for
+    law = quintic_optimal_law(optimal, d1, d2, v, a)
+    assert optimal.duration <= law.duration <= 2.0 * optimal.duration
+    assert law.duration > 1.5 * velocity_bound(spline, v)
+    tau = np.linspace(0.0, law.duration, 200_001)
+    x, xd, xdd = law(tau)
+    qd = d1(x) * xd[:, None]
+    qdd = d2(x) * (xd * xd)[:, None] + d1(x) * xdd[:, None]
+    assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
+    assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-9))
+    assert x[0] == 0.0 and x[-1] == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose([xd[0], xd[-1], xdd[0], xdd[-1]], 0.0, atol=1e-9)
+    # At a fixed fraction of the run, doubling T halves the path velocity and quarters the
+    # path-acceleration (the property the duration is computed from).
+    slow = QuinticOptimalLaw(optimal, 2.0 * law.duration)
+    u = np.array([0.1, 0.37, 0.5, 0.8])
+    _, sd1, _ = law(u * law.duration)
+    _, sd2, _ = slow(u * slow.duration)
+    np.testing.assert_allclose(sd2, 0.5 * sd1, rtol=1e-12)
