@@ -166,7 +166,7 @@ MUTANTS = [
     # --- planners
     (
         "quintic velocity constant 5 % off",
-        "planners/trajectory.py",
+        "planners/timing.py",
         "V_PEAK = 15.0 / 8.0",
         "V_PEAK = 1.05 * 15.0 / 8.0",
         ["tests/test_trajectory.py", "tests/test_golden.py"],

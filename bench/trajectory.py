@@ -115,7 +115,7 @@ from planners.trajectory import CartesianSegment  # noqa: E402
 
 
 def reference_duration(seg, vmax, amax):
-    path = ta.SplineInterpolator(seg.s_grid, seg.q_grid)
+    path = ta.SplineInterpolator(seg.path.s_grid, seg.path.q_grid)
     inst = algo.TOPPRA(
         [
             constraint.JointVelocityConstraint(np.stack([-vmax, vmax], 1)),

@@ -814,7 +814,7 @@ def line_pose(p0, p1, qa, qb, s, rotation_free, R_fixed, T):
 
 @njit(cache=True)
 def line_poses(p0, p1, qa, qb, s):
-    """Poses (N, 4, 4) of the straight line at fractions s (N,) (planners.trajectory.ctraj)."""
+    """Poses (N, 4, 4) of the straight line at fractions s (N,) (planners.path.ctraj)."""
     out = np.empty((s.shape[0], 4, 4))
     for k in range(s.shape[0]):
         line_pose(p0, p1, qa, qb, s[k], False, out[k, :3, :3], out[k])

@@ -39,6 +39,7 @@ from planners.kinematics import fkine, reach
 from planners.pso import RING_CONSTRICTION, PSOOptions, pso
 from planners.robots import Robot
 from planners.scenario import Scenario
+from planners.timing import rest_to_rest_duration
 from planners.trajectory import (
     Trajectory,
     assemble,
@@ -46,7 +47,6 @@ from planners.trajectory import (
     concatenate,
     joint_trajectory,
     path_length,
-    rest_to_rest_duration,
     segment_index,
 )
 

@@ -5,8 +5,8 @@ line, or a Cartesian line's IK-tracked joint path). A time law says s(t). Two me
 (``[timing] method`` of a scenario):
 
 * ``quintic`` (the paper's, the default): a rest-to-rest quintic in a path coordinate (see
-  :func:`planners.trajectory.demand_reparametrisation`); for a joint line the paper's closed
-  form (:func:`planners.trajectory.rest_to_rest_duration`).
+  :func:`demand_reparametrisation`); for a joint line the paper's closed
+  form (:func:`rest_to_rest_duration`).
 * ``time_optimal``: the time-optimal parameterisation under the joint velocity and acceleration
   limits, at rest at both ends, by TOPP-RA (toppra, Pham & Pham 2018: a well-kept library made
   for exactly this). Its profile has constant s_ddot between grid points, so s(t) is piecewise
@@ -21,9 +21,11 @@ line, or a Cartesian line's IK-tracked joint path). A time law says s(t). Two me
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from planners.errors import TrajectoryError
 
@@ -160,19 +162,10 @@ class QuinticOptimalLaw:
         """s, s_dot, s_ddot at local times tau (N,) [s]."""
         u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
         T_opt, T = self.optimal.duration, self.duration
-        q5, d5, dd5 = _quintic(u)
+        q5, d5, dd5 = quintic_scaling(u)
         s, sd, sdd = self.optimal(T_opt * q5)
         rate = T_opt * d5 / T
         return s, sd * rate, sdd * rate * rate + sd * T_opt * dd5 / (T * T)
-
-
-def _quintic(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q5(u) = 10u^3 - 15u^4 + 6u^5 and its first two derivatives."""
-    return (
-        u**3 * (10 - 15 * u + 6 * u * u),
-        30 * u**2 * (1 - u) ** 2,
-        60 * u * (1 - u) * (1 - 2 * u),
-    )
 
 
 def quintic_optimal_law(
@@ -181,7 +174,7 @@ def quintic_optimal_law(
     """The shortest :class:`QuinticOptimalLaw` over ``optimal`` within the limits, checked on
     CHECK x 5 values of u plus :func:`_check_times` of the optimal law."""
     u = np.linspace(0.0, 1.0, 5 * CHECK)
-    q5 = _quintic(u)[0]
+    q5 = quintic_scaling(u)[0]
     u = np.union1d(u, np.interp(_check_times(optimal) / optimal.duration, q5, u))
     probe = QuinticOptimalLaw(optimal, optimal.duration)  # T = T*: the scale factor c = 1
     s, s1, s2 = probe(u * optimal.duration)
@@ -189,3 +182,154 @@ def quintic_optimal_law(
     v = float((np.abs(d1 * s1[:, None]) / max_velocity).max())
     a = float((np.abs(d2 * (s1 * s1)[:, None] + d1 * s2[:, None]) / max_acceleration).max())
     return QuinticOptimalLaw(optimal, optimal.duration * max(v, np.sqrt(a)) * (1.0 + BETWEEN_CHECKS))
+
+
+# --- the paper's quintic ----------------------------------------------------------------------
+
+V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
+A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
+
+
+def quintic_scaling(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """s(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1] and its first two derivatives in u."""
+    u = np.asarray(u, float)
+    s = u**3 * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u**2 * (1 - u) ** 2
+    dds = 60 * u * (1 - u) * (1 - 2 * u)
+    return s, ds, dds
+
+
+def rest_to_rest_duration(dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray):
+    """Shortest T [s] of a rest-to-rest quintic moving by dq (..., n) [rad] within the limits:
+    max over joints of max(V_PEAK |dq| / v, sqrt(A_PEAK |dq| / a)) -> a float for dq (n,),
+    else an array (...)."""
+    dq = np.abs(np.asarray(dq, float))
+    t_v = V_PEAK * dq / max_velocity
+    t_a = np.sqrt(A_PEAK * dq / max_acceleration)
+    T = np.max(np.maximum(t_v, t_a), axis=-1)
+    return float(T) if T.ndim == 0 else T
+
+
+def round_up(T: float, step: float | None) -> float:
+    """T [s] rounded up to a multiple of ``step`` (the control step; None: unchanged)."""
+    if not step:
+        return T
+    return math.ceil(T / step - 1e-9) * step
+
+
+
+# --- quintics in a path coordinate (a Cartesian line's joint path) ---------------------------
+
+
+def path_scaling(reparam, u: np.ndarray, T: float):
+    """s, s_dot, s_ddot at normalised times u for a quintic in the path coordinate sigma:
+    sigma(u) = 10u^3 - 15u^4 + 6u^5 and s = reparam(sigma) (s = sigma without one)."""
+    sig, dsig, ddsig = quintic_scaling(u)
+    if reparam is None:
+        return sig, dsig / T, ddsig / T**2
+    s, s1, s2 = reparam(sig), reparam(sig, 1), reparam(sig, 2)
+    return np.clip(s, 0.0, 1.0), s1 * dsig / T, (s2 * dsig * dsig + s1 * ddsig) / T**2
+
+
+def path_duration(spline, reparam, max_velocity, max_acceleration, samples: int = 8001) -> float:
+    """Shortest T [s] of the quintic time law in ``reparam``'s coordinate (None: in s) along the
+    joint path ``spline`` Q(s) within the limits: qd = Q'(s) s_dot and qdd = Q'' s_dot^2 +
+    Q' s_ddot, maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2) that
+    also holds the times of the spline's knots and of the midpoints between them (a sharp turn
+    of the joint path lies between knots closer than any uniform grid)."""
+    u = np.linspace(0.0, 1.0, samples)
+    knots = np.asarray(spline.x, float)
+    at = np.concatenate([knots, 0.5 * (knots[1:] + knots[:-1])])
+    s_u = path_scaling(reparam, u, 1.0)[0]
+    u = np.union1d(u, np.interp(at, s_u, u))
+    s, ds, dds = path_scaling(reparam, u, 1.0)
+    dQ, ddQ = spline(s, 1), spline(s, 2)
+    vel = np.abs(dQ * ds[:, None]).max(axis=0)
+    acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
+    return float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
+
+
+def demand_reparametrisation(
+    spline: CubicSpline, max_velocity: np.ndarray, max_acceleration: np.ndarray, samples=2001
+) -> CubicSpline:
+    """The path coordinate sigma(s) in which the joint path's demand is even, as s(sigma).
+
+    The demand of the path at s is the time per unit s at the limits,
+    ``r(s) = max_j max(|Q'_j| / v_j, sqrt(|Q''_j| / a_j))`` (the inverse of the fastest s_dot
+    that the velocity limits and the path's curvature allow). sigma is its running integral,
+    normalised to [0, 1], after a running maximum and a smoothing over ~5 % of the path (so the
+    slow-down starts ahead of a sharp spot and s(sigma) is smooth). A quintic in sigma then
+    spends its time where the path needs it: one sharp spot slows the arm there, not along the
+    whole line. A quintic in s is the special case of an even demand.
+    """
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    s = np.linspace(0.0, 1.0, samples)
+    d1, d2 = np.abs(spline(s, 1)), np.abs(spline(s, 2))
+    rate = np.maximum(d1 / max_velocity, np.sqrt(d2 / max_acceleration)).max(axis=1)
+    width = max(3, samples // 20)
+    rate = gaussian_filter1d(
+        maximum_filter1d(rate, width, mode="nearest"), width / 2, mode="nearest"
+    )
+    rate = np.maximum(rate, 1e-3 * max(rate.max(), 1e-12))
+    sigma = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))])
+    return CubicSpline(sigma / sigma[-1], s)
+
+
+QUINTIC_GATE = 1.9  # the quintic in optimal time is built when T > this x velocity_bound
+
+
+def velocity_bound(spline, max_velocity: np.ndarray, samples: int = 8001) -> float:
+    """A lower bound [s] of any time law along the joint path Q(s) = ``spline``: the time at
+    the velocity limits alone, integral of max_j |Q'_j(s)| / v_j ds (trapezoid rule)."""
+    s = np.linspace(0.0, 1.0, samples)
+    rate = (np.abs(spline(s, 1)) / max_velocity).max(axis=1)
+    return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
+
+
+
+
+@dataclass(frozen=True, eq=False)
+class QuinticPathLaw:
+    """A rest-to-rest quintic in the path coordinate of ``reparam`` (s(sigma); None: in s
+    itself) over ``duration`` [s] (:func:`path_scaling`)."""
+
+    reparam: object
+    duration: float
+
+    def __call__(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """s, s_dot, s_ddot at local times tau (N,) [s]."""
+        u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
+        return path_scaling(self.reparam, u, self.duration)
+
+
+def path_time_law(spline, knots, max_velocity, max_acceleration, method: str = "quintic",
+                  step: float | None = None):  # fmt: skip
+    """The time law of ``method`` along the joint path Q(s) = ``spline`` (knots: its s grid).
+
+    ``time_optimal``: :func:`time_optimal_law`. ``quintic``: the fastest of a quintic in s, a
+    quintic in the demand coordinate (:func:`demand_reparametrisation`) and, where those may
+    exceed twice the time-optimal duration (more than QUINTIC_GATE x :func:`velocity_bound`),
+    the quintic in the time-optimal law's own time (:class:`QuinticOptimalLaw`); its duration
+    rounded up to ``step`` [s].
+    """
+    d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
+
+    def optimal():
+        return time_optimal_law(d1, d2, max_velocity, max_acceleration, spline, knots=knots)
+
+    if method == "time_optimal":
+        return optimal()
+    reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
+    T, T_plain = (path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None))
+    if T_plain <= T:  # of the two, the faster
+        reparam, T = None, T_plain
+    best = None
+    if T > QUINTIC_GATE * velocity_bound(spline, max_velocity):
+        # Possibly more than twice the time-optimal duration (a sharp spot the demand
+        # coordinate smooths away): the quintic in the time-optimal law's own time.
+        q_law = quintic_optimal_law(optimal(), d1, d2, max_velocity, max_acceleration)
+        if q_law.duration < T:
+            best, T = q_law, q_law.duration
+    T = round_up(T * (1 + 1e-6), step)  # a longer T only lowers every peak
+    return QuinticPathLaw(reparam, T) if best is None else QuinticOptimalLaw(best.optimal, T)

@@ -1,4 +1,11 @@
-"""Trajectories: quintic joint-space segments (Eq. 3) and Cartesian straight lines (ctraj).
+"""Trajectories: segments laid end to end in time, each a geometric path under a time law.
+
+The geometry is :mod:`planners.path` (joint lines; Cartesian lines tracked by IK), the time
+laws :mod:`planners.timing` (the paper's quintic, quintics in a path coordinate, time-optimal);
+here they are composed: quintic joint-space segments (Eq. 3, whose shape depends on their
+timing when via velocities are continuous, so they stay a trajectory-level construction),
+time-optimal joint lines, and Cartesian segments. ``Trajectory.at`` is the one truth; its dense
+samples are a cache of it.
 
 Every trajectory is a :class:`Trajectory`: segments laid end to end in time, plus dense samples
 (``t``, ``q``, ``qd``, ``qdd``) at ``dt`` that planning, simulation, plots and renders consume.
@@ -26,19 +33,12 @@ from dataclasses import dataclass, field
 from typing import Protocol, Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
-from planners import kernels
 from planners.errors import TrajectoryError
-from planners.ik import IKProblem, track_ik
 from planners.kinematics import fkine
+from planners.path import CartesianPath, track_cartesian_line
 from planners.robots import Robot
-from planners.timing import QuinticOptimalLaw, quintic_optimal_law, time_optimal_law
-from planners.transforms import matrix_to_quat
-
-V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
-A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
-
+from planners.timing import path_time_law, rest_to_rest_duration, round_up, time_optimal_law
 
 # ---------------------------------------------------------------------------------------------
 # Quintic segments
@@ -225,27 +225,10 @@ def _peak_abs(c: np.ndarray, roots: np.ndarray) -> np.ndarray:
     return np.abs(val).max(axis=1)
 
 
-def rest_to_rest_duration(dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray):
-    """Shortest T [s] of a rest-to-rest quintic moving by dq (..., n) [rad] within the limits:
-    max over joints of max(V_PEAK |dq| / v, sqrt(A_PEAK |dq| / a)) -> a float for dq (n,),
-    else an array (...)."""
-    dq = np.abs(np.asarray(dq, float))
-    t_v = V_PEAK * dq / max_velocity
-    t_a = np.sqrt(A_PEAK * dq / max_acceleration)
-    T = np.max(np.maximum(t_v, t_a), axis=-1)
-    return float(T) if T.ndim == 0 else T
-
-
 def segment_index(boundaries: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Which of the len(boundaries) - 1 segments between sorted times ``boundaries`` each time
     t (N,) falls in (a boundary belongs to the segment it starts; the ends clamp)."""
     return np.clip(np.searchsorted(boundaries, t, side="right") - 1, 0, len(boundaries) - 2)
-
-
-def _round_up(T: float, step: float | None) -> float:
-    if not step:
-        return T
-    return math.ceil(T / step - 1e-9) * step
 
 
 def _within(peak_v, peak_a, vmax, amax, rel=1e-12) -> bool:
@@ -270,9 +253,9 @@ def _tight_duration(q0, q1, v0, v1, vmax, amax, step) -> float:
             T_hi = mid
         else:
             T_lo = mid
-    T = _round_up(T_hi, step)
+    T = round_up(T_hi, step)
     while not _within(*QuinticSegment.make(q0, q1, T, v0, v1).peaks(), vmax, amax):
-        T = _round_up(T * 1.001, step)  # rounding can, rarely, cross a non-monotone peak
+        T = round_up(T * 1.001, step)  # rounding can, rarely, cross a non-monotone peak
     return T
 
 
@@ -293,162 +276,33 @@ def via_velocities(
 # Cartesian segments
 
 
-def quintic_scaling(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """s(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1] and its first two derivatives in u."""
-    u = np.asarray(u, float)
-    s = u**3 * (10 - 15 * u + 6 * u * u)
-    ds = 30 * u**2 * (1 - u) ** 2
-    dds = 60 * u * (1 - u) * (1 - 2 * u)
-    return s, ds, dds
-
-
-def line_quaternions(T0: np.ndarray, T1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The end orientations of a straight line as unit quaternions [w, x, y, z], the second on
-    the first's side (the slerp between them takes the short way round)."""
-    qa, qb = matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3])
-    return qa, (-qb if qa @ qb < 0.0 else qb)
-
-
-def ctraj(T0: np.ndarray, T1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Poses along the straight line from T0 to T1 (position linear, orientation slerp) at path
-    fractions s (N,) in [0, 1] -> (N, 4, 4), like the toolbox's ``ctraj``
-    (:func:`planners.kernels.line_poses`, the rule the line tracker follows)."""
-    s = np.ascontiguousarray(np.atleast_1d(np.asarray(s, float)))
-    T0, T1 = np.asarray(T0, float), np.asarray(T1, float)
-    qa, qb = line_quaternions(T0, T1)
-    return kernels.line_poses(T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s)
-
-
 @dataclass(frozen=True, eq=False)
 class CartesianSegment:
-    """A straight end-effector line with quintic time scaling, solved to joints by IK.
+    """A straight end-effector line: a geometric path (:class:`planners.path.CartesianPath`)
+    under a time law (:mod:`planners.timing`), composed: at local time tau the law gives s,
+    s_dot, s_ddot and the path q(s) (IK on the exact line), so ``qd = Q'(s) s_dot`` and ``qdd =
+    Q''(s) s_dot^2 + Q'(s) s_ddot`` (the chain rule of Eq. 7 in joint space)."""
 
-    The joint path is IK on the exact line: ``q(tau)`` is the bound-aware Levenberg-Marquardt
-    solution for the pose at ``s(tau / T)``, started from a cubic spline Q(s) through IK at
-    ``s_grid`` (each grid point warm-started from the previous one), so every evaluated sample
-    lies on the line within the IK tolerance and inside the joint range. The derivatives are the
-    spline's: ``qd = Q' s_dot``, ``qdd = Q'' s_dot^2 + Q' s_ddot`` (the chain rule of Eq. 7 in
-    joint space); the polish moves q by far less than the spline's own interpolation error.
-    """
+    path: CartesianPath
+    law: object  # planners.timing.QuinticPathLaw, QuinticOptimalLaw or OptimalTimeLaw
 
-    robot: Robot
-    start: np.ndarray  # (4, 4) pose
-    end: np.ndarray  # (4, 4)
-    s_grid: np.ndarray  # (M,)
-    q_grid: np.ndarray  # (M, n) IK solutions on the grid
-    spline: CubicSpline
-    duration: float
-    weights: np.ndarray
-    label: str = "segment"
-    reparam: CubicSpline | None = None  # s(sigma): the quintic time law's path coordinate
-    law: object = None  # planners.timing.OptimalTimeLaw under timing = "time_optimal"
-
-    def scaling(self, tau):
-        """Path fraction s and its time derivatives at local times tau (N,) [s]."""
-        if self.law is not None:
-            return self.law(np.asarray(tau, float))
-        u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
-        return _path_scaling(self.reparam, u, self.duration)
-
-    def on_line(self, s: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
-        """IK on the line at path fractions s (N,), from guesses (N, n) -> q (N, n) [rad].
-
-        Raises TrajectoryError if a point cannot be solved to 1e-6 m / 1e-6 rad."""
-        poses = ctraj(self.start, self.end, s)
-        if not np.any(self.weights[3:]):
-            poses[:, :3, :3] = fkine(self.robot, q_guess)[:, :3, :3]
-        q, pe, oe = track_ik(self.robot, poses, q_guess, weights=self.weights, iterations=10)
-        bad = (pe > 1e-6) | (oe > 1e-6)
-        if np.any(bad):
-            k = int(np.argmax(pe + oe))
-            raise TrajectoryError(
-                f"{self.label}: IK on the line failed at s = {s[k]:.4f} ({pe[k]:.2e} m, "
-                f"{oe[k]:.2e} rad)"
-            )
-        return q
+    @property
+    def duration(self) -> float:
+        return float(self.law.duration)
 
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s, sd, sdd = self.scaling(tau)
-        Q, dQ, ddQ = self.spline(s), self.spline(s, 1), self.spline(s, 2)
-        return self.on_line(s, Q), dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
+        s, sd, sdd = self.law(np.asarray(tau, float))
+        q, dQ, ddQ = self.path.at(s)
+        return q, dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
 
     def poses(self, tau: np.ndarray) -> np.ndarray:
-        return ctraj(self.start, self.end, self.scaling(tau)[0])
+        return self.path.poses(self.law(np.asarray(tau, float))[0])
 
     def ee_velocity_acceleration(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Eq. (7): p_dot = dp/ds s_dot, p_ddot = dp/ds s_ddot (+ d2p/ds2 s_dot^2 = 0 on a line)."""
-        _, sd, sdd = self.scaling(tau)
-        dp = self.end[:3, 3] - self.start[:3, 3]
+        _, sd, sdd = self.law(np.asarray(tau, float))
+        dp = self.path.end[:3, 3] - self.path.start[:3, 3]
         return sd[:, None] * dp, sdd[:, None] * dp
-
-
-def _path_scaling(reparam, u: np.ndarray, T: float):
-    """s, s_dot, s_ddot at normalised times u for a quintic in the path coordinate sigma:
-    sigma(u) = 10u^3 - 15u^4 + 6u^5 and s = reparam(sigma) (s = sigma without one)."""
-    sig, dsig, ddsig = quintic_scaling(u)
-    if reparam is None:
-        return sig, dsig / T, ddsig / T**2
-    s, s1, s2 = reparam(sig), reparam(sig, 1), reparam(sig, 2)
-    return np.clip(s, 0.0, 1.0), s1 * dsig / T, (s2 * dsig * dsig + s1 * ddsig) / T**2
-
-
-def path_duration(spline, reparam, max_velocity, max_acceleration, samples: int = 8001) -> float:
-    """Shortest T [s] of the quintic time law in ``reparam``'s coordinate (None: in s) along the
-    joint path ``spline`` Q(s) within the limits: qd = Q'(s) s_dot and qdd = Q'' s_dot^2 +
-    Q' s_ddot, maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2) that
-    also holds the times of the spline's knots and of the midpoints between them (a sharp turn
-    of the joint path lies between knots closer than any uniform grid)."""
-    u = np.linspace(0.0, 1.0, samples)
-    knots = np.asarray(spline.x, float)
-    at = np.concatenate([knots, 0.5 * (knots[1:] + knots[:-1])])
-    s_u = _path_scaling(reparam, u, 1.0)[0]
-    u = np.union1d(u, np.interp(at, s_u, u))
-    s, ds, dds = _path_scaling(reparam, u, 1.0)
-    dQ, ddQ = spline(s, 1), spline(s, 2)
-    vel = np.abs(dQ * ds[:, None]).max(axis=0)
-    acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
-    return float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
-
-
-def demand_reparametrisation(
-    spline: CubicSpline, max_velocity: np.ndarray, max_acceleration: np.ndarray, samples=2001
-) -> CubicSpline:
-    """The path coordinate sigma(s) in which the joint path's demand is even, as s(sigma).
-
-    The demand of the path at s is the time per unit s at the limits,
-    ``r(s) = max_j max(|Q'_j| / v_j, sqrt(|Q''_j| / a_j))`` (the inverse of the fastest s_dot
-    that the velocity limits and the path's curvature allow). sigma is its running integral,
-    normalised to [0, 1], after a running maximum and a smoothing over ~5 % of the path (so the
-    slow-down starts ahead of a sharp spot and s(sigma) is smooth). A quintic in sigma then
-    spends its time where the path needs it: one sharp spot slows the arm there, not along the
-    whole line. A quintic in s is the special case of an even demand.
-    """
-    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
-
-    s = np.linspace(0.0, 1.0, samples)
-    d1, d2 = np.abs(spline(s, 1)), np.abs(spline(s, 2))
-    rate = np.maximum(d1 / max_velocity, np.sqrt(d2 / max_acceleration)).max(axis=1)
-    width = max(3, samples // 20)
-    rate = gaussian_filter1d(
-        maximum_filter1d(rate, width, mode="nearest"), width / 2, mode="nearest"
-    )
-    rate = np.maximum(rate, 1e-3 * max(rate.max(), 1e-12))
-    sigma = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))])
-    return CubicSpline(sigma / sigma[-1], s)
-
-
-QUINTIC_GATE = 1.9  # the quintic in optimal time is built when T > this x velocity_bound
-
-
-def velocity_bound(spline, max_velocity: np.ndarray, samples: int = 8001) -> float:
-    """A lower bound [s] of any time law along the joint path Q(s) = ``spline``: the time at
-    the velocity limits alone, integral of max_j |Q'_j(s)| / v_j ds (trapezoid rule)."""
-    s = np.linspace(0.0, 1.0, samples)
-    rate = (np.abs(spline(s, 1)) / max_velocity).max(axis=1)
-    return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
-
-
-FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of a line
 
 
 def cartesian_segment(
@@ -465,90 +319,14 @@ def cartesian_segment(
     label: str = "segment",
     timing: str = "quintic",
 ) -> CartesianSegment:
-    """A straight line from fkine(q_start) to T_end, IK at points ``spacing`` [m] apart.
-
-    Raises TrajectoryError if IK fails along the line or two consecutive grid solutions differ
-    by more than ``max_joint_step`` [rad] in any joint (an IK branch jump).
-    """
-    T_start = fkine(robot, q_start)
-    length = float(np.linalg.norm(T_end[:3, 3] - T_start[:3, 3]))
-    angle = float(np.linalg.norm(matrix_to_quat(T_start[:3, :3]) - matrix_to_quat(T_end[:3, :3])))
-    M = max(8, int(math.ceil(max(length / spacing, angle / 0.01))) + 1)
-    ds0 = 1.0 / (M - 1)
-    rotation_free = not np.any(weights[3:])
-
-    qa, qb = line_quaternions(T_start, np.asarray(T_end, float))
-    problem = IKProblem.make(robot, np.asarray(T_end, float)[None], weights)
-    # Adaptive steps along the line (compiled, sequential by nature: each point starts from the
-    # last): a step whose joints move more than FINE_JOINT_STEP is halved (down to 1e-6 of the
-    # line), so the spline through the grid follows the joint path where it turns fast (near a
-    # singularity) instead of cutting the corner.
-    s_grid, q_grid, status, s_prev, s_fail, value, value2 = kernels.track_line(
-        np.clip(np.asarray(q_start, float), robot.qlim[:, 0], robot.qlim[:, 1]),
-        np.ascontiguousarray(T_start[:3, 3]), np.asarray(T_end, float)[:3, 3].copy(), qa, qb,
-        rotation_free, np.ascontiguousarray(T_start[:3, :3]),
-        robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool, problem.mode,
-        problem.weights, robot.qlim[:, 0], robot.qlim[:, 1], ds0, FINE_JOINT_STEP,
-        max_joint_step, 1e-6, 1e-6,
+    """A straight line from fkine(q_start) to T_end (:func:`planners.path.track_cartesian_line`)
+    under the time law of ``timing`` (:func:`planners.timing.path_time_law`)."""
+    path = track_cartesian_line(
+        robot, q_start, T_end, weights=weights, spacing=spacing, max_joint_step=max_joint_step,
+        label=label,
     )  # fmt: skip
-    if status == 1:
-        raise TrajectoryError(
-            f"{label}: the straight line leaves the arm's reach at s = {s_fail:.3f} "
-            f"(IK error {value:.2e} m, {value2:.2e} rad)"
-        )
-    if status == 2:
-        raise TrajectoryError(
-            f"{label}: IK branch jump of {value:.3f} rad between s = {s_prev:.3f} and "
-            f"{s_fail:.3f} (limit {max_joint_step} rad); the line passes a singularity"
-        )
-    spline = CubicSpline(s_grid, q_grid, axis=0)
-    law = None
-
-    def optimal():
-        return time_optimal_law(
-            lambda x: spline(x, 1),
-            lambda x: spline(x, 2),
-            max_velocity,
-            max_acceleration,
-            spline,
-            knots=s_grid,
-        )
-
-    if timing == "time_optimal":
-        law = optimal()
-        reparam, T = None, law.duration
-    else:
-        reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
-        T, T_plain = (
-            path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None)
-        )
-        if T_plain <= T:  # of the two time laws, the faster
-            reparam, T = None, T_plain
-        if T > QUINTIC_GATE * velocity_bound(spline, max_velocity):
-            # Possibly more than twice the time-optimal duration (a sharp spot the demand
-            # coordinate smooths away): the quintic in the time-optimal law's own time.
-            q_law = quintic_optimal_law(
-                optimal(), lambda x: spline(x, 1), lambda x: spline(x, 2), max_velocity,
-                max_acceleration,
-            )  # fmt: skip
-            if q_law.duration < T:
-                reparam, T, law = None, q_law.duration, q_law
-        T = _round_up(T * (1 + 1e-6), step)
-        if law is not None:
-            law = QuinticOptimalLaw(law.optimal, T)  # a longer T only lowers every peak
-    return CartesianSegment(
-        robot,
-        T_start,
-        np.asarray(T_end, float),
-        s_grid,
-        q_grid,
-        spline,
-        T,
-        np.asarray(weights, float),
-        label,
-        reparam,
-        law,
-    )
+    law = path_time_law(path.spline, path.s_grid, max_velocity, max_acceleration, timing, step)
+    return CartesianSegment(path, law)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -784,7 +562,7 @@ def joint_trajectory(
     )
     if via == "stop":
         segments = [
-            QuinticSegment.make(W[k], W[k + 1], _round_up(rest[k], round_to)) for k in range(K)
+            QuinticSegment.make(W[k], W[k + 1], round_up(rest[k], round_to)) for k in range(K)
         ]
     else:
         V = via_velocities(W, rest, vmax)
@@ -869,7 +647,7 @@ def cartesian_trajectory(
                 label=f"segment {k + 1}",
                 timing=timing,
             )
-            end = seg.q_grid[-1]
+            end = seg.path.q_grid[-1]
             why = None if end_check is None else end_check(end)
             if why is not None and fallback_q is not None:
                 raise TrajectoryError(
@@ -884,7 +662,7 @@ def cartesian_trajectory(
             if timing == "time_optimal":
                 seg = TimedLineSegment.make(waypoints[-1], end, vmax, amax, note=note)
             else:
-                seg = QuinticSegment.make(waypoints[-1], end, _round_up(T, round_to), note=note)
+                seg = QuinticSegment.make(waypoints[-1], end, round_up(T, round_to), note=note)
             notes.append(note)
         segments.append(seg)
         waypoints.append(end)
@@ -901,13 +679,10 @@ __all__ = [
     "cartesian_segment",
     "cartesian_trajectory",
     "concatenate",
-    "ctraj",
     "joint_trajectory",
     "jtraj",
     "path_length",
     "quintic_coefficients",
-    "quintic_scaling",
-    "rest_to_rest_duration",
     "segment_index",
     "via_velocities",
 ]

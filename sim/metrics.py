@@ -31,7 +31,7 @@ def segment_path_curvature(path: PlannedPath) -> list[float | None]:
         group = path.trajectory.segments[i : i + len(vias) + 1]
         i += len(vias) + 1
         values = [
-            float(np.abs(seg.spline(seg.s_grid, 2)).max())
+            float(np.abs(seg.path.spline(seg.path.s_grid, 2)).max())
             for seg in group
             if isinstance(seg, CartesianSegment)
         ]

@@ -137,7 +137,7 @@ def test_demo_invariants(demo_sims, name):
     seg = result.shortest.trajectory.segments[0]
     assert isinstance(seg, CartesianSegment)
     s = np.linspace(0, 1, 20001)  # the spline's own curvature, densely: the knots hold its peak
-    assert np.abs(seg.spline(s, 2)).max() <= curv[0] * (1 + 1e-9)
+    assert np.abs(seg.path.spline(s, 2)).max() <= curv[0] * (1 + 1e-9)
 
 
 def test_a_deliberate_regression_is_caught(demo_sims):

@@ -104,8 +104,14 @@ def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
     keeps the limits on a dense check (1e-9 relative)."""
     from scipy.interpolate import CubicSpline
 
-    from planners.timing import QuinticOptimalLaw, quintic_optimal_law, time_optimal_law
-    from planners.trajectory import demand_reparametrisation, path_duration, velocity_bound
+    from planners.timing import (
+        QuinticOptimalLaw,
+        demand_reparametrisation,
+        path_duration,
+        quintic_optimal_law,
+        time_optimal_law,
+        velocity_bound,
+    )
 
     s = np.linspace(0.0, 1.0, 801)
     Q = np.stack([s, 0.4 * np.tanh((s - 0.5) / 0.004)], axis=1)

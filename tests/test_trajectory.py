@@ -4,18 +4,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import TrajectoryError, fkine, get_robot
+from planners.path import ctraj
+from planners.timing import A_PEAK, V_PEAK, quintic_scaling, rest_to_rest_duration
 from planners.trajectory import (
-    A_PEAK,
-    V_PEAK,
     QuinticSegment,
     cartesian_trajectory,
-    ctraj,
     joint_trajectory,
     jtraj,
     path_length,
     quintic_coefficients,
-    quintic_scaling,
-    rest_to_rest_duration,
 )
 from planners.transforms import matrix_to_quat, quat_to_matrix, slerp
 
@@ -260,7 +257,7 @@ def test_demand_reparametrisation_slows_only_at_the_sharp_spot():
     line; a quintic in the demand coordinate slows down there only, within the limits."""
     from scipy.interpolate import CubicSpline
 
-    from planners.trajectory import _path_scaling, demand_reparametrisation, path_duration
+    from planners.timing import demand_reparametrisation, path_duration, path_scaling
 
     s = np.linspace(0, 1, 801)
     Q = np.stack([2.0 * s, 0.3 * np.tanh((s - 0.5) / 0.01)], axis=1)
@@ -271,7 +268,7 @@ def test_demand_reparametrisation_slows_only_at_the_sharp_spot():
     fast = path_duration(spline, reparam, vmax, amax)
     assert fast < 0.5 * plain
     u = np.linspace(0, 1, 20001)  # denser than the duration's own grid
-    ss, sd, sdd = _path_scaling(reparam, u, fast)
+    ss, sd, sdd = path_scaling(reparam, u, fast)
     qd = spline(ss, 1) * sd[:, None]
     qdd = spline(ss, 2) * (sd * sd)[:, None] + spline(ss, 1) * sdd[:, None]
     assert np.all(np.abs(qd).max(0) <= vmax * (1 + 1e-3))

@@ -1,0 +1,143 @@
+"""Geometric paths: which configurations, in order, before any timing (a time law, in
+:mod:`planners.timing`, says when; a :class:`planners.trajectory.Trajectory` composes the two).
+
+A joint line is its two ends. A Cartesian straight line is a :class:`CartesianPath`: the tool's
+poses along the line (position linear, orientation slerp: :func:`ctraj`), tracked to joints by
+IK at an adaptive grid of path fractions (:func:`track_cartesian_line`), with a cubic spline
+Q(s) through the grid for its derivatives and, at any s, the IK polish of Q(s) onto the exact
+line (:meth:`CartesianPath.at`): what is sampled is what is simulated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from planners import kernels
+from planners.errors import TrajectoryError
+from planners.ik import IKProblem, track_ik
+from planners.kinematics import fkine
+from planners.robots import Robot
+from planners.transforms import matrix_to_quat
+
+FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of a line
+
+
+def line_quaternions(T0: np.ndarray, T1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The end orientations of a straight line as unit quaternions [w, x, y, z], the second on
+    the first's side (the slerp between them takes the short way round)."""
+    qa, qb = matrix_to_quat(T0[:3, :3]), matrix_to_quat(T1[:3, :3])
+    return qa, (-qb if qa @ qb < 0.0 else qb)
+
+
+def ctraj(T0: np.ndarray, T1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Poses along the straight line from T0 to T1 (position linear, orientation slerp) at path
+    fractions s (N,) in [0, 1] -> (N, 4, 4), like the toolbox's ``ctraj``
+    (:func:`planners.kernels.line_poses`, the rule the line tracker follows)."""
+    s = np.ascontiguousarray(np.atleast_1d(np.asarray(s, float)))
+    T0, T1 = np.asarray(T0, float), np.asarray(T1, float)
+    qa, qb = line_quaternions(T0, T1)
+    return kernels.line_poses(T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s)
+
+
+@dataclass(frozen=True, eq=False)
+class CartesianPath:
+    """A straight tool line from ``start`` to ``end`` (4, 4) tracked to joints.
+
+    Attributes:
+        s_grid: (M,) path fractions of the IK grid; q_grid: (M, n) its IK solutions [rad].
+        spline: the cubic spline Q(s) through the grid (its derivatives Q', Q'').
+        weights: (6,) the IK gains (position only, a free axis, or the full pose).
+        label: how errors name the line (e.g. ``segment 2``).
+    """
+
+    robot: Robot
+    start: np.ndarray
+    end: np.ndarray
+    s_grid: np.ndarray
+    q_grid: np.ndarray
+    spline: CubicSpline
+    weights: np.ndarray
+    label: str = "segment"
+
+    def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The path at fractions s (N,): q (N, n), IK on the exact line from Q(s); and the
+        spline's Q'(s), Q''(s) (N, n) (the polish moves q by far less than the spline's own
+        interpolation error)."""
+        s = np.asarray(s, float)
+        return self.on_line(s, self.spline(s)), self.spline(s, 1), self.spline(s, 2)
+
+    def on_line(self, s: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """IK on the line at path fractions s (N,), from guesses (N, n) -> q (N, n) [rad].
+
+        Raises TrajectoryError if a point cannot be solved to 1e-6 m / 1e-6 rad."""
+        poses = ctraj(self.start, self.end, s)
+        if not np.any(self.weights[3:]):
+            poses[:, :3, :3] = fkine(self.robot, q_guess)[:, :3, :3]
+        q, pe, oe = track_ik(self.robot, poses, q_guess, weights=self.weights, iterations=10)
+        bad = (pe > 1e-6) | (oe > 1e-6)
+        if np.any(bad):
+            k = int(np.argmax(pe + oe))
+            raise TrajectoryError(
+                f"{self.label}: IK on the line failed at s = {s[k]:.4f} ({pe[k]:.2e} m, "
+                f"{oe[k]:.2e} rad)"
+            )
+        return q
+
+    def poses(self, s: np.ndarray) -> np.ndarray:
+        """Tool poses (N, 4, 4) at path fractions s (N,)."""
+        return ctraj(self.start, self.end, s)
+
+
+def track_cartesian_line(
+    robot: Robot,
+    q_start: np.ndarray,
+    T_end: np.ndarray,
+    *,
+    weights: np.ndarray,
+    spacing: float = 0.002,
+    max_joint_step: float = 0.2,
+    label: str = "segment",
+) -> CartesianPath:
+    """The straight line from fkine(q_start) to T_end, IK at points about ``spacing`` [m] apart
+    (finer where the joints turn fast: a step whose joints move more than FINE_JOINT_STEP is
+    halved, down to 1e-6 of the line, so the spline follows the joint path near a singularity
+    instead of cutting the corner).
+
+    Raises TrajectoryError if IK fails along the line or two consecutive grid solutions differ
+    by more than ``max_joint_step`` [rad] in any joint (an IK branch jump).
+    """
+    T_start = fkine(robot, q_start)
+    T_end = np.asarray(T_end, float)
+    length = float(np.linalg.norm(T_end[:3, 3] - T_start[:3, 3]))
+    angle = float(np.linalg.norm(matrix_to_quat(T_start[:3, :3]) - matrix_to_quat(T_end[:3, :3])))
+    M = max(8, int(math.ceil(max(length / spacing, angle / 0.01))) + 1)
+    rotation_free = not np.any(weights[3:])
+    qa, qb = line_quaternions(T_start, T_end)
+    problem = IKProblem.make(robot, T_end[None], weights)
+    # Compiled, sequential by nature: each point starts from the last.
+    s_grid, q_grid, status, s_prev, s_fail, value, value2 = kernels.track_line(
+        np.clip(np.asarray(q_start, float), robot.qlim[:, 0], robot.qlim[:, 1]),
+        np.ascontiguousarray(T_start[:3, 3]), T_end[:3, 3].copy(), qa, qb,
+        rotation_free, np.ascontiguousarray(T_start[:3, :3]),
+        robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool, problem.mode,
+        problem.weights, robot.qlim[:, 0], robot.qlim[:, 1], 1.0 / (M - 1), FINE_JOINT_STEP,
+        max_joint_step, 1e-6, 1e-6,
+    )  # fmt: skip
+    if status == 1:
+        raise TrajectoryError(
+            f"{label}: the straight line leaves the arm's reach at s = {s_fail:.3f} "
+            f"(IK error {value:.2e} m, {value2:.2e} rad)"
+        )
+    if status == 2:
+        raise TrajectoryError(
+            f"{label}: IK branch jump of {value:.3f} rad between s = {s_prev:.3f} and "
+            f"{s_fail:.3f} (limit {max_joint_step} rad); the line passes a singularity"
+        )
+    spline = CubicSpline(s_grid, q_grid, axis=0)
+    return CartesianPath(
+        robot, T_start, T_end, s_grid, q_grid, spline, np.asarray(weights, float), label
+    )

@@ -1,0 +1,39 @@
+"""Geometric paths: a tracked Cartesian line's configurations lie on the exact line."""
+
+import numpy as np
+import pytest
+
+from planners import TrajectoryError, fkine, get_robot
+from planners.path import ctraj, track_cartesian_line
+from planners.transforms import pose
+
+
+@pytest.mark.parametrize("name, weights", [("puma560", np.ones(6)), ("vx300", [1, 1, 1, 0, 0, 0])])
+def test_the_path_at_any_fraction_is_on_the_exact_line(name, weights):
+    """At fractions between the IK grid's points (not only at them), at() gives configurations
+    whose tool position is the line's within 1e-6 m, and a Q'(s) that is the derivative of
+    those same configurations (finite differences of at() itself: one truth, not two)."""
+    robot = get_robot(name)
+    q0 = robot.home
+    T0 = fkine(robot, q0)
+    T1 = pose(T0[:3, 3] + [0.05, 0.2, -0.08])
+    T1[:3, :3] = T0[:3, :3]
+    path = track_cartesian_line(robot, q0, T1, weights=np.asarray(weights, float))
+    s = np.sort(np.random.default_rng(0).uniform(0.01, 0.99, 400))
+    q, dQ, ddQ = path.at(s)
+    err = np.linalg.norm(fkine(robot, q)[:, :3, 3] - ctraj(T0, T1, s)[:, :3, 3], axis=1)
+    assert err.max() <= 1e-6
+    h = 1e-5
+    fd = (path.at(s + h)[0] - path.at(s - h)[0]) / (2 * h)
+    np.testing.assert_allclose(dQ, fd, rtol=1e-3, atol=1e-3)
+    assert path.s_grid[0] == 0.0 and path.s_grid[-1] == 1.0 and np.all(np.diff(path.s_grid) > 0)
+
+
+def test_a_line_out_of_reach_names_the_segment():
+    robot = get_robot("vx300")
+    T0 = fkine(robot, robot.home)
+    with pytest.raises(TrajectoryError, match="segment 3: the straight line leaves the arm's reach"):
+        track_cartesian_line(
+            robot, robot.home, pose(T0[:3, 3] + [1.5, 0.0, 0.0]), weights=np.r_[1.0, 1, 1, 0, 0, 0],
+            label="segment 3",
+        )  # fmt: skip
