@@ -115,6 +115,9 @@ from planners.trajectory import CartesianSegment  # noqa: E402
 
 
 def reference_duration(seg, vmax, amax):
+    """toppra on the same path (1,001 uniform grid points, as toppra is commonly used) ->
+    (its duration, its worst limit ratio on a dense check: > 1 where it breaks a limit between
+    its grid points, which it only enforces at them)."""
     path = ta.SplineInterpolator(seg.path.s_grid, seg.path.q_grid)
     inst = algo.TOPPRA(
         [
@@ -125,7 +128,12 @@ def reference_duration(seg, vmax, amax):
         gridpoints=np.linspace(0, 1, 1001),
         parametrizer="ParametrizeConstAccel",
     )
-    return float(inst.compute_trajectory(0, 0).duration)
+    traj = inst.compute_trajectory(0, 0)
+    t = np.linspace(0, traj.duration, 40001)
+    over = max(
+        float((np.abs(traj(t, 1)) / vmax).max()), float(np.sqrt((np.abs(traj(t, 2)) / amax).max()))
+    )
+    return float(traj.duration), over
 
 
 if ta is not None:
@@ -160,13 +168,23 @@ if ta is not None:
             build[method].append(time.perf_counter() - t0)
             for seg in tr.segments:
                 if isinstance(seg, CartesianSegment):
-                    ref = reference_duration(seg, sc.robot.max_velocity, sc.robot.max_acceleration)
-                    results[(method, sc.robot.name)].append(seg.duration / ref)
-    for (method, robot_name), r in results.items():
-        r = np.array(r)
+                    ref, over = reference_duration(
+                        seg, sc.robot.max_velocity, sc.robot.max_acceleration
+                    )
+                    # Against toppra as it comes, and against toppra slowed just enough to keep
+                    # the limits on the same dense check (a uniform stretch by its overshoot).
+                    results[(method, sc.robot.name)].append(
+                        (seg.duration / ref, seg.duration / (ref * max(1.0, over)), over)
+                    )
+    for (method, robot_name), rows in results.items():
+        rows = np.array(rows)
+        r, fair, over = rows[:, 0], rows[:, 1], rows[:, 2]
         print(
             f"  {method:12} {robot_name:8} segments {r.size:4d}: duration / toppra median {np.median(r):.3f}, "
-            f"p90 {np.percentile(r, 90):.3f}, worst {r.max():.3f}, over 2x: {(r > 2).sum()}"
+            f"p90 {np.percentile(r, 90):.3f}, worst {r.max():.3f}, over 2x: {(r > 2).sum()} | "
+            f"/ toppra kept within the limits: median {np.median(fair):.3f}, worst {fair.max():.3f}, "
+            f"over 2x: {(fair > 2).sum()} (toppra itself breaks a limit on {(over > 1 + 1e-6).sum()} "
+            f"segments, by up to {100 * (over.max() ** 2 - 1):.0f} % in acceleration)"
         )
     for method, t in build.items():
         print(f"  build time per trajectory ({method}): median {1e3 * np.median(t):.0f} ms")

@@ -833,6 +833,45 @@ def _invert_rigid(T, out):
 
 
 @njit(cache=True)
+def dls_step_to(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper, tp2, tr2,
+                iterations, mu2):  # fmt: skip
+    """Minimum-joint-motion IK from q (n,), in place: damped least-squares steps ``dq = -J^T
+    (J J^T + mu2 I)^-1 e`` (weighted rows; the smallest joint motion that removes the error, so
+    joints the target leaves free do not move), each clipped to the limits. Returns whether
+    |e_xyz|^2 <= tp2 and |e_r|^2 <= tr2 was reached."""
+    n = q.shape[0]
+    frames = np.empty((n + 1, 4, 4))
+    A4 = np.empty((4, 4))
+    T = np.empty((4, 4))
+    E = np.empty((4, 4))
+    e = np.empty(6)
+    J = np.empty((6, n))
+    G = np.empty((6, 6))
+    rhs = np.empty(6)
+    y = np.empty(6)
+    for _ in range(iterations + 1):
+        _residual(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E, e, J)
+        if e[0] ** 2 + e[1] ** 2 + e[2] ** 2 <= tp2 and e[3] ** 2 + e[4] ** 2 + e[5] ** 2 <= tr2:
+            return True
+        for r in range(6):
+            rhs[r] = sw[r] * e[r]
+            for c in range(r, 6):
+                g = 0.0
+                for i in range(n):
+                    g += sw[r] * J[r, i] * sw[c] * J[c, i]
+                G[r, c] = g
+                G[c, r] = g
+            G[r, r] += mu2
+        _solve_spd(G, rhs, y)
+        for i in range(n):
+            step = 0.0
+            for r in range(6):
+                step -= sw[r] * J[r, i] * y[r]
+            q[i] = min(max(q[i] + step, lower[i]), upper[i])
+    return False
+
+
+@njit(cache=True)
 def track_line(
     q_start, p0, p1, qa, qb, rotation_free, R_fixed, offset, a, alpha, d, base, tool, mode,
     weights, lower, upper, ds0, fine_step, max_jump, tol_p, tol_r,
@@ -868,6 +907,7 @@ def track_line(
     sw = np.sqrt(weights)
     cost = np.empty(1)
     trace = np.empty((101, 6))
+    q_min = np.empty(n)
     s_now, ds = 0.0, ds0
     while s_now < 1.0 - 1e-12:
         s_next = s_now + ds if s_now + ds < 1.0 - 1e-9 else 1.0
@@ -876,8 +916,20 @@ def track_line(
         _invert_rigid(Tline, Tinv[0])
         for i in range(n):
             guess[0, 0, i] = min(max(prev[i] + velocity[i] * step_frac, lower[i]), upper[i])
-        ok = False
-        for attempt in range(2):
+        # First the smallest joint motion from the last point (damped least squares: joints the
+        # target leaves free stay put); then LM from the extrapolated guess, then from the last
+        # point with more iterations.
+        for i in range(n):
+            q_min[i] = prev[i]
+        pe = oe = 0.0
+        ok = dls_step_to(
+            q_min, Tinv[0], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper, tp2, tr2,
+            30, 1e-8,
+        )
+        if ok:
+            for i in range(n):
+                guess[0, 0, i] = q_min[i]
+        for attempt in range(0 if ok else 2):
             if attempt == 1:  # from the last point itself, with more iterations
                 for i in range(n):
                     guess[0, 0, i] = min(max(prev[i], lower[i]), upper[i])
