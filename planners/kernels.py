@@ -883,7 +883,8 @@ def track_line(
     Returns:
         s (M,), q (M, n), status (0 ok; 1 out of reach at s_fail; 2 branch jump of ``value`` rad
         between s_prev and s_fail), s_prev, s_fail, value (the jump [rad], or the position
-        error [m] for status 1), orientation error [rad] for status 1.
+        error [m] for status 1), orientation error [rad] for status 1, and the configuration
+        (n,) the tracker ended on (for status 1 its best try at s_fail).
     """
     ca, sa = np.cos(alpha), np.sin(alpha)
     n = q_start.shape[0]
@@ -947,7 +948,7 @@ def track_line(
                 ok = True
                 break
         if not ok:
-            return s_out[:M], q_out[:M], 1, s_now, s_next, pe, oe
+            return s_out[:M], q_out[:M], 1, s_now, s_next, pe, oe, guess[0, 0].copy()
         q = guess[0, 0]
         jump = 0.0
         for i in range(n):
@@ -956,7 +957,7 @@ def track_line(
             ds = 0.5 * (s_next - s_now)
             continue
         if jump > max_jump:
-            return s_out[:M], q_out[:M], 2, s_now, s_next, jump, 0.0
+            return s_out[:M], q_out[:M], 2, s_now, s_next, jump, 0.0, q.copy()
         for i in range(n):
             velocity[i] = (q[i] - prev[i]) / step_frac
             prev[i] = q[i]
@@ -970,7 +971,7 @@ def track_line(
         q_out[M] = prev
         M += 1
         s_now, ds = s_next, min(ds0, 2.0 * ds)
-    return s_out[:M], q_out[:M], 0, s_now, 1.0, 0.0, 0.0
+    return s_out[:M], q_out[:M], 0, s_now, 1.0, 0.0, 0.0, prev.copy()
 
 
 # --- the swarm's update (planners.pso, Algorithm I steps 4-6) ----------------------------------

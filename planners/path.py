@@ -119,7 +119,7 @@ def track_cartesian_line(
     qa, qb = line_quaternions(T_start, T_end)
     problem = IKProblem.make(robot, T_end[None], weights)
     # Compiled, sequential by nature: each point starts from the last.
-    s_grid, q_grid, status, s_prev, s_fail, value, value2 = kernels.track_line(
+    s_grid, q_grid, status, s_prev, s_fail, value, value2, q_end = kernels.track_line(
         np.clip(np.asarray(q_start, float), robot.qlim[:, 0], robot.qlim[:, 1]),
         np.ascontiguousarray(T_start[:3, 3]), T_end[:3, 3].copy(), qa, qb,
         rotation_free, np.ascontiguousarray(T_start[:3, :3]),
@@ -128,8 +128,16 @@ def track_cartesian_line(
         max_joint_step, 1e-6, 1e-6,
     )  # fmt: skip
     if status == 1:
+        lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+        held = np.flatnonzero(np.minimum(q_end - lo, hi - q_end) <= 1e-9)
+        why = (
+            f"runs into the limit{'s' * (held.size > 1)} of joint{'s' * (held.size > 1)} "
+            + ", ".join(str(j + 1) for j in held)
+            if held.size
+            else "leaves the arm's reach"
+        )
         raise TrajectoryError(
-            f"{label}: the straight line leaves the arm's reach at s = {s_fail:.3f} "
+            f"{label}: the straight line {why} at s = {s_fail:.3f} "
             f"(IK error {value:.2e} m, {value2:.2e} rad)"
         )
     if status == 2:

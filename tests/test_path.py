@@ -37,3 +37,16 @@ def test_a_line_out_of_reach_names_the_segment():
             robot, robot.home, pose(T0[:3, 3] + [1.5, 0.0, 0.0]), weights=np.r_[1.0, 1, 1, 0, 0, 0],
             label="segment 3",
         )  # fmt: skip
+
+
+def test_a_line_into_a_joint_limit_says_which_joint():
+    """Joint 1 starts 0.05 rad below its upper limit and the line's end needs it 0.3 rad beyond:
+    the tracker stops at the limit and the error names the joint, not the reach."""
+    robot = get_robot("puma560")
+    q0 = robot.home.copy()
+    q0[0] = robot.qlim[0, 1] - 0.05
+    q1 = q0.copy()
+    q1[0] += 0.35
+    T1 = fkine(robot, q1)
+    with pytest.raises(TrajectoryError, match="runs into the limit of joint 1 at s"):
+        track_cartesian_line(robot, q0, T1, weights=np.r_[1.0, 1, 1, 0, 0, 0], label="segment 1")
