@@ -874,7 +874,7 @@ def dls_step_to(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, uppe
 @njit(cache=True)
 def track_line(
     q_start, p0, p1, qa, qb, rotation_free, R_fixed, offset, a, alpha, d, base, tool, mode,
-    weights, lower, upper, ds0, fine_step, max_jump, tol_p, tol_r,
+    weights, lower, upper, ds0, fine_step, max_jump, tol_p, tol_r, lm_margin,
 ):
     """IK along the straight line from p0 to p1 (orientation slerp qa -> qb), each point started
     from the last extrapolated by its velocity; a step whose joints move more than fine_step is
@@ -904,7 +904,7 @@ def track_line(
     A4 = np.empty((4, 4))
     T = np.empty((4, 4))
     E = np.empty((4, 4))
-    tp2, tr2 = (0.01 * tol_p) ** 2, (0.01 * tol_r) ** 2
+    tp2, tr2 = (lm_margin * tol_p) ** 2, (lm_margin * tol_r) ** 2
     sw = np.sqrt(weights)
     cost = np.empty(1)
     trace = np.empty((101, 6))

@@ -18,7 +18,7 @@ from scipy.interpolate import CubicSpline
 
 from planners import kernels
 from planners.errors import TrajectoryError
-from planners.ik import IKProblem, track_ik
+from planners.ik import LM_MARGIN, IKProblem, track_ik
 from planners.kinematics import fkine
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
@@ -125,7 +125,7 @@ def track_cartesian_line(
         rotation_free, np.ascontiguousarray(T_start[:3, :3]),
         robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool, problem.mode,
         problem.weights, robot.qlim[:, 0], robot.qlim[:, 1], 1.0 / (M - 1), FINE_JOINT_STEP,
-        max_joint_step, 1e-6, 1e-6,
+        max_joint_step, 1e-6, 1e-6, LM_MARGIN,
     )  # fmt: skip
     if status == 1:
         lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
