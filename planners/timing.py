@@ -11,8 +11,10 @@ line, or a Cartesian line's IK-tracked joint path). A time law says s(t). Two me
   limits, at rest at both ends, by TOPP-RA (toppra, Pham & Pham 2018: a well-kept library made
   for exactly this). Its profile has constant s_ddot between grid points, so s(t) is piecewise
   quadratic and evaluated exactly here; toppra enforces the limits at its grid points, and the
-  law is then densely checked and, where a peak between grid points overshoots, slowed
-  uniformly until every checked sample is within the limits (typically by < 0.1 %), then by
+  law is then densely checked: where a peak between grid points overshoots (a sharp spot of
+  the path narrower than the grid), those grid intervals and their neighbours are split in
+  four and toppra solves again (up to REFINE_ROUNDS times), so the law slows down only where
+  the path needs it; what is left (typically < 0.2 %) is removed by a uniform slow-down, then
   BETWEEN_CHECKS more.
 * ``quintic`` on a Cartesian line whose quintic in the demand coordinate may exceed twice the
   time-optimal duration (more than 1.9x the velocity-only lower bound): also the quintic in the
@@ -36,6 +38,11 @@ CHECK = 4001  # dense samples of the check (and 8 + 1 in every interval of toppr
 # acceleration) on a joint path with a tanh swing 0.004 wide; every law is slowed by this much
 # beyond its check (its accelerations by twice that), so a check 50x denser finds no overshoot.
 BETWEEN_CHECKS = 1e-3
+# Where the check finds a limit broken between grid points by more than REFINED (relative),
+# those grid intervals are split and toppra solves again, up to REFINE_ROUNDS times; what is
+# left is removed by a uniform slow-down.
+REFINED = 2e-3
+REFINE_ROUNDS = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,24 +103,38 @@ def time_optimal_law(
     vlim = np.stack([-max_velocity, max_velocity], axis=1)
     alim = np.stack([-max_acceleration, max_acceleration], axis=1)
     path = _Path(dQ, ddQ, spline)
-    inst = algo.TOPPRA(
-        [constraint.JointVelocityConstraint(vlim), constraint.JointAccelerationConstraint(alim)],
-        path,
-        gridpoints=grid,
-    )
-    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
-    if sd is None or not np.all(np.isfinite(sd)):
-        raise TrajectoryError("time-optimal parameterisation failed (toppra found none)")
-    sd = np.maximum(sd, 0.0)
-    dt = 2.0 * np.diff(grid) / np.maximum(sd[1:] + sd[:-1], 1e-300)
-    law = OptimalTimeLaw(grid, sd, np.concatenate([[0.0], np.cumsum(dt)]))
-    # Dense check: the limits hold at toppra's grid points; between them a peak may overshoot.
-    tau = _check_times(law)
-    s, s1, s2 = law(tau)
-    d1, d2 = dQ(s), ddQ(s)
-    v = np.abs(d1 * s1[:, None]).max(axis=0) / max_velocity
-    a = np.abs(d2 * (s1 * s1)[:, None] + d1 * s2[:, None]).max(axis=0) / max_acceleration
-    stretch = max(1.0, float(v.max()), float(np.sqrt(a.max())))
+    constraints = [
+        constraint.JointVelocityConstraint(vlim),
+        constraint.JointAccelerationConstraint(alim),
+    ]
+    for _ in range(REFINE_ROUNDS + 1):
+        _, sd, _ = algo.TOPPRA(constraints, path, gridpoints=grid).compute_parameterization(0, 0)
+        if sd is None or not np.all(np.isfinite(sd)):
+            raise TrajectoryError("time-optimal parameterisation failed (toppra found none)")
+        sd = np.maximum(sd, 0.0)
+        dt = 2.0 * np.diff(grid) / np.maximum(sd[1:] + sd[:-1], 1e-300)
+        law = OptimalTimeLaw(grid, sd, np.concatenate([[0.0], np.cumsum(dt)]))
+        # Dense check: the limits hold at toppra's grid points; between them a peak may
+        # overshoot (a sharp spot of the path narrower than the grid's spacing).
+        tau = _check_times(law)
+        s, s1, s2 = law(tau)
+        d1, d2 = dQ(s), ddQ(s)
+        v = (np.abs(d1 * s1[:, None]) / max_velocity).max(axis=1)
+        a = (np.abs(d2 * (s1 * s1)[:, None] + d1 * s2[:, None]) / max_acceleration).max(axis=1)
+        ratio = np.maximum(v, np.sqrt(a))
+        over = ratio > 1.0 + REFINED
+        if not np.any(over):
+            break
+        # Where it overshoots, the grid is too coarse for the path: split those intervals in
+        # four and solve again (toppra then enforces the limits where they were broken).
+        i = np.clip(np.searchsorted(grid, s[over], side="right") - 1, 0, grid.size - 2)
+        i = np.unique(np.clip(np.concatenate([i - 1, i, i + 1]), 0, grid.size - 2))
+        i = i[np.diff(grid)[i] > 4e-9]
+        if i.size == 0:
+            break
+        split = grid[i, None] + np.diff(grid)[i, None] * np.array([0.25, 0.5, 0.75])[None, :]
+        grid = np.union1d(grid, split.ravel())
+    stretch = max(1.0, float(ratio.max()))
     return OptimalTimeLaw(grid, sd, law.t, stretch * (1.0 + margin))
 
 

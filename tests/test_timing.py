@@ -139,3 +139,35 @@ def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
     _, sd1, _ = law(u * law.duration)
     _, sd2, _ = slow(u * slow.duration)
     np.testing.assert_allclose(sd2, 0.5 * sd1, rtol=1e-12)
+
+
+def test_time_optimal_refines_its_grid_where_a_limit_breaks_between_grid_points(monkeypatch):
+    """A sharp spot narrower than toppra's grid spacing (a tanh swing 0.001 wide, no knots
+    given): toppra keeps the limits only at its grid points, so a uniform slow-down would slow
+    the whole path. The law splits the grid intervals where the dense check finds a limit
+    broken and solves again: within 1 % of toppra on a grid 25x as dense (itself slowed to keep
+    the limits on the same check), within the limits on a 200,001-sample check, and far faster
+    than the law without refinement."""
+    from scipy.interpolate import CubicSpline
+
+    import planners.timing as timing
+
+    s = np.linspace(0.0, 1.0, 4001)
+    Q = np.stack([s, 0.3 * np.tanh((s - 0.4123) / 0.001)], axis=1)
+    spline = CubicSpline(s, Q, axis=0)
+    v, a = np.array([1.0, 1.5]), np.array([2.0, 3.0])
+    d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
+    law = timing.time_optimal_law(d1, d2, v, a, spline)
+    tau = np.linspace(0.0, law.duration, 200_001)
+    x, xd, xdd = law(tau)
+    qd = d1(x) * xd[:, None]
+    qdd = d2(x) * (xd * xd)[:, None] + d1(x) * xdd[:, None]
+    assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
+    assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-9))
+    monkeypatch.setattr(timing, "GRID", 25 * (timing.GRID - 1) + 1)
+    monkeypatch.setattr(timing, "REFINE_ROUNDS", 0)
+    dense = timing.time_optimal_law(d1, d2, v, a, spline, margin=0.0)
+    assert law.duration <= 1.01 * dense.duration
+    monkeypatch.setattr(timing, "GRID", 401)
+    coarse = timing.time_optimal_law(d1, d2, v, a, spline)
+    assert coarse.duration > 1.2 * law.duration
