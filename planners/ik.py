@@ -120,11 +120,13 @@ class IKProblem:
 
     def refine(self, q, idx, lower, upper, tol_p: float, tol_r: float, max_iterations: int):
         """Projected Levenberg-Marquardt (:func:`planners.kernels.lm_refine`) from q (b, K, n):
-        a target stops once one of its starts is within LM_MARGIN of both tolerances.
+        each target's starts are tried in order, and it stops once one is within LM_MARGIN of
+        both tolerances.
 
         Returns:
-            q (b, K, n), fitness (b, K), iterations (b,), trace (b, max_iterations + 1, 6):
-            the error of each target's best start per iteration (NaN after it stopped).
+            q (b, K, n), fitness (b, K), iterations (b,) of all starts tried, trace (b,
+            max_iterations + 1, 6): the error per iteration of the last start tried (NaN after
+            it stopped), and that start's iterations (b,).
         """
         return kernels.lm_refine(
             np.ascontiguousarray(q, dtype=float),
@@ -310,7 +312,7 @@ def solve_ik_batch(
                 used += K
             else:  # personal bests used up: random restarts, as a random-restart LM would
                 starts = lower + rng.random((pending.size, K, n)) * (upper - lower)
-            cand, _, its, trace = problem.refine(
+            cand, _, its, trace, last = problem.refine(
                 starts,
                 pending,
                 lower,
@@ -321,7 +323,7 @@ def solve_ik_batch(
             )
             lm_its[pending] += its
             for row, b in enumerate(pending):  # the LM's own convergence curve, round by round
-                lm_trace[b].append(trace[row, : its[row] + 1])
+                lm_trace[b].append(trace[row, : last[row] + 1])
             qc, okc, fitc, pec, rec = evaluate(cand, pending)
             better = okc | (~ok_best[pending] & (fitc < fit_best[pending]))
             upd = pending[better]
@@ -408,6 +410,6 @@ def track_ik(
     B = problem.target_inv.shape[0]
     q = np.clip(np.asarray(q_start, dtype=float).reshape(B, 1, robot.n), lower, upper)
     rows = np.arange(B)
-    q, _, _, _ = problem.refine(q, rows, lower, upper, tol_position, tol_orientation, iterations)
+    q, *_ = problem.refine(q, rows, lower, upper, tol_position, tol_orientation, iterations)
     e = problem.errors(q, rows)[:, 0]
     return q[:, 0], np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)

@@ -322,8 +322,11 @@ def _solve_spd(A, g, x):
 def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper, tol_p2, tol_r2,
               max_iterations, cost, trace):  # fmt: skip
     """Projected Levenberg-Marquardt for one target (see lm_refine), in place: q (K, n) its
-    starts, cost (K,) their weighted squared errors, trace (max_iterations + 1, 6) the best
-    start's error per iteration. Returns the iterations run."""
+    starts, tried one after another (each up to max_iterations) until one reaches the
+    tolerances; cost (K,) their weighted squared errors (a start not tried keeps its own);
+    trace (max_iterations + 1, 6) the error per iteration of the last start tried.
+
+    Returns (the iterations of all starts tried, the iterations of the last one)."""
     K, n = q.shape
     frames = np.empty((n + 1, 4, 4))
     A4 = np.empty((4, 4))
@@ -341,6 +344,7 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
     q_new = np.empty(n)
     blocked = np.zeros(n, dtype=np.bool_)
     lam = np.empty(K)
+    total = 0
     count = 0
     for k in range(K):
         cost[k] = _residual(
@@ -348,24 +352,19 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
             e[k], J[k],
         )
         lam[k] = 1e-3
-    for it in range(max_iterations + 1):
-        kbest = 0
-        for k in range(K):
-            if cost[k] < cost[kbest]:
-                kbest = k
-        trace[it] = e[kbest]
-        if it == max_iterations:
-            break
+    for k in range(K):
+        count = 0
         done = False
-        for k in range(K):
+        for it in range(max_iterations + 1):
+            trace[it] = e[k]
             ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
             er = e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2
             if ep <= tol_p2 and er <= tol_r2:
                 done = True
-        if done:
-            break
-        count += 1
-        for k in range(K):
+                break
+            if it == max_iterations:
+                break
+            count += 1
             # H = (W^1/2 J)^T (W^1/2 J), g = (W^1/2 J)^T (W^1/2 e)
             for i in range(n):
                 gi = 0.0
@@ -428,7 +427,12 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
                 lam[k] = max(lam[k] / 3.0, 1e-9)
             else:
                 lam[k] = min(lam[k] * 4.0, 1e9)
-    return count
+        for it in range(count + 1, max_iterations + 1):
+            trace[it] = np.nan
+        total += count
+        if done:
+            break
+    return total, count
 
 
 @njit(cache=True, parallel=True)
@@ -455,12 +459,13 @@ def lm_refine(
     sw = np.sqrt(weights)
     cost = np.empty((B, K))
     counts = np.zeros(B, dtype=np.int64)
+    last = np.zeros(B, dtype=np.int64)
     for b in prange(B):
-        counts[b] = lm_target(
+        counts[b], last[b] = lm_target(
             q[b], target_inv[b], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
             tol_p2, tol_r2, max_iterations, cost[b], trace[b],
         )
-    return q, np.sqrt(cost), counts, trace
+    return q, np.sqrt(cost), counts, trace, last
 
 
 # --- distances ------------------------------------------------------------------------------

@@ -92,9 +92,9 @@ def test_lm_answers_do_not_depend_on_the_batch():
     problem = IKProblem.make(robot, fkine(robot, q_t), default_weights(robot))
     starts = q_t[:, None] + rng.normal(0, 0.2, (6, 3, robot.n))
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
-    together, _, its, _ = problem.refine(np.clip(starts, lo, hi), np.arange(6), lo, hi, 1e-6, 1e-6, 30)
+    together, _, its, *_ = problem.refine(np.clip(starts, lo, hi), np.arange(6), lo, hi, 1e-6, 1e-6, 30)
     for b in range(6):
-        alone, _, its_b, _ = problem.refine(
+        alone, _, its_b, *_ = problem.refine(
             np.clip(starts[b : b + 1], lo, hi), np.array([b]), lo, hi, 1e-6, 1e-6, 30
         )
         assert np.array_equal(alone[0], together[b]) and its_b[0] == its[b]
