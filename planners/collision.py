@@ -276,6 +276,13 @@ class CollisionModel:
         out = self._query(q, margins, cutoff, True)
         return out[7], out[8]
 
+    def tool_positions(self, q: np.ndarray) -> np.ndarray:
+        """The tool positions (m, 3) [m] of q (m, n), the same bits as :meth:`slack_and_tool`'s
+        (no distances: for a caller that decides from them whether it needs the slack)."""
+        r = self.robot
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        return kernels.tool_positions(q, r.offset, r.a, r.alpha, r.d, r.base, r.tool)
+
     def distances(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
         """Signed distance of every arm capsule to every obstacle: q (m, n) -> (m, C, O) [m]."""
         q = np.atleast_2d(np.asarray(q, dtype=float))

@@ -771,6 +771,25 @@ def world_query(
     )
 
 
+@njit(cache=True, parallel=True)
+def tool_positions(q, offset, a, alpha, d, base, tool):
+    """The tool positions (m, 3) [m] of configurations q (m, n): the same forward kinematics,
+    bit for bit, as world_query's, without any distance."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    m, n = q.shape
+    tip = np.empty((m, 3))
+    chunk = 64
+    for block in prange((m + chunk - 1) // chunk):
+        frames = np.empty((n + 1, 4, 4))
+        A = np.empty((4, 4))
+        T = np.empty((4, 4))
+        for k in range(block * chunk, min(m, (block + 1) * chunk)):
+            _chain(q[k], offset, a, ca, sa, d, base, frames, A)
+            _affine_product(frames[n], tool, T)
+            tip[k, 0], tip[k, 1], tip[k, 2] = T[0, 3], T[1, 3], T[2, 3]
+    return tip
+
+
 # --- straight-line tracking (planners.trajectory.cartesian_segment) ---------------------------
 
 

@@ -55,6 +55,9 @@ DENSE_EE_STEP = 0.005  # [m]
 SEARCH_MARGIN = 0.005  # [m] extra clearance the via-point search aims for
 LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first via-point search
 TIME_WEIGHT = 0.25  # [m/s]: one second of motion costs as much as 25 cm of end-effector path
+# The via-point swarm; it stops when its best improved by less than stall_tol (fitness: metres
+# of tool path) in stall_iterations iterations.
+SEARCH_SWARM = PSOOptions(stall_iterations=40, stall_tol=1e-6)
 JOINT_RANGE_TOL = 1e-9  # [rad] a planned sample may lie this far outside the joint range
 PATH_NAMES = ("shortest", "avoiding")
 
@@ -329,12 +332,16 @@ def _segment_minima(values: np.ndarray, t: np.ndarray, waypoint_times: np.ndarra
 def _polyline_fitness(
     robot: Robot, collision: CollisionModel, q_a, q_b, n_via: int, margins: Margins, samples: int
 ):
-    """PSO fitness over flattened via points X (P, n_via * n) -> (P,)."""
+    """PSO fitness over flattened via points X (P, n_via * n) -> (P,): tool path length [m] +
+    TIME_WEIGHT x the stop-mode duration + penalties on the clearance shortfall at the
+    samples. ``fitness(X, bound)``: a particle whose length and time alone reach its bound
+    (P,) (its personal best) cannot win, so its clearance is not computed and that lower
+    bound is returned (the bounded protocol of :func:`planners.pso.pso_batch`)."""
     n = robot.n
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
     vmax, amax = robot.max_velocity, robot.max_acceleration
 
-    def fitness(X: np.ndarray) -> np.ndarray:
+    def fitness(X: np.ndarray, bound: np.ndarray) -> np.ndarray:
         P = X.shape[0]
         nodes = np.concatenate(
             [
@@ -347,18 +354,19 @@ def _polyline_fitness(
         a, b = nodes[:, :-1], nodes[:, 1:]
         q = a[:, :, None, :] + s[None, None, :, None] * (b - a)[:, :, None, :]  # (P, V+1, S, n)
         q = np.concatenate([q.reshape(P, -1, n), np.broadcast_to(q_b, (P, 1, n))], axis=1)
-        slack, ee = collision.slack_and_tool(q.reshape(-1, n), margins, cutoff=margins.obstacle)
-        slack, ee = slack.reshape(P, -1), ee.reshape(P, -1, 3)
+        ee = collision.tool_positions(q.reshape(-1, n)).reshape(P, -1, 3)
         length = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1)
         # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
         seg_t = rest_to_rest_duration(b - a, vmax, amax)
-        violation = np.maximum(-slack, 0.0)
-        return (
-            length
-            + TIME_WEIGHT * seg_t.sum(axis=1)
-            + 10.0 * violation.mean(axis=1)
-            + 1000.0 * violation.max(axis=1)
-        )
+        value = length + TIME_WEIGHT * seg_t.sum(axis=1)
+        todo = np.flatnonzero(value < bound)
+        if todo.size:
+            slack = collision.slack(q[todo].reshape(-1, n), margins, cutoff=margins.obstacle)
+            violation = np.maximum(-slack.reshape(todo.size, -1), 0.0)
+            value[todo] = (
+                value[todo] + 10.0 * violation.mean(axis=1) + 1000.0 * violation.max(axis=1)
+            )
+        return value
 
     return fitness
 
@@ -470,14 +478,10 @@ def avoid_segment(
                 fit,
                 lower,
                 upper,
-                PSOOptions(
-                    particles=pl.particles,
-                    max_iterations=pl.iterations,
-                    stall_iterations=40,
-                    stall_tol=1e-6,
-                ),
+                replace(SEARCH_SWARM, particles=pl.particles, max_iterations=pl.iterations),
                 seed=rng,
                 init=np.clip(init, lower, upper),
+                bounded=True,
             )
             vias = res.position.reshape(n_via, n)
             nodes = np.vstack([q_a, vias, q_b])

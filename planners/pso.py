@@ -170,12 +170,17 @@ def pso_batch(
     seed: int | np.random.Generator | None = 0,
     init: np.ndarray | None = None,
     record: Recorder | None = None,
+    bounded: bool = False,
 ) -> list[PSOResult]:
     """Solve ``problems`` independent PSO problems in one vectorised loop.
 
     Args:
         fitness: ``f(X, idx)``, X (b, particles, dims) for the problems ``idx`` (b,) still
-            running -> (b, particles). Lower is better.
+            running -> (b, particles). Lower is better. With ``bounded``, ``f(X, idx, bound)``
+            with bound (b, particles) each particle's personal-best fitness (+inf at the
+            first evaluation): where the fitness is >= bound it may return any value >= bound
+            (a particle only moves its personal best on a lower value, so the run is bit for
+            bit the same; the fitness can skip work for a position that cannot win).
         lower, upper: (dims,) or (problems, dims) box.
         problems: number of problems.
         options: :class:`PSOOptions`.
@@ -200,7 +205,10 @@ def pso_batch(
         k = init.shape[1]
         X[:, :k] = np.clip(init, lo[:, None, :], hi[:, None, :])
     everyone = np.arange(B)
-    F = np.asarray(fitness(X, everyone), dtype=float)
+    if bounded:
+        F = np.asarray(fitness(X, everyone, np.full((B, P), np.inf)), dtype=float)
+    else:
+        F = np.asarray(fitness(X, everyone), dtype=float)
     pbest, pbest_f = X.copy(), F.copy()
     g_idx = np.argmin(F, axis=1)
     gbest = X[everyone, g_idx].copy()
@@ -246,7 +254,8 @@ def pso_batch(
         # Steps 4-5 in one compiled pass (in place; gathered copies when some have stopped).
         kernels.swarm_move(Xa, Va, pb, social, r1, r2, w, options.c1, options.c2,
                            np.ascontiguousarray(va_max[:, 0]), lo[sel], hi[sel])  # fmt: skip
-        Fa = np.ascontiguousarray(fitness(Xa, idx), dtype=float)
+        Fa = fitness(Xa, idx, pbf) if bounded else fitness(Xa, idx)
+        Fa = np.ascontiguousarray(Fa, dtype=float)
         gb, gbf = (gbest, gbest_f) if whole else (gbest[idx], gbest_f[idx])
         kernels.swarm_bests(Xa, Fa, pb, pbf, gb, gbf)  # step 6
         if not whole:
@@ -294,11 +303,14 @@ def pso(
     seed: int | np.random.Generator | None = 0,
     init: np.ndarray | None = None,
     record: Callable[[np.ndarray], dict[str, float]] | None = None,
+    bounded: bool = False,
 ) -> PSOResult:
     """Minimise ``fitness`` over the box [lower, upper].
 
     Args:
-        fitness: X (particles, dims) -> (particles,).
+        fitness: X (particles, dims) -> (particles,); with ``bounded``, ``f(X, bound)`` may
+            return any value >= bound (particles,) where its value is >= bound (see
+            :func:`pso_batch`).
         lower, upper: (dims,) bounds, finite, lower < upper.
         options: :class:`PSOOptions`.
         seed: int or Generator.
@@ -311,8 +323,12 @@ def pso(
     rec = None
     if record is not None:
         rec = lambda g, idx: {k: np.atleast_1d(v) for k, v in record(g[0]).items()}  # noqa: E731
+    if bounded:
+        batch = lambda X, idx, bound: np.asarray(fitness(X[0], bound[0]))[None, :]  # noqa: E731
+    else:
+        batch = lambda X, idx: np.asarray(fitness(X[0]))[None, :]  # noqa: E731
     return pso_batch(
-        lambda X, idx: np.asarray(fitness(X[0]))[None, :],
+        batch,
         lower,
         upper,
         1,
@@ -320,4 +336,5 @@ def pso(
         seed=seed,
         init=None if init is None else np.asarray(init, float)[None],
         record=rec,
+        bounded=bounded,
     )[0]

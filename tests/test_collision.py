@@ -108,3 +108,16 @@ def test_capsule_count_and_shapes():
     cm = CollisionModel.make(robot, [Obstacle.make("sphere", [5.0, 0, 0], [0.1])])
     assert cm.distances(robot.home[None]).shape == (1, 5, 1)
     assert CollisionModel.make(robot, []).clearance(robot.home[None])[0] == np.inf
+
+
+def test_tool_positions_are_the_slack_pass_tool_positions_bit_for_bit():
+    """The polyline fitness takes its tool path from tool_positions and its slack from a
+    second pass: both passes must agree on the tool to the bit."""
+    from planners.collision import CollisionModel, Margins
+
+    for name in ("puma560", "vx300"):
+        robot = get_robot(name)
+        q = np.random.default_rng(5).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (300, robot.n))
+        world = CollisionModel.make(robot, (Obstacle.make("box", [0.4, 0, 0.3], [0.1, 0.1, 0.1]),))
+        _, tool = world.slack_and_tool(q, Margins())
+        assert np.array_equal(world.tool_positions(q), tool)

@@ -241,3 +241,36 @@ def test_ring_constriction_reaches_position_targets_algorithm_one_misses():
         share[name] = np.mean([r.fitness <= 1e-3 for r in runs])
     assert share["ring"] >= 0.95
     assert share["ring"] > share["alg1"]
+
+
+def test_bounded_fitness_gives_the_same_bits_and_is_asked_with_personal_bests():
+    """With ``bounded``, the fitness learns each particle's personal-best fitness and may return
+    any value >= it where it cannot win: returning ``bound + 1`` there (skipping the exact
+    value) gives the same run, bit for bit; the bound it is given is the personal best."""
+
+    def rastrigin(X):
+        return 10 * X.shape[-1] + (X * X - 10 * np.cos(2 * np.pi * X)).sum(axis=-1)
+
+    seen = []
+
+    def bounded(X, bound):
+        f = rastrigin(X)
+        seen.append((f.copy(), bound.copy()))
+        return np.where(f >= bound, bound + 1.0, f)
+
+    opts = PSOOptions(particles=20, max_iterations=60, stall_iterations=15, stall_tol=1e-9)
+    lo, hi = -5.12 * np.ones(4), 5.12 * np.ones(4)
+    plain = pso(rastrigin, lo, hi, opts, seed=7)
+    cut = pso(bounded, lo, hi, opts, seed=7, bounded=True)
+    assert np.array_equal(plain.position, cut.position) and plain.fitness == cut.fitness
+    assert plain.iterations == cut.iterations
+    assert np.array_equal(plain.history["best_fitness"], cut.history["best_fitness"])
+    assert np.all(np.isinf(seen[0][1]))  # the first evaluation must be exact
+    # Later bounds are the running personal bests: never rising, and each the lowest value
+    # that particle has had so far.
+    best = seen[0][0]
+    for f, bound in seen[1:]:
+        np.testing.assert_array_equal(bound, best)
+        best = np.minimum(best, f)
+    skipped = sum(int((f >= b).sum()) for f, b in seen[1:])
+    assert skipped > 0.3 * opts.particles * (len(seen) - 1)  # the case it exists for
