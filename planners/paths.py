@@ -334,9 +334,10 @@ def _polyline_fitness(
 ):
     """PSO fitness over flattened via points X (P, n_via * n) -> (P,): tool path length [m] +
     TIME_WEIGHT x the stop-mode duration + penalties on the clearance shortfall at the
-    samples. ``fitness(X, bound)``: a particle whose length and time alone reach its bound
-    (P,) (its personal best) cannot win, so its clearance is not computed and that lower
-    bound is returned (the bounded protocol of :func:`planners.pso.pso_batch`)."""
+    samples. ``fitness(X, bound)``: a particle whose lower bound (its tool chord through the
+    nodes, then its sampled length, each with the time) reaches its bound (P,) (its personal
+    best) cannot win, so the rest is not computed and that lower bound is returned (the
+    bounded protocol of :func:`planners.pso.pso_batch`)."""
     n = robot.n
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
     vmax, amax = robot.max_velocity, robot.max_acceleration
@@ -352,20 +353,29 @@ def _polyline_fitness(
             axis=1,
         )  # (P, V+2, n)
         a, b = nodes[:, :-1], nodes[:, 1:]
-        q = a[:, :, None, :] + s[None, None, :, None] * (b - a)[:, :, None, :]  # (P, V+1, S, n)
-        q = np.concatenate([q.reshape(P, -1, n), np.broadcast_to(q_b, (P, 1, n))], axis=1)
-        ee = collision.tool_positions(q.reshape(-1, n)).reshape(P, -1, 3)
-        length = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1)
         # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
-        seg_t = rest_to_rest_duration(b - a, vmax, amax)
-        value = length + TIME_WEIGHT * seg_t.sum(axis=1)
-        todo = np.flatnonzero(value < bound)
+        time_cost = TIME_WEIGHT * rest_to_rest_duration(b - a, vmax, amax).sum(axis=1)
+        # Coarse to fine, each stage a lower bound of the next: the tool's chord through the
+        # nodes (the sampled tool path passes through them), the sampled tool path, then the
+        # clearance penalties. A particle leaves once its bound reaches its personal best.
+        tips = collision.tool_positions(nodes.reshape(-1, n)).reshape(P, -1, 3)
+        chord = np.linalg.norm(np.diff(tips, axis=1), axis=-1).sum(axis=1) + time_cost
+        value = chord.copy()
+        live = np.flatnonzero(chord * (1.0 - 1e-12) < bound)  # rounding cannot reorder these
+        if live.size == 0:
+            return value
+        L = live.size
+        a, b = a[live], b[live]
+        q = a[:, :, None, :] + s[None, None, :, None] * (b - a)[:, :, None, :]  # (L, V+1, S, n)
+        q = np.concatenate([q.reshape(L, -1, n), np.broadcast_to(q_b, (L, 1, n))], axis=1)
+        ee = collision.tool_positions(q.reshape(-1, n)).reshape(L, -1, 3)
+        value[live] = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1) + time_cost[live]
+        todo = np.flatnonzero(value[live] < bound[live])
         if todo.size:
             slack = collision.slack(q[todo].reshape(-1, n), margins, cutoff=margins.obstacle)
             violation = np.maximum(-slack.reshape(todo.size, -1), 0.0)
-            value[todo] = (
-                value[todo] + 10.0 * violation.mean(axis=1) + 1000.0 * violation.max(axis=1)
-            )
+            i = live[todo]
+            value[i] = value[i] + 10.0 * violation.mean(axis=1) + 1000.0 * violation.max(axis=1)
         return value
 
     return fitness

@@ -34,6 +34,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
+from planners import kernels
 from planners.errors import TrajectoryError
 from planners.kinematics import fkine
 from planners.path import CartesianPath, track_cartesian_line
@@ -135,14 +136,14 @@ class QuinticSegment:
     def peaks(self) -> tuple[np.ndarray, np.ndarray]:
         """Exact max |qd| and max |qdd| per joint over [0, T] (n,), from the derivative roots
         (vectorised over joints)."""
-        b, T = self.normalised, self.duration
         # In u = t / T: qd T = b1 + 2 b2 u + 3 b3 u^2 + 4 b4 u^3 + 5 b5 u^4, whose extrema are
-        # the roots of qdd T^2 = 2 b2 + 6 b3 u + 12 b4 u^2 + 20 b5 u^3; likewise qdd and jerk.
-        vel = np.stack([b[1], 2 * b[2], 3 * b[3], 4 * b[4], 5 * b[5]], axis=1)  # (n, 5) low first
-        acc = np.stack([2 * b[2], 6 * b[3], 12 * b[4], 20 * b[5]], axis=1)
-        jerk = np.stack([6 * b[3], 24 * b[4], 60 * b[5]], axis=1)
-        peak_v = _peak_abs(vel, _unit_roots(acc)) / T
-        peak_a = _peak_abs(acc, _unit_roots(jerk)) / T**2
+        # the roots of qdd T^2 = 2 b2 + 6 b3 u + 12 b4 u^2 + 20 b5 u^3; likewise qdd and jerk
+        # (compiled: :func:`planners.kernels.quintic_peaks`).
+        n = self.normalised.shape[1]
+        peak_v, peak_a = np.empty(n), np.empty(n)
+        kernels.quintic_peaks(
+            np.ascontiguousarray(self.normalised), self.duration, peak_v, peak_a
+        )
         return peak_v, peak_a
 
 
@@ -181,50 +182,6 @@ class TimedLineSegment:
         return self.q0 + s[:, None] * dq, sd[:, None] * dq, sdd[:, None] * dq
 
 
-def _unit_roots(c: np.ndarray) -> np.ndarray:
-    """Real roots in [0, 1] of polynomials c (n, d+1) (low degree first, d <= 3), as (n, d)
-    with NaN where there is none; vectorised (companion eigenvalues for cubics, the quadratic
-    formula below that)."""
-    n, d1 = c.shape
-    out = np.full((n, 3), np.nan)
-    scale = np.maximum(np.abs(c).max(axis=1), 1e-300)
-    lead3 = np.abs(c[:, 3]) > 1e-12 * scale if d1 == 4 else np.zeros(n, dtype=bool)
-    if np.any(lead3):
-        cc = c[lead3] / c[lead3, 3:4]
-        comp = np.zeros((cc.shape[0], 3, 3))
-        comp[:, 1, 0] = comp[:, 2, 1] = 1.0
-        comp[:, :, 2] = -cc[:, :3]
-        ev = np.linalg.eigvals(comp)
-        real = np.abs(ev.imag) <= 1e-9 * np.maximum(1.0, np.abs(ev.real))
-        out[lead3] = np.where(real, ev.real, np.nan)
-    rest = ~lead3
-    if np.any(rest):
-        a0, a1 = c[rest, 0], c[rest, 1]
-        a2 = c[rest, 2] if d1 > 2 else np.zeros_like(a0)
-        s = scale[rest]
-        quad = np.abs(a2) > 1e-12 * s
-        disc = a1 * a1 - 4 * a2 * a0
-        sq = np.sqrt(np.where(quad & (disc >= 0), disc, np.nan))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r1 = np.where(
-                quad, (-a1 + sq) / (2 * a2), np.where(np.abs(a1) > 1e-12 * s, -a0 / a1, np.nan)
-            )
-            r2 = np.where(quad, (-a1 - sq) / (2 * a2), np.nan)
-        out[rest, 0], out[rest, 1] = r1, r2
-    return np.where((out >= 0.0) & (out <= 1.0), out, np.nan)
-
-
-def _peak_abs(c: np.ndarray, roots: np.ndarray) -> np.ndarray:
-    """max |p(u)| over u in {0, 1, roots} for polynomials c (n, d+1) -> (n,)."""
-    u = np.concatenate(
-        [np.zeros((len(c), 1)), np.ones((len(c), 1)), np.nan_to_num(roots, nan=0.0)], 1
-    )
-    val = np.zeros_like(u)
-    for k in range(c.shape[1] - 1, -1, -1):  # Horner over the degree (<= 4), not over joints
-        val = val * u + c[:, k : k + 1]
-    return np.abs(val).max(axis=1)
-
-
 def segment_index(boundaries: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Which of the len(boundaries) - 1 segments between sorted times ``boundaries`` each time
     t (N,) falls in (a boundary belongs to the segment it starts; the ends clamp)."""
@@ -236,23 +193,15 @@ def _within(peak_v, peak_a, vmax, amax, rel=1e-12) -> bool:
 
 
 def _tight_duration(q0, q1, v0, v1, vmax, amax, step) -> float:
-    """Smallest T (bisection) whose segment with fixed boundary velocities is within limits."""
-    T_hi = max(rest_to_rest_duration(q1 - q0, vmax, amax), 1e-3)
-    for _ in range(60):
-        pv, pa = QuinticSegment.make(q0, q1, T_hi, v0, v1).peaks()
-        if _within(pv, pa, vmax, amax):
-            break
-        T_hi *= 1.25
-    else:
+    """Smallest T (bisection, compiled: :func:`planners.kernels.tight_duration`) whose segment
+    with fixed boundary velocities is within limits."""
+    f = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
+    T_hi = kernels.tight_duration(
+        f(q0), f(q1), f(v0), f(v1), f(vmax), f(amax),
+        max(rest_to_rest_duration(q1 - q0, vmax, amax), 1e-3),
+    )  # fmt: skip
+    if T_hi < 0:
         raise TrajectoryError("no duration keeps this segment within the limits")
-    T_lo = 0.25 * T_hi
-    for _ in range(50):
-        mid = 0.5 * (T_lo + T_hi)
-        pv, pa = QuinticSegment.make(q0, q1, mid, v0, v1).peaks()
-        if _within(pv, pa, vmax, amax):
-            T_hi = mid
-        else:
-            T_lo = mid
     T = round_up(T_hi, step)
     while not _within(*QuinticSegment.make(q0, q1, T, v0, v1).peaks(), vmax, amax):
         T = round_up(T * 1.001, step)  # rounding can, rarely, cross a non-monotone peak

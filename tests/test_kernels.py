@@ -98,3 +98,30 @@ def test_lm_answers_do_not_depend_on_the_batch():
             np.clip(starts[b : b + 1], lo, hi), np.array([b]), lo, hi, 1e-6, 1e-6, 30
         )
         assert np.array_equal(alone[0], together[b]) and its_b[0] == its[b]
+
+
+def test_quintic_peaks_and_tight_duration_against_dense_sampling():
+    """The compiled peaks of a quintic with boundary velocities (a quartic velocity with up to
+    three extremes in [0, 1]) are the true maxima: never below a 200,001-sample maximum and
+    within 1e-9 of it; and the tight duration is the boundary of feasibility (feasible at T,
+    infeasible 1e-9 below it) on random segments."""
+    from planners.trajectory import QuinticSegment
+
+    rng = np.random.default_rng(11)
+    vmax, amax = np.full(6, 1.5), np.full(6, 3.0)
+    def within(q0, q1, t, v0, v1):
+        v, a = QuinticSegment.make(q0, q1, t, v0, v1).peaks()
+        return bool(np.all(v <= vmax * (1 + 1e-12)) and np.all(a <= amax * (1 + 1e-12)))
+
+    for _ in range(60):
+        q0, q1 = rng.normal(0, 1, 6), rng.normal(0, 1, 6)
+        v0, v1 = rng.uniform(-1.5, 1.5, 6), rng.uniform(-1.5, 1.5, 6)
+        T = rng.uniform(0.3, 3.0)
+        seg = QuinticSegment.make(q0, q1, T, v0, v1)
+        pv, pa = seg.peaks()
+        _, qd, qdd = seg.evaluate(np.linspace(0.0, T, 200_001))
+        sv, sa = np.abs(qd).max(axis=0), np.abs(qdd).max(axis=0)
+        assert np.all(pv >= sv * (1 - 1e-12)) and np.all(pv <= sv * (1 + 1e-9))
+        assert np.all(pa >= sa * (1 - 1e-12)) and np.all(pa <= sa * (1 + 1e-9))
+        Tt = kernels.tight_duration(q0, q1, v0, v1, vmax, amax, 1.0)
+        assert within(q0, q1, Tt, v0, v1) and not within(q0, q1, Tt * (1 - 1e-9), v0, v1)
