@@ -112,14 +112,25 @@ def dense_check(
     """Sample every dt, subdivide where the end effector moves more than ee_step, and measure."""
     samples = traj.sample(dt)
     t, q = samples.t, samples.q
-    ee = fkine(robot, q)[:, :3, 3]
+    ee = collision.tool_positions(q)
     steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
-    splits = np.ceil(steps / ee_step).astype(int)
-    if np.any(splits > 1):
-        pieces = [np.linspace(t[i], t[i + 1], max(s, 1) + 1)[:-1] for i, s in enumerate(splits)]
-        t = np.concatenate(pieces + [t[-1:]])
-        q = traj.at(t)[0]
-        ee = fkine(robot, q)[:, :3, 3]
+    splits = np.maximum(np.ceil(steps / ee_step).astype(int), 1)
+    split = np.flatnonzero(splits > 1)
+    if split.size:
+        # Only the inserted times are evaluated (at() is pointwise: the samples kept are the
+        # same bits), and merged in order: interval i holds t[i] then its splits[i] - 1 points.
+        start = np.concatenate([[0], np.cumsum(splits)])
+        kept = np.append(start[:-1], start[-1])  # where t[0..N-1] land
+        new = np.ones(start[-1] + 1, dtype=bool)
+        new[kept] = False
+        t_new = np.concatenate([np.linspace(t[i], t[i + 1], splits[i] + 1)[1:-1] for i in split])
+        q_new = traj.at(t_new)[0]
+        t_all = np.empty(new.size)
+        q_all = np.empty((new.size, q.shape[1]))
+        ee_all = np.empty((new.size, 3))
+        t_all[kept], q_all[kept], ee_all[kept] = t, q, ee
+        t_all[new], q_all[new], ee_all[new] = t_new, q_new, collision.tool_positions(q_new)
+        t, q, ee = t_all, q_all, ee_all
     world = collision.world(q)
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     outside = np.maximum(np.maximum(lo - q, q - hi), 0.0).max(axis=1)
