@@ -361,9 +361,12 @@ class Trajectory:
         return q, qd, qdd
 
     def sample(self, dt: float) -> Samples:
-        """Samples every dt [s] from 0, the final time included."""
+        """Samples every dt [s] from 0, the final time included (at the trajectory's own dt:
+        its stored samples, which are this, computed once)."""
         if not dt > 0:
             raise TrajectoryError(f"dt must be > 0, got {dt}")
+        if dt == self.dt and self.t.size:
+            return Samples(self.t, self.q, self.qd, self.qdd)
         N = int(math.floor(self.duration / dt + 1e-9)) + 1
         t = np.arange(N) * dt
         if t[-1] < self.duration - 1e-12:
