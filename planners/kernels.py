@@ -647,8 +647,27 @@ def segment_segment(p1, q1, p2, q2):
         s, t = min(max(-c / max(a, tiny), 0.0), 1.0), 0.0
     else:
         denom = a * e - b * b
-        # s on the infinite lines, clamped; parallel lines (denom ~ 0) take s = 0.
-        s = min(max((b * f - c * e) / max(denom, tiny), 0.0), 1.0) if denom > 1e-14 * a * e else 0.0
+        if denom <= 1e-14 * a * e:
+            # (Nearly) parallel: where the lines meet is ill-conditioned. The closest points
+            # are either an end of one segment (the four end-to-segment distances, exact) or,
+            # for lines a hair from parallel that cross inside both, near that crossing (the
+            # clamped line solution, where the distance varies only by the tiny angle).
+            best = min(
+                point_segment(p1[0], p1[1], p1[2], p2[0], p2[1], p2[2], q2[0], q2[1], q2[2]),
+                point_segment(q1[0], q1[1], q1[2], p2[0], p2[1], p2[2], q2[0], q2[1], q2[2]),
+                point_segment(p2[0], p2[1], p2[2], p1[0], p1[1], p1[2], q1[0], q1[1], q1[2]),
+                point_segment(q2[0], q2[1], q2[2], p1[0], p1[1], p1[2], q1[0], q1[1], q1[2]),
+            )
+            if denom <= 0.0:
+                return best
+            s = min(max((b * f - c * e) / denom, 0.0), 1.0)
+            t = min(max((b * s + f) / e, 0.0), 1.0)
+            ex = p1[0] + s * d1x - p2[0] - t * d2x
+            ey = p1[1] + s * d1y - p2[1] - t * d2y
+            ez = p1[2] + s * d1z - p2[2] - t * d2z
+            return min(best, math.sqrt(ex * ex + ey * ey + ez * ez))
+        # s on the infinite lines, clamped
+        s = min(max((b * f - c * e) / max(denom, tiny), 0.0), 1.0)
         t = (b * s + f) / max(e, tiny)
         if t < 0.0 or t > 1.0:  # clamp t and recompute s for it
             t = min(max(t, 0.0), 1.0)

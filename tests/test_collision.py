@@ -1,7 +1,7 @@
 from functools import partial
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planners import get_robot
@@ -27,6 +27,18 @@ def _brute_segment_segment(p1, q1, p2, q2, n=801):
 
 @settings(max_examples=100, deadline=None)
 @given(vec, vec, vec, vec)
+@example(  # a hair from parallel, meeting at an end: once answered 6.7e-9 instead of 0
+    np.array([0.0, 0.0, 6.747997929302151e-09]),
+    np.array([1.0, 0.0, 0.0]),
+    np.array([0.0, 0.0, 0.0]),
+    np.array([1.0, 0.0, 0.0]),
+)
+@example(  # a hair from parallel, crossing inside both 1 mm apart
+    np.array([-1.0, -1e-8, 0.0]),
+    np.array([1.0, 1e-8, 0.0]),
+    np.array([-1.0, 1e-8, 1e-3]),
+    np.array([1.0, -1e-8, 1e-3]),
+)
 def test_segment_segment_vs_brute_force(p1, q1, p2, q2):
     d = segment_segment_distance(p1, q1, p2, q2)
     brute = _brute_segment_segment(p1, q1, p2, q2)
