@@ -36,7 +36,7 @@ from planners.collision import CollisionModel, Margins, WorldDistances
 from planners.errors import PlanningError, TrajectoryError
 from planners.ik import POSITION_ONLY, IKOptions, IKResult, solve_ik, solve_ik_batch, weights_for
 from planners.kinematics import fkine, reach
-from planners.pso import RING_CONSTRICTION, PSOOptions, pso
+from planners.pso import RING_CONSTRICTION, PSOOptions, constriction, pso
 from planners.robots import Robot
 from planners.scenario import Scenario
 from planners.timing import rest_to_rest_duration
@@ -55,9 +55,18 @@ DENSE_EE_STEP = 0.005  # [m]
 SEARCH_MARGIN = 0.005  # [m] extra clearance the via-point search aims for
 LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first via-point search
 TIME_WEIGHT = 0.25  # [m/s]: one second of motion costs as much as 25 cm of end-effector path
-# The via-point swarm; it stops when its best improved by less than stall_tol (fitness: metres
-# of tool path) in stall_iterations iterations.
-SEARCH_SWARM = PSOOptions(stall_iterations=40, stall_tol=1e-6)
+# The via-point swarm: Clerc-Kennedy constriction (w = 0.7298, c1 = c2 = 1.496: it converges,
+# where the paper's inertia 0.9 -> 0.4 keeps exploring until its last iterations); it stops
+# when its best improved by less than stall_tol (fitness: metres of tool path, so 1 mm) in
+# stall_iterations iterations. Measured against the paper's inertia with stall 40 / 1e-6 on 30
+# random scenes per arm (bench/README.md): search median 0.134 -> 0.095 s (Puma), 0.235 ->
+# 0.106 s (vx300), path length the same (mean ratio 0.9996 / 1.0000), both demos shorter.
+SEARCH_SWARM = PSOOptions(**constriction(), stall_iterations=20, stall_tol=1e-3)
+# Where its answer is not free, the same box is searched again from it by a patient swarm (the
+# paper's inertia, stall 40 iterations / 1 um) before more room or via points are tried: a
+# swarm that stops early can stop on a detour that grazes an obstacle.
+SEARCH_PATIENT = PSOOptions(stall_iterations=40, stall_tol=1e-6)
+SEARCH_SWARMS = (SEARCH_SWARM, SEARCH_PATIENT)
 JOINT_RANGE_TOL = 1e-9  # [rad] a planned sample may lie this far outside the joint range
 PATH_NAMES = ("shortest", "avoiding")
 
@@ -488,7 +497,7 @@ def avoid_segment(
             (np.maximum(full_lo, lo_local), np.minimum(full_hi, hi_local), 24),
             (full_lo, full_hi, 64),
         ]
-        for lower, upper, samples in boxes:
+        for (lower, upper, samples), swarm in itertools.product(boxes, SEARCH_SWARMS):
             # The search keeps a little extra clearance: its samples are coarser than the final
             # dense check, and an optimum that grazes the limit at the samples dips below it
             # between them.
@@ -499,7 +508,7 @@ def avoid_segment(
                 fit,
                 lower,
                 upper,
-                replace(SEARCH_SWARM, particles=pl.particles, max_iterations=pl.iterations),
+                replace(swarm, particles=pl.particles, max_iterations=pl.iterations),
                 seed=rng,
                 init=np.clip(init, lower, upper),
                 bounded=True,

@@ -96,11 +96,14 @@ def test_unreachable_waypoint_within_the_reach_bound_named():
 
 
 def test_search_that_fails_raises_naming_the_segment():
-    # A search starved of particles and iterations cannot get round the ball: it must say so
-    # (naming the segment and the best clearance), never hand back a colliding path.
+    # A search starved of particles and iterations does not get round the ball (for this
+    # seed: a 2-particle swarm still finds a detour by luck for some): it must say so (naming
+    # the segment and the best clearance), never hand back a colliding path.
     sc = _two_point(
-        obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.08]}],
-        planner={"particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1},
+        obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.12]}],
+        planner={
+            "particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1, "seed": 1
+        },
     )
     with pytest.raises(
         PlanningError,
