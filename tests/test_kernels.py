@@ -125,3 +125,28 @@ def test_quintic_peaks_and_tight_duration_against_dense_sampling():
         assert np.all(pa >= sa * (1 - 1e-12)) and np.all(pa <= sa * (1 + 1e-9))
         Tt = kernels.tight_duration(q0, q1, v0, v1, vmax, amax, 1.0)
         assert within(q0, q1, Tt, v0, v1) and not within(q0, q1, Tt * (1 - 1e-9), v0, v1)
+
+
+def _child_runs_a_parallel_kernel(queue):
+    robot = get_robot("vx300")
+    q = np.zeros((2000, robot.n))
+    tip = kernels.tool_positions(q, robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool)
+    queue.put(float(tip[0, 0]))
+
+
+def test_a_process_forked_after_a_parallel_kernel_can_run_one():
+    """A user's multiprocessing Pool (fork, Linux's default) after planning in the parent: the
+    child must be able to run the parallel kernels (GNU OpenMP, numba's fallback threading
+    layer, aborts it; TBB, a dependency, does not)."""
+    import multiprocessing as mp
+
+    robot = get_robot("vx300")
+    q = np.zeros((2000, robot.n))
+    expected = kernels.tool_positions(q, robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool)
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_child_runs_a_parallel_kernel, args=(queue,))
+    child.start()
+    child.join(60)
+    assert child.exitcode == 0
+    assert queue.get(timeout=5) == float(expected[0, 0])
