@@ -436,22 +436,11 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
 
 
 @njit(cache=True, parallel=True)
-def lm_refine(
+def _lm_refine_parallel(
     q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
     max_iterations,
 ):
-    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik), targets in
-    parallel (each on its own: the same bits whatever the batch or the threads).
-
-    q0 (B, K, n): K starts per target, target_inv (B, 4, 4). A target stops once one of its
-    starts has |e_xyz|^2 <= tol_p2 and |e_r|^2 <= tol_r2. A step that would cross a joint limit
-    holds that joint at the limit and re-solves the others with it fixed (an active-set step).
-
-    Returns:
-        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,), and trace
-        (B, max_iterations + 1, 6): per iteration the error e of the target's best start
-        (NaN once the target has stopped).
-    """
+    """lm_refine on threads over the targets."""
     ca, sa = np.cos(alpha), np.sin(alpha)
     B, K, n = q0.shape
     trace = np.full((B, max_iterations + 1, 6), np.nan)
@@ -466,6 +455,52 @@ def lm_refine(
             tol_p2, tol_r2, max_iterations, cost[b], trace[b],
         )
     return q, np.sqrt(cost), counts, trace, last
+
+
+@njit(cache=True)
+def _lm_refine_serial(
+    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
+    max_iterations,
+):
+    """lm_refine on one thread (the same bits: targets are independent)."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    B, K, n = q0.shape
+    trace = np.full((B, max_iterations + 1, 6), np.nan)
+    q = q0.copy()
+    sw = np.sqrt(weights)
+    cost = np.empty((B, K))
+    counts = np.zeros(B, dtype=np.int64)
+    last = np.zeros(B, dtype=np.int64)
+    for b in range(B):
+        counts[b], last[b] = lm_target(
+            q[b], target_inv[b], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
+            tol_p2, tol_r2, max_iterations, cost[b], trace[b],
+        )
+    return q, np.sqrt(cost), counts, trace, last
+
+
+def lm_refine(
+    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
+    max_iterations,
+):
+    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik), targets in
+    parallel from two targets on (each on its own: the same bits whatever the batch or the
+    threads; one target runs without a thread launch).
+
+    q0 (B, K, n): K starts per target, tried in order, target_inv (B, 4, 4). A target stops
+    once one of its starts has |e_xyz|^2 <= tol_p2 and |e_r|^2 <= tol_r2. A step that would cross a joint limit
+    holds that joint at the limit and re-solves the others with it fixed (an active-set step).
+
+    Returns:
+        q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,) of all starts tried, trace
+        (B, max_iterations + 1, 6): per iteration the error e of the last start tried (NaN
+        once it stopped), and that start's iterations (B,).
+    """
+    fn = _lm_refine_parallel if q0.shape[0] > 1 else _lm_refine_serial
+    return fn(
+        q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2,
+        tol_r2, max_iterations,
+    )
 
 
 # --- quintic peaks (planners.trajectory) -------------------------------------------------------
