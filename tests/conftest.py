@@ -3,6 +3,14 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+# Property tests draw the same examples on every run (CI must not pass or fail by the draw);
+# ``pytest --hypothesis-profile=explore`` draws fresh ones to hunt for new counterexamples,
+# and any it finds belong in the test as an ``@example``.
+settings.register_profile("default", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=500)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 def plan_demos() -> dict:
