@@ -435,47 +435,39 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
     return total, count
 
 
+@njit(cache=True)
+def _lm_outputs(q0, max_iterations):
+    """The arrays lm_refine fills: q (a copy of q0), cost, counts, last, trace."""
+    B, K, _ = q0.shape
+    return (
+        q0.copy(), np.empty((B, K)), np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64),
+        np.full((B, max_iterations + 1, 6), np.nan),
+    )  # fmt: skip
+
+
 @njit(cache=True, parallel=True)
-def _lm_refine_parallel(
-    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
-    max_iterations,
-):
+def _lm_refine_parallel(q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower,
+                        upper, tol_p2, tol_r2, max_iterations):  # fmt: skip
     """lm_refine on threads over the targets."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    B, K, n = q0.shape
-    trace = np.full((B, max_iterations + 1, 6), np.nan)
-    q = q0.copy()
-    sw = np.sqrt(weights)
-    cost = np.empty((B, K))
-    counts = np.zeros(B, dtype=np.int64)
-    last = np.zeros(B, dtype=np.int64)
-    for b in prange(B):
-        counts[b], last[b] = lm_target(
-            q[b], target_inv[b], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
-            tol_p2, tol_r2, max_iterations, cost[b], trace[b],
-        )
+    ca, sa, sw = np.cos(alpha), np.sin(alpha), np.sqrt(weights)
+    q, cost, counts, last, trace = _lm_outputs(q0, max_iterations)
+    for b in prange(q.shape[0]):
+        counts[b], last[b] = lm_target(q[b], target_inv[b], offset, a, ca, sa, d, base, tool,
+                                       mode, sw, lower, upper, tol_p2, tol_r2, max_iterations,
+                                       cost[b], trace[b])  # fmt: skip
     return q, np.sqrt(cost), counts, trace, last
 
 
 @njit(cache=True)
-def _lm_refine_serial(
-    q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
-    max_iterations,
-):
+def _lm_refine_serial(q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower,
+                      upper, tol_p2, tol_r2, max_iterations):  # fmt: skip
     """lm_refine on one thread (the same bits: targets are independent)."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    B, K, n = q0.shape
-    trace = np.full((B, max_iterations + 1, 6), np.nan)
-    q = q0.copy()
-    sw = np.sqrt(weights)
-    cost = np.empty((B, K))
-    counts = np.zeros(B, dtype=np.int64)
-    last = np.zeros(B, dtype=np.int64)
-    for b in range(B):
-        counts[b], last[b] = lm_target(
-            q[b], target_inv[b], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
-            tol_p2, tol_r2, max_iterations, cost[b], trace[b],
-        )
+    ca, sa, sw = np.cos(alpha), np.sin(alpha), np.sqrt(weights)
+    q, cost, counts, last, trace = _lm_outputs(q0, max_iterations)
+    for b in range(q.shape[0]):
+        counts[b], last[b] = lm_target(q[b], target_inv[b], offset, a, ca, sa, d, base, tool,
+                                       mode, sw, lower, upper, tol_p2, tol_r2, max_iterations,
+                                       cost[b], trace[b])  # fmt: skip
     return q, np.sqrt(cost), counts, trace, last
 
 

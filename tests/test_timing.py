@@ -97,6 +97,17 @@ def test_time_optimal_demo_is_clean_and_faster(demo_plans):
     assert stop.via == "stop" and stop.notes == ("time_optimal rests at every node",)
 
 
+
+def _assert_within_limits(law, d1, d2, v, a):
+    """A time law's joint velocities and accelerations on 200,001 samples are within the
+    limits v, a (1e-9 relative); returns s, s_dot, s_ddot there."""
+    x, xd, xdd = law(np.linspace(0.0, law.duration, 200_001))
+    qd = d1(x) * xd[:, None]
+    qdd = d2(x) * (xd * xd)[:, None] + d1(x) * xdd[:, None]
+    assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
+    assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-9))
+    return x, xd, xdd
+
 def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
     """A joint path with one sharp spot (joint 2 swings through a steep tanh at s = 0.5): a
     quintic in the demand coordinate is held hostage by it (> 2x the time-optimal duration);
@@ -124,12 +135,7 @@ def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
     law = quintic_optimal_law(optimal, d1, d2, v, a)
     assert optimal.duration <= law.duration <= 2.0 * optimal.duration
     assert law.duration > 1.5 * velocity_bound(spline, v)
-    tau = np.linspace(0.0, law.duration, 200_001)
-    x, xd, xdd = law(tau)
-    qd = d1(x) * xd[:, None]
-    qdd = d2(x) * (xd * xd)[:, None] + d1(x) * xdd[:, None]
-    assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
-    assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-9))
+    x, xd, xdd = _assert_within_limits(law, d1, d2, v, a)
     assert x[0] == 0.0 and x[-1] == pytest.approx(1.0, abs=1e-12)
     np.testing.assert_allclose([xd[0], xd[-1], xdd[0], xdd[-1]], 0.0, atol=1e-9)
     # At a fixed fraction of the run, doubling T halves the path velocity and quarters the
@@ -158,12 +164,7 @@ def test_time_optimal_refines_its_grid_where_a_limit_breaks_between_grid_points(
     v, a = np.array([1.0, 1.5]), np.array([2.0, 3.0])
     d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
     law = timing.time_optimal_law(d1, d2, v, a, spline)
-    tau = np.linspace(0.0, law.duration, 200_001)
-    x, xd, xdd = law(tau)
-    qd = d1(x) * xd[:, None]
-    qdd = d2(x) * (xd * xd)[:, None] + d1(x) * xdd[:, None]
-    assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
-    assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-9))
+    x, xd, xdd = _assert_within_limits(law, d1, d2, v, a)
     monkeypatch.setattr(timing, "GRID", 25 * (timing.GRID - 1) + 1)
     monkeypatch.setattr(timing, "REFINE_ROUNDS", 0)
     dense = timing.time_optimal_law(d1, d2, v, a, spline, margin=0.0)
