@@ -380,7 +380,7 @@ def _polyline_fitness(
         # clearance penalties. A particle leaves once its bound reaches its personal best.
         tips = collision.tool_positions(nodes.reshape(-1, n)).reshape(P, -1, 3)
         chord = np.linalg.norm(np.diff(tips, axis=1), axis=-1).sum(axis=1) + time_cost
-        value = chord.copy()
+        value = chord
         live = np.flatnonzero(chord * (1.0 - 1e-12) < bound)  # rounding cannot reorder these
         if live.size == 0:
             return value
@@ -497,28 +497,29 @@ def avoid_segment(
             (np.maximum(full_lo, lo_local), np.minimum(full_hi, hi_local), 24),
             (full_lo, full_hi, 64),
         ]
-        for (lower, upper, samples), swarm in itertools.product(boxes, SEARCH_SWARMS):
+        for lower, upper, samples in boxes:
             # The search keeps a little extra clearance: its samples are coarser than the final
             # dense check, and an optimum that grazes the limit at the samples dips below it
             # between them.
             fit = _polyline_fitness(
                 robot, coarse, q_a, q_b, n_via, margins.widened(SEARCH_MARGIN), samples
             )
-            res = pso(
-                fit,
-                lower,
-                upper,
-                replace(swarm, particles=pl.particles, max_iterations=pl.iterations),
-                seed=rng,
-                init=np.clip(init, lower, upper),
-                bounded=True,
-            )
-            vias = res.position.reshape(n_via, n)
-            nodes = np.vstack([q_a, vias, q_b])
-            found = timed_free(nodes)
-            if found is not None:
-                return found[0], vias, found[1]
-            init = np.vstack([res.position, init[1:]])
+            for swarm in SEARCH_SWARMS:
+                res = pso(
+                    fit,
+                    lower,
+                    upper,
+                    replace(swarm, particles=pl.particles, max_iterations=pl.iterations),
+                    seed=rng,
+                    init=np.clip(init, lower, upper),
+                    bounded=True,
+                )
+                vias = res.position.reshape(n_via, n)
+                nodes = np.vstack([q_a, vias, q_b])
+                found = timed_free(nodes)
+                if found is not None:
+                    return found[0], vias, found[1]
+                init = np.vstack([res.position, init[1:]])
     raise PlanningError(
         f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> {k + 1}) "
         f"with up to {pl.max_via_points} via points: the best one found has {best['what']} "
