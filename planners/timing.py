@@ -125,8 +125,8 @@ def time_optimal_law(
         over = ratio > 1.0 + REFINED
         if not np.any(over):
             break
-        # Where it overshoots, the grid is too coarse for the path: split those intervals in
-        # four and solve again (toppra then enforces the limits where they were broken).
+        # Where it overshoots, the grid is too coarse for the path: split those intervals and
+        # their neighbours in four and solve again (toppra then enforces the limits there).
         i = np.clip(np.searchsorted(grid, s[over], side="right") - 1, 0, grid.size - 2)
         i = np.unique(np.clip(np.concatenate([i - 1, i, i + 1]), 0, grid.size - 2))
         i = i[np.diff(grid)[i] > 4e-9]
