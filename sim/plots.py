@@ -134,12 +134,15 @@ def ik_convergence_plot(out: Path, order, study, solved, scenario_name: str) -> 
         top.set_title(f"position {i + 1}", fontsize=10)
         bottom.set_xlabel("iteration")
         for ax in (top, bottom):
-            ax.grid(alpha=0.3, which="both")
+            ax.grid(alpha=0.3)
+            ax.minorticks_off()
     axes[0, 0].set_ylabel("position error [m]")
     axes[1, 0].set_ylabel("fitness (Eq. 5)")
     axes[0, 0].legend(fontsize=7)
     axes[1, 0].legend(fontsize=7)
-    fig.suptitle(f"{scenario_name}: IK convergence per waypoint (pure PSO; dashed: the solver used)")
+    fig.suptitle(
+        f"{scenario_name}: IK convergence per waypoint (pure PSO; dashed: the solver used)"
+    )
     fig.tight_layout()
     fig.savefig(out, dpi=90)
     plt.close(fig)

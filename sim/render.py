@@ -11,7 +11,7 @@ import copy
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import mujoco
 import numpy as np
@@ -21,6 +21,7 @@ from sim.scene import SceneGeoms
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 
 HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])
+SLICES, STACKS = 20, 10  # tessellation of round geoms in renders (see FrameRenderer)
 TRACE_EVERY = 40  # simulation steps between end-effector trace points (40 ms)
 TRACE_RGBA = {"shortest": (0.05, 0.05, 0.05, 1.0), "avoiding": (0.1, 0.35, 1.0, 1.0)}
 
@@ -84,6 +85,11 @@ class FrameRenderer:
         # Its own copy of the model: the renderer recolours touched obstacles and sets the
         # visual scales and buffer size, which must not leak into the simulator's model.
         model = copy.copy(model)
+        # Round geoms with 20 slices x 10 stacks instead of MuJoCo's 28 x 16: at 640x480 the
+        # frames look the same, and on a software renderer (llvmpipe) a frame costs 15 % less
+        # (measured: 35 -> 31.5 CPU-ms, 21 -> 18.4 ms; the triangles, not only the pixels, cost).
+        model.vis.quality.numslices = min(model.vis.quality.numslices, SLICES)
+        model.vis.quality.numstacks = min(model.vis.quality.numstacks, STACKS)
         if (
             model.vis.global_.offwidth < options.width
             or model.vis.global_.offheight < options.height
@@ -121,31 +127,41 @@ class FrameRenderer:
         progress: Callable[[int], None] | None = None,
     ) -> list[np.ndarray]:
         """Render a run; with ``n_frames`` longer than the run, the last frame is held."""
+        out = []
+        for frame in self.iter_frames(result, name):
+            out.append(frame)
+            if progress:
+                progress(1)
+        while n_frames is not None and len(out) < n_frames:
+            out.append(out[-1])
+        return out
+
+    def iter_frames(self, result: SimResult, name: str) -> Iterator[np.ndarray]:
+        """The run's frames, (height, width, 3) uint8 each, one at a time (``t = f / fps``).
+
+        Each frame sets the whole drawing state (pose, obstacle colours, trace), so the
+        iterators of several runs may be interleaved on one renderer."""
         m, d = self.model, self.data
         steps = frame_steps(result, self.options.fps)
         hits = result.contacts.of_kind(ROBOT_OBSTACLE)
         hit_steps = result.contacts.step[hits]
         hit_obstacles = result.contacts.obstacle[hits]
         trace_rgba = np.array(TRACE_RGBA.get(name, (0.2, 0.2, 0.2, 1.0)), dtype=np.float32)
-        out = []
-        for f, k in enumerate(steps):
-            d.qpos[:] = result.qpos[k]
-            d.qvel[:] = 0.0
-            mujoco.mj_forward(m, d)
+        try:
+            for f, k in enumerate(steps):
+                d.qpos[:] = result.qpos[k]
+                d.qvel[:] = 0.0
+                mujoco.mj_forward(m, d)
+                m.geom_rgba[:] = self.base_rgba
+                lo = steps[f - 1] if f else 0
+                touched = np.unique(hit_obstacles[(hit_steps >= lo) & (hit_steps <= k)])
+                for o in touched:
+                    m.geom_rgba[self.obstacle_geoms[int(o)]] = HIT_RGBA
+                self.renderer.update_scene(d, camera=self.options.camera, scene_option=self.opt)
+                self._trace(result.ee[: k + 1 : TRACE_EVERY], trace_rgba)
+                yield self.renderer.render().copy()
+        finally:
             m.geom_rgba[:] = self.base_rgba
-            lo = steps[f - 1] if f else 0
-            touched = np.unique(hit_obstacles[(hit_steps >= lo) & (hit_steps <= k)])
-            for o in touched:
-                m.geom_rgba[self.obstacle_geoms[int(o)]] = HIT_RGBA
-            self.renderer.update_scene(d, camera=self.options.camera, scene_option=self.opt)
-            self._trace(result.ee[: k + 1 : TRACE_EVERY], trace_rgba)
-            out.append(self.renderer.render().copy())
-            if progress:
-                progress(1)
-        m.geom_rgba[:] = self.base_rgba
-        while n_frames is not None and len(out) < n_frames:
-            out.append(out[-1])
-        return out
 
     def _trace(self, points: np.ndarray, rgba: np.ndarray) -> None:
         scene = self.renderer.scene
@@ -161,18 +177,26 @@ class FrameRenderer:
             scene.ngeom += 1
 
 
-def label(frames: list[np.ndarray], text: str) -> list[np.ndarray]:
-    """Write ``text`` in the top-left corner of every frame (Pillow, which matplotlib brings)."""
+def label_patch(text: str) -> np.ndarray:
+    """``text`` in white on a black box, (21, 9 + 7 len, 3) uint8 (Pillow's default font, which
+    matplotlib brings): drawn once and pasted into the top-left corner of every frame."""
     from PIL import Image, ImageDraw
 
-    out = []
-    for fr in frames:
-        im = Image.fromarray(fr)
-        draw = ImageDraw.Draw(im)
-        draw.rectangle([0, 0, 8 + 7 * len(text), 20], fill=(0, 0, 0))
-        draw.text((4, 4), text, fill=(255, 255, 255))
-        out.append(np.asarray(im))
-    return out
+    im = Image.new("RGB", (9 + 7 * len(text), 21), (0, 0, 0))
+    ImageDraw.Draw(im).text((4, 4), text, fill=(255, 255, 255))
+    return np.asarray(im)
+
+
+def _paste(frame: np.ndarray, patch: np.ndarray) -> np.ndarray:
+    h, w = min(patch.shape[0], frame.shape[0]), min(patch.shape[1], frame.shape[1])
+    frame[:h, :w] = patch[:h, :w]
+    return frame
+
+
+def label(frames: list[np.ndarray], text: str) -> list[np.ndarray]:
+    """Copies of ``frames`` with ``text`` in the top-left corner (see :func:`label_patch`)."""
+    patch = label_patch(text)
+    return [_paste(fr.copy(), patch) for fr in frames]
 
 
 def side_by_side(left: list[np.ndarray], right: list[np.ndarray]) -> list[np.ndarray]:
@@ -182,13 +206,133 @@ def side_by_side(left: list[np.ndarray], right: list[np.ndarray]) -> list[np.nda
     return [np.concatenate([a, b], axis=1) for a, b in zip(pad(left), pad(right), strict=True)]
 
 
-def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
-    """H.264 MP4 through mediapy, with the ffmpeg binary shipped by imageio-ffmpeg."""
-    import imageio_ffmpeg
-    import mediapy
+# x264's "veryfast" preset: on these frames (flat shading, a static background) it encodes
+# 1.8x faster than the default "medium" and, at the same constant quality (crf 23), gives
+# smaller files (measured: 173 frames 640x480, 0.58 s / 101 kB -> 0.31 s / 81 kB).
+ENCODER_ARGS = ("-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p")
 
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    try:
-        mediapy.write_video(str(path), frames, fps=fps, codec="h264", crf=23)
-    except Exception as exc:
-        raise RenderError(f"could not write {path}: {exc}") from None
+
+class VideoEncoder:
+    """An H.264 MP4 written by an ffmpeg process (the binary imageio-ffmpeg ships) that reads
+    (height, width, 3) uint8 RGB frames from a pipe: ``with VideoEncoder(path, shape, fps) as
+    video: video.add(frame)``. On leaving with an error, ffmpeg is killed.
+
+    ffmpeg runs in a session of its own, so a terminal's Ctrl-C reaches armsim (which then
+    stops it and removes the unfinished folder) instead of killing the encoder mid-frame and
+    turning the interruption into a write error."""
+
+    def __init__(self, path: Path, shape: tuple[int, int], fps: int):
+        import subprocess
+        import tempfile
+
+        import imageio_ffmpeg
+
+        self.path, self.shape = Path(path), tuple(shape)
+        h, w = self.shape
+        self._log = tempfile.TemporaryFile()  # ffmpeg's messages: a file cannot fill up
+        command = [imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-v", "error", "-y"]
+        command += ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", str(fps)]
+        command += ["-i", "-", "-an", *ENCODER_ARGS, str(self.path)]
+        try:
+            self._proc = subprocess.Popen(
+                command, stdin=subprocess.PIPE, stderr=self._log, start_new_session=True
+            )
+        except OSError as exc:
+            self._log.close()
+            raise RenderError(f"could not start ffmpeg for {self.path}: {exc}") from None
+
+    def add(self, frame: np.ndarray) -> None:
+        if frame.shape != (*self.shape, 3) or frame.dtype != np.uint8:
+            raise RenderError(
+                f"{self.path}: a frame must be {self.shape[0]}x{self.shape[1]}x3 uint8, "
+                f"got {frame.shape} {frame.dtype}"
+            )
+        try:
+            self._proc.stdin.write(np.ascontiguousarray(frame).data)
+        except (BrokenPipeError, OSError):
+            raise RenderError(f"could not write {self.path}: {self._message()}") from None
+
+    def close(self) -> None:
+        """Finish the file; a RenderError with ffmpeg's message if it failed."""
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        code = self._proc.wait()
+        message = self._message()
+        self._log.close()
+        if code:
+            raise RenderError(f"could not write {self.path}: ffmpeg exited {code}: {message}")
+
+    def kill(self) -> None:
+        self._proc.kill()
+        self._proc.wait()
+        if self._proc.stdin:
+            try:
+                self._proc.stdin.close()
+            except OSError:
+                pass
+        self._log.close()
+
+    def _message(self) -> str:
+        self._log.seek(0)
+        text = self._log.read().decode(errors="replace").strip().splitlines()
+        return text[-1] if text else "no message"
+
+    def __enter__(self) -> VideoEncoder:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.kill()
+
+
+def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """An H.264 MP4 of ``frames`` (see :class:`VideoEncoder`)."""
+    with VideoEncoder(path, frames[0].shape[:2], fps) as video:
+        for frame in frames:
+            video.add(frame)
+
+
+def write_run_videos(
+    renderer: FrameRenderer,
+    runs: dict[str, SimResult],
+    titles: dict[str, str],
+    folder: Path,
+    progress: Callable[[int], None] | None = None,
+) -> list[Path]:
+    """``folder/<name>.mp4`` for each of the two ``runs`` and ``folder/comparison.mp4`` with
+    both side by side (titled, in sync; the shorter run holds its last frame).
+
+    Frames stream to three ffmpeg encoders as they are drawn, so encoding runs beside
+    rendering (in ffmpeg's processes) and memory holds one frame per run, not the videos."""
+    (a, run_a), (b, run_b) = runs.items()
+    fps = renderer.options.fps
+    shape = (renderer.options.height, renderer.options.width)
+    n = max(len(frame_steps(run_a, fps)), len(frame_steps(run_b, fps)))
+    patches = {name: label_patch(titles[name]) for name in (a, b)}
+    paths = [folder / f"{a}.mp4", folder / f"{b}.mp4", folder / "comparison.mp4"]
+    with (
+        VideoEncoder(paths[0], shape, fps) as wa,
+        VideoEncoder(paths[1], shape, fps) as wb,
+        VideoEncoder(paths[2], (shape[0], 2 * shape[1]), fps) as both,
+    ):
+        frames_a, frames_b = renderer.iter_frames(run_a, a), renderer.iter_frames(run_b, b)
+        last_a = last_b = None
+        for _ in range(n):
+            fa = next(frames_a, None)
+            fb = next(frames_b, None)
+            for frame, writer in ((fa, wa), (fb, wb)):
+                if frame is not None:
+                    writer.add(frame)
+                    if progress:
+                        progress(1)
+            last_a = last_a if fa is None else fa
+            last_b = last_b if fb is None else fb
+            pair = np.concatenate([last_a, last_b], axis=1)
+            _paste(pair, patches[a])
+            _paste(pair[:, shape[1] :], patches[b])
+            both.add(pair)
+    return paths

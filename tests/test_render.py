@@ -92,3 +92,57 @@ def test_the_renderer_leaves_the_simulators_model_alone():
     renderer.close()
     assert np.array_equal(model.geom_rgba, rgba)
     assert float(model.vis.scale.contactwidth) == width
+
+
+def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
+    """Interleaved on one renderer, each run's video has the frames it has alone; the
+    comparison puts them side by side, holds the shorter's last frame and carries the titles."""
+    from sim.render import label_patch, write_run_videos
+
+    model, long = run
+    robot = get_robot("vx300")
+    move = joint_trajectory(np.array([robot.home, robot.home + 0.2]), [3.0] * 5, [10.0] * 5)
+    short = Simulator(model, robot).run(move, settle=0.0)
+    options = RenderOptions(width=96, height=64, fps=10)
+    renderer = _renderer(model, options)
+    try:
+        alone = {"shortest": renderer.frames(short, "shortest"),
+                 "avoiding": renderer.frames(long, "avoiding")}  # fmt: skip
+        paths = write_run_videos(
+            renderer, {"shortest": short, "avoiding": long}, {"shortest": "A", "avoiding": "B"},
+            tmp_path,
+        )  # fmt: skip
+        again = renderer.frames(long, "avoiding")
+    finally:
+        renderer.close()
+    assert [p.name for p in paths] == ["shortest.mp4", "avoiding.mp4", "comparison.mp4"]
+    ns, nl = len(alone["shortest"]), len(alone["avoiding"])
+    assert 2 <= ns < nl
+    videos = {name: read_video(p)[1] for name, p in zip(alone, paths, strict=False)}
+    _, both = read_video(paths[2])
+    assert both.shape == (nl, 64, 192, 3)
+    for name, frames in alone.items():
+        assert videos[name].shape == (len(frames), 64, 96, 3)
+        err = np.abs(videos[name].astype(int) - np.stack(frames).astype(int)).mean()
+        assert err < 3.0, err  # H.264 at crf 23 on flat shading: a few grey levels
+    np.testing.assert_array_equal(np.stack(again), np.stack(alone["avoiding"]))  # no state kept
+    held = np.stack(alone["shortest"] + [alone["shortest"][-1]] * (nl - ns))
+    below = slice(21, None)  # under the titles
+    assert np.abs(both[:, below, :96].astype(int) - held[:, below].astype(int)).mean() < 3
+    assert np.abs(both[:, below, 96:].astype(int) - videos["avoiding"][:, below]).mean() < 3
+    for title, x in (("A", 0), ("B", 96)):
+        patch = label_patch(title)
+        h, w = patch.shape[:2]
+        assert np.abs(both[:, :h, x : x + w].astype(int) - patch.astype(int)).mean() < 12
+
+
+def test_encoder_errors_name_the_file(tmp_path):
+    from sim.render import VideoEncoder
+
+    bad = tmp_path / "missing" / "v.mp4"
+    with pytest.raises(RenderError, match=r"could not write .*missing/v\.mp4: ffmpeg exited"):
+        with VideoEncoder(bad, (16, 16), 10) as video:
+            video.add(np.zeros((16, 16, 3), np.uint8))
+    with pytest.raises(RenderError, match=r"a frame must be 16x16x3 uint8, got \(8, 8, 3\)"):
+        with VideoEncoder(tmp_path / "v.mp4", (16, 16), 10) as video:
+            video.add(np.zeros((8, 8, 3), np.uint8))
