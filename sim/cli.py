@@ -135,6 +135,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--fps", type=int, default=30)
     run.add_argument("--camera", default="overview", help="camera name (overview, side)")
     run.add_argument("--quiet", action="store_true", help="no progress bars or tables")
+    run.add_argument(
+        "--jobs",
+        type=int,
+        help="scenarios run side by side in this many processes (default: one per scenario, "
+        "at most one per core; 1: one after the other in this process)",
+    )
     run.set_defaults(func=_cmd_run)
 
     ik = sub.add_parser("ik", help="solve inverse kinematics by PSO for one target")

@@ -9,11 +9,12 @@ all; an existing DIR is replaced only with ``force``.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -29,9 +30,7 @@ from sim.render import (
     RenderOptions,
     check_backend,
     frame_steps,
-    label,
-    side_by_side,
-    write_video,
+    write_run_videos,
 )
 from sim.scene import scene_xml
 from sim.simulate import Simulator
@@ -175,21 +174,12 @@ def _render(model, sims, folder: Path, options: JobOptions, name: str) -> None:
         )  # None: silent when stderr is not a terminal
         progress = bar.update
     try:
-        frames = {path: renderer.frames(sims[path], path, progress=progress) for path in PATHS}
+        titles = {"shortest": "shortest path", "avoiding": "obstacle-avoiding path"}
+        write_run_videos(renderer, {p: sims[p] for p in PATHS}, titles, folder, progress)
     finally:
         renderer.close()
         if bar is not None:
             bar.close()
-    for path in PATHS:
-        write_video(folder / f"{path}.mp4", frames[path], ro.fps)
-    write_video(
-        folder / "comparison.mp4",
-        side_by_side(
-            label(frames["shortest"], "shortest path"),
-            label(frames["avoiding"], "obstacle-avoiding path"),
-        ),
-        ro.fps,
-    )
 
 
 def _move_into_place(tmp: Path, out: Path, force: bool) -> None:
@@ -227,26 +217,122 @@ def run_cli(args) -> int:
             raise OutputExistsError(
                 f"{out} exists; pass --force to replace it (nothing was written)"
             )
-    if not args.no_render:
-        check_backend()  # a missing GL backend is reported before any planning
+    jobs = getattr(args, "jobs", None)
+    if jobs is not None and jobs < 1:
+        raise ArmsimError(f"--jobs must be >= 1, got {jobs}")
     options = JobOptions(
         render=not args.no_render,
         force=args.force,
         quiet=args.quiet,
         render_options=RenderOptions(args.width, args.height, args.fps, args.camera),
     )
+    pool = _start_workers(len(scenarios), jobs)  # they start up while the backend is checked
     status = 0
-    for scenario, out in zip(scenarios, outs, strict=True):
-        t0 = time.perf_counter()
-        metrics = run_scenario(scenario, out, options)
-        if not args.quiet:
-            print(table(metrics))
-            print(f"  wrote {out}/ in {time.perf_counter() - t0:.1f} s\n")
-        if not metrics["clean"]:
-            status = EXIT_NOT_CLEAN
-            for fault in metrics["paths"]["avoiding"]["verdict"]["faults"]:
-                print(
-                    f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
-                    file=sys.stderr,
-                )
+    try:
+        if not args.no_render:
+            check_backend()  # a missing GL backend is reported before any planning
+        for scenario, out, (metrics, seconds) in zip(
+            scenarios, outs, _results(pool, scenarios, outs, options), strict=True
+        ):
+            if not args.quiet:
+                print(table(metrics))
+                print(f"  wrote {out}/ in {seconds:.1f} s\n")
+            if not metrics["clean"]:
+                status = EXIT_NOT_CLEAN
+                for fault in metrics["paths"]["avoiding"]["verdict"]["faults"]:
+                    print(
+                        f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
+                        file=sys.stderr,
+                    )
+        if pool is not None:
+            pool.close()
+    except BaseException:
+        # The first scenario that fails (or Ctrl-C, SIGTERM) stops the workers: SIGTERM to
+        # each, which removes its temporary folder, so nothing half-written is left; the
+        # folders of scenarios already finished stay, as they would one after the other.
+        if pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        if pool is not None:
+            pool.join()
     return status
+
+
+def default_jobs(n_scenarios: int) -> int:
+    """Worker processes for ``n_scenarios``: one per scenario, at most one per usable core."""
+    return max(1, min(n_scenarios, len(os.sched_getaffinity(0))))
+
+
+def _timed_run(scenario: Scenario, out: Path, options: JobOptions) -> tuple[dict, float]:
+    t0 = time.perf_counter()
+    metrics = run_scenario(scenario, out, options)
+    return metrics, time.perf_counter() - t0
+
+
+def _worker_init() -> None:
+    import signal
+    import warnings
+
+    import numba
+
+    warnings.filterwarnings("ignore", module="glfw")
+    # One compiled-kernel thread per worker: the workers already fill the cores, and TBB's
+    # idle threads spin, so two processes with a thread per core each starve one another
+    # (measured: planning the two demos side by side took 27 s instead of 1.3 s).
+    numba.set_num_threads(1)
+    # The parent owns Ctrl-C and stops workers with SIGTERM; a worker leaves by SystemExit,
+    # which unwinds run_scenario (removing its temporary folder) and ends the process quietly.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _leave)
+
+
+_busy = False  # a worker is running a scenario (see _leave)
+
+
+def _leave(signum, frame) -> None:
+    """A worker's SIGTERM. While it runs a scenario: SystemExit, once (the pool may signal
+    twice), which unwinds run_scenario so its temporary folder is removed. Idle or already
+    exiting there is nothing to remove: leave at once, before the exit handlers (EGL's among
+    them) could be interrupted."""
+    import signal
+
+    if not _busy:
+        os._exit(143)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(143)
+
+
+def _start_workers(n_scenarios: int, jobs: int | None):
+    """A pool of ``jobs`` spawned worker processes (default :func:`default_jobs`), or None to
+    run in this process (one job or one scenario). Scenarios side by side finish sooner than
+    one after the other: rendering and plotting leave a core half idle (measured on 2 cores:
+    the two demos 22.4 s -> 17.0 s)."""
+    jobs = default_jobs(n_scenarios) if jobs is None else jobs
+    if jobs == 1 or n_scenarios == 1:
+        return None
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")  # no GL or thread state inherited
+    return context.Pool(min(jobs, n_scenarios), initializer=_worker_init)
+
+
+def _results(pool, scenarios, outs, options: JobOptions):
+    """(metrics, seconds) per scenario, in order; in ``pool`` when given (with the workers'
+    progress bars off: several would overwrite one another)."""
+    if pool is None:
+        for scenario, out in zip(scenarios, outs, strict=True):
+            yield _timed_run(scenario, out, options)
+        return
+    quiet = replace(options, quiet=True)
+    tasks = [(scenario, out, quiet) for scenario, out in zip(scenarios, outs, strict=True)]
+    yield from pool.imap(_starred_run, tasks)
+
+
+def _starred_run(task):
+    global _busy
+    _busy = True
+    try:
+        return _timed_run(*task)
+    finally:
+        _busy = False

@@ -187,3 +187,84 @@ def test_missing_scenario_file(tmp_path):
         and "no such scenario file" in res.stderr
         and "Traceback" not in res.stderr
     )
+
+
+def _two_scenarios(tmp_path, second=None):
+    a = tmp_path / "tiny.toml"
+    a.write_text(TINY)
+    b = tmp_path / "tiny_b.toml"
+    b.write_text(
+        (second or TINY)
+        .replace('name = "tiny"', 'name = "tiny_b"')
+        .replace("[0.35, -0.2, 0.2]", "[0.3, -0.22, 0.25]")
+    )
+    return a, b
+
+
+SMALL = ["--width", "64", "--height", "48", "--fps", "10"]
+
+
+def test_scenarios_side_by_side_give_the_same_results(tmp_path):
+    a, b = _two_scenarios(tmp_path)
+    one = _cli("run", str(a), str(b), "--out", str(tmp_path / "one"), "--jobs", "1", *SMALL)
+    two = _cli("run", str(a), str(b), "--out", str(tmp_path / "two"), "--jobs", "2", *SMALL)
+    assert one.returncode == two.returncode == 0, (one.stderr, two.stderr)
+    # The tables come in the scenarios' order, whichever finished first.
+    strip = lambda out: [ln for ln in out.splitlines() if "wrote" not in ln]  # noqa: E731
+    assert strip(one.stdout) == strip(two.stdout)
+    for name in ("tiny", "tiny_b"):
+        m1, m2 = (json.loads((tmp_path / d / name / "metrics.json").read_text())
+                  for d in ("one", "two"))  # fmt: skip
+        m1.pop("timing_s"), m2.pop("timing_s")
+        assert m1 == m2
+        for path in ("shortest", "avoiding"):
+            r1, r2 = (np.load(tmp_path / d / name / path / "trajectory.npz")
+                      for d in ("one", "two"))  # fmt: skip
+            for key in r1.files:  # bit for bit: a worker runs one kernel thread, not two
+                np.testing.assert_array_equal(r1[key], r2[key], err_msg=f"{name} {path} {key}")
+        assert (tmp_path / "two" / name / "comparison.mp4").stat().st_size > 0
+    assert not [p for p in (tmp_path / "two").iterdir() if p.name.startswith(".")]
+
+
+def test_a_failing_scenario_stops_the_workers_in_one_line(tmp_path):
+    a, b = _two_scenarios(
+        tmp_path, TINY.replace("position = [0.35, 0.2, 0.2]", "position = [2.0, 0.0, 0.2]")
+    )
+    res = _cli("run", str(a), str(b), "--out", str(tmp_path / "o"), "--jobs", "2", *SMALL)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip().count("\n") == 0 and "Traceback" not in res.stderr
+    assert "waypoint 1 at [2.0, 0.0, 0.2] is out of reach for vx300" in res.stderr
+    assert not (tmp_path / "o" / "tiny_b").exists()
+    assert not [p for p in (tmp_path / "o").iterdir() if p.name.startswith(".")]
+    bad = _cli("run", str(a), "--jobs", "0")
+    assert bad.returncode == 2 and "--jobs must be >= 1, got 0" in bad.stderr
+
+
+def test_sigterm_stops_the_workers_and_leaves_nothing_half_written(tmp_path):
+    import os
+    import signal
+    import time
+
+    a, b = _two_scenarios(tmp_path)
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sim", "run", str(a), str(b), "--out", str(out), "--jobs", "2"],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=dict(os.environ, MUJOCO_GL="egl"),
+    )
+    deadline = time.monotonic() + 120
+    while not (out.exists() and [p for p in out.iterdir() if p.name.startswith(".")]):
+        assert proc.poll() is None and time.monotonic() < deadline, "run ended before writing"
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)  # to the parent only, as `timeout` or a scheduler does
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert err.strip().splitlines() == [
+        "armsim: terminated (SIGTERM); nothing half-written was left"
+    ]
+    time.sleep(1.0)  # no worker lives on to write after the parent has gone
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    for name in ("tiny", "tiny_b"):  # a folder is there whole or not at all
+        assert not (out / name).exists() or (out / name / "comparison.mp4").is_file()
