@@ -60,7 +60,9 @@ for name in ("puma560", "vx300"):
         f"max err {pe.max():.1e} m"
     )
 
-    # 2. Batch: all targets in one vectorised call.
+    # 2. Batch: all targets in one vectorised call (after a small batch has loaded the
+    #    threaded kernels from numba's cache, as the single solves above did for theirs).
+    solve_ik_batch(robot, T[:8], weights=W, seed=0)
     t0 = time.perf_counter()
     batch = solve_ik_batch(robot, T, weights=W, seed=0)
     tb = time.perf_counter() - t0

@@ -336,27 +336,32 @@ def solve_ik_batch(
     lengths = [len(x) for x in steps]
     owner = np.repeat(rows, lengths)
     e_hist = problem.errors(np.concatenate(steps)[:, None, :], owner)[:, 0, :3]
-    pso_error = np.split(e_hist, np.cumsum(lengths)[:-1])
+    cuts = np.cumsum(lengths)[:-1]
+    pso_error = np.split(e_hist, cuts)
+    pso_norm = np.split(np.linalg.norm(e_hist, axis=-1), cuts)
     if not refine:
         reasons = [run.reason for run in runs]
     else:
         reasons = ["lm_converged" if ok else "lm_exhausted" for ok in ok_best]
+    ok, pe, re, fit, its = (x.tolist() for x in (ok_best, pe_best, re_best, fit_best, lm_its))
+    no_lm = np.empty((0, 6))
     return [
         IKResult(
-            q=q_best[b].copy(),
-            success=bool(ok_best[b]),
-            position_error=float(pe_best[b]),
-            orientation_error=float(re_best[b]),
-            fitness=float(fit_best[b]),
+            q=q_best[b],  # rows of a fresh array (views: nothing else writes it)
+            success=ok[b],
+            position_error=pe[b],
+            orientation_error=re[b],
+            fitness=fit[b],
             iterations=runs[b].iterations,
-            refine_iterations=int(lm_its[b]),
+            refine_iterations=its[b],
             reason=reasons[b],
             pso_reason=runs[b].reason,
             history={
                 "fitness": runs[b].history["best_fitness"],
-                "position_error": np.linalg.norm(pso_error[b], axis=-1),
+                "position_error": pso_norm[b],
                 "axis_error": pso_error[b],
-                "lm_error": np.concatenate(lm_trace[b]) if lm_trace[b] else np.empty((0, 6)),
+                "lm_error": (lm_trace[b][0] if len(lm_trace[b]) == 1
+                             else np.concatenate(lm_trace[b]) if lm_trace[b] else no_lm),
             },
         )
         for b in rows

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -244,29 +245,56 @@ def _error_jacobian(frames, T, Tinv, E, mode, J):
 
 
 @njit(cache=True)
-def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
-    """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target (serial:
-    a thread launch costs ~10 us, more than a swarm of 16 takes)."""
+def _pose_errors(q, target_inv, offset, a, alpha, d, base, tool, mode, out, rows):
+    """e of the configurations q[b, k] for the b in rows, into out[b, k]."""
     ca, sa = np.cos(alpha), np.sin(alpha)
-    B, K, n = q.shape
-    out = np.empty((B, K, 6))
+    n = q.shape[2]
     frames = np.empty((n + 1, 4, 4))
     A = np.empty((4, 4))
     T = np.empty((4, 4))
     E = np.empty((4, 4))
-    for b in range(B):
-        for k in range(K):
+    for b in rows:
+        for k in range(q.shape[1]):
             _chain(q[b, k], offset, a, ca, sa, d, base, frames, A)
             _affine_product(frames[n], tool, T)
             pose_error(target_inv[b], T, mode, E, out[b, k])
-    return out
 
 
 @njit(cache=True)
-def ik_fitness(q, target_inv, offset, a, alpha, d, base, tool, mode, weights):
-    """The Eq. 5 fitness sqrt(sum_k w_k e_k^2): q (B, K, n), target_inv (B, 4, 4) -> (B, K)."""
-    e = ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode)
-    B, K = q.shape[0], q.shape[1]
+def _ik_errors_serial(q, target_inv, offset, a, alpha, d, base, tool, mode):
+    out = np.empty((q.shape[0], q.shape[1], 6))
+    _pose_errors(q, target_inv, offset, a, alpha, d, base, tool, mode, out,
+                 np.arange(q.shape[0]))  # fmt: skip
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _ik_errors_parallel(q, target_inv, offset, a, alpha, d, base, tool, mode, chunks):
+    B = q.shape[0]
+    out = np.empty((B, q.shape[1], 6))
+    for c in prange(chunks):  # contiguous blocks of targets, one scratch set per block
+        _pose_errors(q, target_inv, offset, a, alpha, d, base, tool, mode, out,
+                     np.arange(c * B // chunks, (c + 1) * B // chunks))  # fmt: skip
+    return out
+
+
+PARALLEL_CONFIGURATIONS = 2048  # from this many configurations the IK error runs threaded
+
+
+def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
+    """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target. Serial
+    below PARALLEL_CONFIGURATIONS (a thread launch costs more than a swarm of 16 takes),
+    threaded over blocks of targets above; the same bits either way."""
+    B = q.shape[0]
+    if B > 1 and B * q.shape[1] >= PARALLEL_CONFIGURATIONS:
+        chunks = min(B, 4 * numba.get_num_threads())
+        return _ik_errors_parallel(q, target_inv, offset, a, alpha, d, base, tool, mode, chunks)
+    return _ik_errors_serial(q, target_inv, offset, a, alpha, d, base, tool, mode)
+
+
+@njit(cache=True)
+def _weighted_norms(e, weights):
+    B, K = e.shape[0], e.shape[1]
     out = np.empty((B, K))
     for b in range(B):
         for k in range(K):
@@ -277,14 +305,28 @@ def ik_fitness(q, target_inv, offset, a, alpha, d, base, tool, mode, weights):
     return out
 
 
+def ik_fitness(q, target_inv, offset, a, alpha, d, base, tool, mode, weights):
+    """The Eq. 5 fitness sqrt(sum_k w_k e_k^2): q (B, K, n), target_inv (B, 4, 4) -> (B, K)."""
+    return _weighted_norms(ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode),
+                           weights)  # fmt: skip
+
+
 @njit(cache=True)
 def _residual(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A, T, E, e, J):
     """e and J of one configuration, weighted by sqrt(weights); returns the cost sum w e^2."""
+    cost = _cost(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A, T, E, e)
+    _error_jacobian(frames, T, Tinv, E, mode, J)
+    return cost
+
+
+@njit(cache=True)
+def _cost(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A, T, E, e):
+    """e of one configuration and its cost sum w e^2; leaves frames, T and E of q behind, from
+    which _error_jacobian gives its J."""
     n = q.shape[0]
     _chain(q, offset, a, ca, sa, d, base, frames, A)
     _affine_product(frames[n], tool, T)
     pose_error(Tinv, T, mode, E, e)
-    _error_jacobian(frames, T, Tinv, E, mode, J)
     cost = 0.0
     for j in range(6):
         cost += sw[j] * sw[j] * e[j] * e[j]
@@ -335,7 +377,6 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
     e = np.empty((K, 6))
     J = np.empty((K, 6, n))
     e_new = np.empty(6)
-    J_new = np.empty((6, n))
     H = np.empty((n, n))
     M = np.empty((n, n))
     g = np.empty(n)
@@ -415,14 +456,14 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
                 _solve_spd(M, rhs, step)
                 for i in range(n):
                     q_new[i] = min(max(q[k, i] + step[i], lower[i]), upper[i])
-            c_new = _residual(
-                q_new, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E,
-                e_new, J_new,
+            # The Jacobian only for a step taken (a rejected one needs its cost alone).
+            c_new = _cost(
+                q_new, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, frames, A4, T, E, e_new
             )
             if c_new < cost[k]:
+                _error_jacobian(frames, T, Tinv, E, mode, J[k])
                 q[k] = q_new
                 e[k] = e_new
-                J[k] = J_new
                 cost[k] = c_new
                 lam[k] = max(lam[k] / 3.0, 1e-9)
             else:

@@ -279,16 +279,18 @@ def pso_batch(
             flat = active & (before - gbest_f <= options.stall_tol)
             reason[flat] = "stalled"
             active &= ~flat
+    # Each result's arrays are rows of these fresh arrays (views: nothing else writes them).
     stacked = {key: np.stack(val, axis=1) for key, val in hist.items()}  # (B, steps)
+    fit, its, why = gbest_f.tolist(), iterations.tolist(), reason.tolist()
     return [
         PSOResult(
-            position=gbest[b].copy(),
-            fitness=float(gbest_f[b]),
-            iterations=int(iterations[b]),
-            reason=str(reason[b]),
-            history={key: val[b, : iterations[b] + 1].copy() for key, val in stacked.items()},
-            swarm_best=pbest[b].copy(),
-            swarm_fitness=pbest_f[b].copy(),
+            position=gbest[b],
+            fitness=fit[b],
+            iterations=its[b],
+            reason=why[b],
+            history={key: val[b, : its[b] + 1] for key, val in stacked.items()},
+            swarm_best=pbest[b],
+            swarm_fitness=pbest_f[b],
         )
         for b in range(B)
     ]

@@ -100,6 +100,24 @@ def test_lm_answers_do_not_depend_on_the_batch():
         assert np.array_equal(alone[0], together[b]) and its_b[0] == its[b]
 
 
+def test_ik_errors_threaded_or_not_give_the_same_bits():
+    """A swarm's batch runs threaded above PARALLEL_CONFIGURATIONS: the same bits as serially,
+    and a target's errors do not depend on the block it falls in."""
+    robot = get_robot("vx300")
+    rng = np.random.default_rng(8)
+    B, K = 301, 8  # a block boundary inside the batch, and B K above the threshold
+    assert B * K >= kernels.PARALLEL_CONFIGURATIONS
+    q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (B, K, robot.n))
+    problem = IKProblem.make(robot, fkine(robot, q[:, 0]), default_weights(robot))
+    args = problem._args(np.arange(B))
+    threaded = kernels.ik_errors(q, *args)
+    serial = kernels._ik_errors_serial(q, *args)
+    np.testing.assert_array_equal(threaded, serial)
+    np.testing.assert_allclose(threaded[:, 0], 0.0, atol=1e-12)  # q[:, 0] are the targets
+    few = kernels.ik_errors(q[:5], *problem._args(np.arange(5)))
+    np.testing.assert_array_equal(few, serial[:5])
+
+
 def test_quintic_peaks_and_tight_duration_against_dense_sampling():
     """The compiled peaks of a quintic with boundary velocities (a quartic velocity with up to
     three extremes in [0, 1]) are the true maxima: never below a 200,001-sample maximum and
