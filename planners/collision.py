@@ -276,6 +276,34 @@ class CollisionModel:
         out = self._query(q, margins, cutoff, True)
         return out[7], out[8]
 
+    def bounded_violations(
+        self,
+        q: np.ndarray,
+        order: np.ndarray,
+        base: np.ndarray,
+        bound: np.ndarray,
+        weights: tuple[float, float],
+        margins: Margins,
+        cutoff: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Violations max(-slack, 0) (L, N) of L paths sampled at q (L, N, n), each path's
+        samples taken in ``order`` (N,) only while base + weights[0] mean + weights[1] max of
+        its violations so far stays below its bound (L,): -> (violation (L, N), done (L,),
+        lower bound (L,)); see :func:`planners.kernels.bounded_violations`. Where a path is
+        done its violations are those of :meth:`slack`, bit for bit."""
+        r = self.robot
+        q = np.ascontiguousarray(np.asarray(q, dtype=float))
+        shapes, pos, rot, size = self.packed
+        return kernels.bounded_violations(
+            q, np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(base, float),
+            np.ascontiguousarray(bound, float), float(weights[0]), float(weights[1]),
+            r.offset, r.a, r.alpha, r.d, r.base, r.tool,
+            self.cap_links, self.cap_is_d, self.radii, shapes, pos, rot, size, self.iterations,
+            self.floor_caps, FLOOR_HEIGHT, self.self_pairs,
+            np.array([margins.obstacle, margins.floor, margins.self], dtype=float),
+            np.inf if cutoff is None else float(cutoff),
+        )  # fmt: skip
+
     def tool_positions(self, q: np.ndarray) -> np.ndarray:
         """The tool positions (m, 3) [m] of q (m, n), the same bits as :meth:`slack_and_tool`'s
         (no distances: for a caller that decides from them whether it needs the slack)."""

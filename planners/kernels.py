@@ -919,6 +919,69 @@ def _sphere_gap(a0, a1, b0, b1):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - ha - hb
 
 
+@njit(cache=True)
+def _configuration_query(
+    qk, offset, a, ca, sa, d, base, tool, cap_link, cap_is_d, radii, shapes, pos, rot, size,
+    iterations, floor_caps, floor_height, pairs, margins, cutoff, slack_only, ceiling,
+    frames, A, T, p0, p1, la, lb, out, k, tip,
+):  # fmt: skip
+    """world_query's pass for one configuration qk (n,) into row k of out (8 arrays: obstacle,
+    its obstacle and capsule, floor, its capsule, self, its pair, slack) and tip; returns the
+    slack. ``ceiling`` [m] (with slack_only): a slack at or above it need not be exact (a pair
+    that cannot take the slack below it is skipped; +inf for none). The rest is scratch."""
+    obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair, slack = out
+    n = qk.shape[0]
+    C, O, P, F = cap_link.shape[0], shapes.shape[0], pairs.shape[0], floor_caps.shape[0]
+    mo, mf, ms = margins[0], margins[1], margins[2]
+    obstacle[k] = np.inf
+    floor[k] = np.inf
+    self_d[k] = np.inf
+    obstacle_index[k] = obstacle_cap[k] = floor_cap[k] = self_pair[k] = 0
+    _chain(qk, offset, a, ca, sa, d, base, frames, A)
+    _affine_product(frames[n], tool, T)
+    tip[k, 0], tip[k, 1], tip[k, 2] = T[0, 3], T[1, 3], T[2, 3]
+    capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
+    s = ceiling if slack_only else np.inf  # the smallest slack so far (or the ceiling)
+    for j in range(F):
+        f = floor_caps[j]
+        v = min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height
+        if v < floor[k]:
+            floor[k], floor_cap[k] = v, f
+    s = min(s, floor[k] - mf)
+    for j in range(P):
+        i0, i1 = pairs[j, 0], pairs[j, 1]
+        # Bounding spheres first: a pair that cannot beat what is needed is not solved.
+        need = min(self_d[k], s + ms) if slack_only else self_d[k]
+        r01 = radii[i0] + radii[i1]
+        if _sphere_gap(p0[i0], p1[i0], p0[i1], p1[i1]) - r01 >= need:
+            continue
+        v = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - r01
+        if v < self_d[k]:
+            self_d[k], self_pair[k] = v, j
+    s = min(s, self_d[k] - ms)
+    for c in range(C):
+        for o in range(O):
+            need = min(obstacle[k], s + mo) if slack_only else obstacle[k]
+            v = capsule_obstacle(
+                p0[c], p1[c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations,
+                min(cutoff, need), la, lb,
+            )
+            if v < obstacle[k]:
+                obstacle[k], obstacle_index[k], obstacle_cap[k] = v, o, c
+    # The true slack, not the ceiling: min over the kinds' (possibly inexact above it) minima.
+    slack[k] = min(floor[k] - mf, self_d[k] - ms, obstacle[k] - mo)
+    return slack[k]
+
+
+@njit(cache=True)
+def _query_outputs(m):
+    return (
+        np.full(m, np.inf), np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64),
+        np.full(m, np.inf), np.zeros(m, dtype=np.int64), np.full(m, np.inf),
+        np.zeros(m, dtype=np.int64), np.empty(m),
+    )  # fmt: skip
+
+
 @njit(cache=True, parallel=True)
 def world_query(
     q, offset, a, alpha, d, base, tool, cap_link, cap_is_d, radii, shapes, pos, rot, size,
@@ -944,16 +1007,8 @@ def world_query(
     """
     ca, sa = np.cos(alpha), np.sin(alpha)
     m, n = q.shape
-    C, O, P, F = cap_link.shape[0], shapes.shape[0], pairs.shape[0], floor_caps.shape[0]
-    mo, mf, ms = margins[0], margins[1], margins[2]
-    obstacle = np.full(m, np.inf)
-    obstacle_index = np.zeros(m, dtype=np.int64)
-    obstacle_cap = np.zeros(m, dtype=np.int64)
-    floor = np.full(m, np.inf)
-    floor_cap = np.zeros(m, dtype=np.int64)
-    self_d = np.full(m, np.inf)
-    self_pair = np.zeros(m, dtype=np.int64)
-    slack = np.empty(m)
+    C = cap_link.shape[0]
+    out = _query_outputs(m)
     tip = np.empty((m, 3))
     chunk = 64
     for block in prange((m + chunk - 1) // chunk):  # independent configurations: threads
@@ -965,41 +1020,65 @@ def world_query(
         la = np.empty(3)
         lb = np.empty(3)
         for k in range(block * chunk, min(m, (block + 1) * chunk)):
-            _chain(q[k], offset, a, ca, sa, d, base, frames, A)
-            _affine_product(frames[n], tool, T)
-            tip[k, 0], tip[k, 1], tip[k, 2] = T[0, 3], T[1, 3], T[2, 3]
-            capsule_endpoints(frames, d, cap_link, cap_is_d, p0, p1)
-            s = np.inf  # the smallest slack so far
-            for j in range(F):
-                f = floor_caps[j]
-                v = min(p0[f, 2], p1[f, 2]) - radii[f] - floor_height
-                if v < floor[k]:
-                    floor[k], floor_cap[k] = v, f
-            s = min(s, floor[k] - mf)
-            for j in range(P):
-                i0, i1 = pairs[j, 0], pairs[j, 1]
-                # Bounding spheres first: a pair that cannot beat what is needed is not solved.
-                need = min(self_d[k], s + ms) if slack_only else self_d[k]
-                r01 = radii[i0] + radii[i1]
-                if _sphere_gap(p0[i0], p1[i0], p0[i1], p1[i1]) - r01 >= need:
-                    continue
-                v = segment_segment(p0[i0], p1[i0], p0[i1], p1[i1]) - r01
-                if v < self_d[k]:
-                    self_d[k], self_pair[k] = v, j
-            s = min(s, self_d[k] - ms)
-            for c in range(C):
-                for o in range(O):
-                    need = min(obstacle[k], s + mo) if slack_only else obstacle[k]
-                    v = capsule_obstacle(
-                        p0[c], p1[c], radii[c], shapes[o], pos[o], rot[o], size[o], iterations,
-                        min(cutoff, need), la, lb,
-                    )
-                    if v < obstacle[k]:
-                        obstacle[k], obstacle_index[k], obstacle_cap[k] = v, o, c
-            slack[k] = min(s, obstacle[k] - mo)
-    return (
-        obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair, slack, tip
-    )
+            _configuration_query(
+                q[k], offset, a, ca, sa, d, base, tool, cap_link, cap_is_d, radii, shapes,
+                pos, rot, size, iterations, floor_caps, floor_height, pairs, margins, cutoff,
+                slack_only, np.inf, frames, A, T, p0, p1, la, lb, out, k, tip,
+            )  # fmt: skip
+    return out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], tip
+
+
+@njit(cache=True, parallel=True)
+def bounded_violations(
+    q, order, base_value, bound, mean_weight, max_weight, offset, a, alpha, d, base, tool,
+    cap_link, cap_is_d, radii, shapes, pos, rot, size, iterations, floor_caps, floor_height,
+    pairs, margins, cutoff,
+):  # fmt: skip
+    """The clearance penalty of the via-point search, stopping early per particle.
+
+    q (L, N, n): N samples of each of L particles' paths. Each particle's violations
+    v = max(-slack, 0) (world_query's slack, exact wherever it is negative) are taken at the
+    samples in ``order`` (N,) while base_value + mean_weight sum(v) / N + max_weight max(v),
+    a lower bound of its fitness, stays below bound (L,) (with a 1e-12 relative guard).
+
+    Returns:
+        violation (L, N) at the samples' own positions (0 where not taken), done (L,) whether
+        every sample was taken, and lower (L,): the lower bound where a particle stopped
+        (>= its bound), else the last one.
+    """
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    L, N, n = q.shape
+    C = cap_link.shape[0]
+    violation = np.zeros((L, N))
+    done = np.ones(L, dtype=np.bool_)
+    lower = np.empty(L)
+    for l in prange(L):
+        frames = np.empty((n + 1, 4, 4))
+        A = np.empty((4, 4))
+        T = np.empty((4, 4))
+        p0 = np.empty((C, 3))
+        p1 = np.empty((C, 3))
+        la = np.empty(3)
+        lb = np.empty(3)
+        out = _query_outputs(1)
+        tip = np.empty((1, 3))
+        total, worst = 0.0, 0.0
+        lower[l] = base_value[l]
+        for j in order:
+            s = _configuration_query(
+                q[l, j], offset, a, ca, sa, d, base, tool, cap_link, cap_is_d, radii, shapes,
+                pos, rot, size, iterations, floor_caps, floor_height, pairs, margins, cutoff,
+                True, 0.0, frames, A, T, p0, p1, la, lb, out, 0, tip,
+            )  # fmt: skip
+            v = max(-s, 0.0)
+            violation[l, j] = v
+            total += v
+            worst = max(worst, v)
+            lower[l] = base_value[l] + mean_weight * total / N + max_weight * worst
+            if lower[l] * (1.0 - 1e-12) >= bound[l]:
+                done[l] = False
+                break
+    return violation, done, lower
 
 
 @njit(cache=True, parallel=True)

@@ -55,6 +55,7 @@ DENSE_EE_STEP = 0.005  # [m]
 SEARCH_MARGIN = 0.005  # [m] extra clearance the via-point search aims for
 LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first via-point search
 TIME_WEIGHT = 0.25  # [m/s]: one second of motion costs as much as 25 cm of end-effector path
+PENALTY = (10.0, 1000.0)  # [1]: x the mean and x the largest clearance shortfall [m] sampled
 # The via-point swarm: Clerc-Kennedy constriction (w = 0.7298, c1 = c2 = 1.496: it converges,
 # where the paper's inertia 0.9 -> 0.4 keeps exploring until its last iterations); it stops
 # when its best improved by less than stall_tol (fitness: metres of tool path, so 1 mm) in
@@ -361,6 +362,9 @@ def _polyline_fitness(
     n = robot.n
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
     vmax, amax = robot.max_velocity, robot.max_acceleration
+    # The samples of the V + 1 segments (then q_b), in the order the penalty takes them.
+    k = np.arange((n_via + 1) * samples + 1)
+    order = np.argsort(np.abs(k % samples - samples / 2) + (k == k[-1]) * samples, kind="stable")
 
     def fitness(X: np.ndarray, bound: np.ndarray) -> np.ndarray:
         P = X.shape[0]
@@ -392,10 +396,16 @@ def _polyline_fitness(
         value[live] = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1) + time_cost[live]
         todo = np.flatnonzero(value[live] < bound[live])
         if todo.size:
-            slack = collision.slack(q[todo].reshape(-1, n), margins, cutoff=margins.obstacle)
-            violation = np.maximum(-slack.reshape(todo.size, -1), 0.0)
+            # The clearance penalties, each particle's samples middles first (where detours
+            # graze), stopping once its penalty lower bound reaches its personal best; a
+            # particle that takes every sample gets the same bits as from all at once.
             i = live[todo]
-            value[i] = value[i] + 10.0 * violation.mean(axis=1) + 1000.0 * violation.max(axis=1)
+            violation, done, lower = collision.bounded_violations(
+                q[todo], order, value[i], bound[i], PENALTY, margins, cutoff=margins.obstacle
+            )
+            full, j = violation[done], i[done]
+            value[j] = value[j] + PENALTY[0] * full.mean(axis=1) + PENALTY[1] * full.max(axis=1)
+            value[i[~done]] = lower[~done]
         return value
 
     return fitness

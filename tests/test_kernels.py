@@ -84,6 +84,36 @@ def test_the_slack_pass_equals_the_full_world_query():
             assert np.all(cut[~hit] >= 0)
 
 
+def test_bounded_violations_stop_only_where_the_penalty_cannot_win():
+    """The search's clearance penalty per particle: where it takes every sample, its violations
+    are max(-slack, 0) of the full pass bit for bit; where it stops, its lower bound reached
+    the bound and the full penalty is no smaller (so no personal best could have moved)."""
+    w = (10.0, 1000.0)
+    for name in ("puma560", "vx300"):
+        for table in generate_suite(SuiteOptions(robot=name, obstacles=2), 3, seed=19):
+            sc = scenario_from_dict(table, source="x")
+            cm = CollisionModel.make(sc.robot, sc.obstacles)
+            r = sc.robot
+            rng = np.random.default_rng(4)
+            L, N = 60, 41
+            q = rng.uniform(r.qlim[:, 0], r.qlim[:, 1], (L, N, r.n))
+            margins = Margins(0.02, 0.01, 0.01)
+            v_all = np.maximum(-cm.slack(q.reshape(-1, r.n), margins, cutoff=0.02), 0.0)
+            v_all = v_all.reshape(L, N)
+            base = rng.uniform(0.5, 1.5, L)
+            penalty = base + w[0] * v_all.mean(axis=1) + w[1] * v_all.max(axis=1)
+            bound = np.where(rng.random(L) < 0.5, np.inf, penalty * rng.uniform(0.5, 1.5, L))
+            order = rng.permutation(N)
+            v, done, lower = cm.bounded_violations(q, order, base, bound, w, margins, 0.02)
+            assert done.any() and (~done).any()
+            np.testing.assert_array_equal(v[done], v_all[done])
+            assert np.all(done[np.isinf(bound)])
+            assert np.all(lower[~done] >= bound[~done]) and np.all(penalty[~done] >= bound[~done])
+            assert np.all(lower[~done] <= penalty[~done] * (1 + 1e-12))
+            taken = v[~done] > 0
+            assert np.all(v_all[~done][taken] == v[~done][taken])  # what it took is exact
+
+
 def test_lm_answers_do_not_depend_on_the_batch():
     """Each target's LM stops on its own: solving it alone or among others gives the same bits."""
     robot = get_robot("puma560")
