@@ -6,6 +6,10 @@ straight joint-space line between two random collision-free configurations). For
 run: planning time, success, and end-effector path length of the resulting joint path. Both
 results are re-checked densely with our exact distances.
 
+Each time is the median of REPEATS runs, after one untimed run of the first case on both
+sides (the compiled kernels and OMPL's libraries load on their first call). These searches take
+0.03-0.2 s, where single runs moved a ratio by tens of per cent.
+
 Run: ``python bench/obstacles.py``
 """
 
@@ -39,6 +43,20 @@ def polyline_length(robot, nodes, per_segment=200):
         pts.extend(a + s * (b - a))
     ee = fkine(robot, np.array(pts))[:, :3, 3]
     return float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))), np.array(pts)
+
+
+REPEATS = 5
+
+
+def timed(fn):
+    """(the first run's result, the median wall time [s] of REPEATS runs)."""
+    times, first = [], None
+    for i in range(REPEATS):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+        first = out if i == 0 else first
+    return first, float(np.median(times))
 
 
 def ompl_plan(sc, collision, q_a, q_b, budget=10.0):
@@ -87,30 +105,42 @@ print(
     f"{'scene':<18} {'ours [s]':>8} {'len [m]':>8} {'clear':>7} | {'ompl [s]':>8} {'len [m]':>8} {'clear':>7} | time ratio  length ratio"
 )
 rows = []
+warm = True
 for label, sc, qa, qb, k in cases():
     robot = sc.robot
     collision = CollisionModel.make(robot, sc.obstacles)
     coarse = CollisionModel.make(robot, sc.obstacles, iterations=20)
-    t0 = time.perf_counter()
-    try:
-        traj, vias, clear = avoid_segment(sc, collision, coarse, qa, qb, k)
-        ours_t = time.perf_counter() - t0
+
+    def ours():
+        try:
+            return avoid_segment(sc, collision, coarse, qa, qb, k)
+        except PlanningError:
+            return None
+
+    if warm:  # load the kernels and OMPL once, untimed
+        ours()
+        if og is not None:
+            ompl_plan(sc, collision, qa, qb)
+        warm = False
+    found, ours_t = timed(ours)
+    ours_ok = found is not None
+    if ours_ok:
+        traj, vias, clear = found
         ours_len, _ = polyline_length(robot, traj.nodes)
-        ours_ok = True
-    except PlanningError:
-        ours_t, ours_len, clear, ours_ok = time.perf_counter() - t0, np.nan, np.nan, False
-    line = f"{label:<18} {ours_t:8.2f} {ours_len:8.3f} {clear:7.4f} |"
+    else:
+        ours_len, clear = np.nan, np.nan
+    line = f"{label:<18} {ours_t:8.3f} {ours_len:8.3f} {clear:7.4f} |"
     if og is not None:
-        nodes, ompl_t = ompl_plan(sc, collision, qa, qb)
+        (nodes, _), ompl_t = timed(lambda: ompl_plan(sc, collision, qa, qb))
         if nodes is None:
-            line += f" {ompl_t:8.2f}   failed         |"
+            line += f" {ompl_t:8.3f}   failed         |"
             rows.append((ours_ok, False, ours_t, ompl_t, ours_len, np.nan))
         else:
             ompl_len, dense = polyline_length(robot, nodes)
             ompl_clear = collision.clearance(dense).min()
-            line += f" {ompl_t:8.2f} {ompl_len:8.3f} {ompl_clear:7.4f} | {ours_t / ompl_t:9.2f}x {ours_len / ompl_len:11.3f}x"
+            line += f" {ompl_t:8.3f} {ompl_len:8.3f} {ompl_clear:7.4f} | {ours_t / ompl_t:9.2f}x {ours_len / ompl_len:11.3f}x"
             rows.append((ours_ok, True, ours_t, ompl_t, ours_len, ompl_len))
-    print(line)
+    print(line, flush=True)
 if rows:
     r = np.array(rows, dtype=float)
     both = (r[:, 0] == 1) & (r[:, 1] == 1)
