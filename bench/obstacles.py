@@ -16,6 +16,7 @@ Run: ``python bench/obstacles.py``
 import os
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -111,7 +112,7 @@ for label, sc, qa, qb, k in cases():
     collision = CollisionModel.make(robot, sc.obstacles)
     coarse = CollisionModel.make(robot, sc.obstacles, iterations=20)
 
-    def ours():
+    def ours(sc=sc, collision=collision, coarse=coarse, qa=qa, qb=qb, k=k):
         try:
             return avoid_segment(sc, collision, coarse, qa, qb, k)
         except PlanningError:
@@ -131,7 +132,7 @@ for label, sc, qa, qb, k in cases():
         ours_len, clear = np.nan, np.nan
     line = f"{label:<18} {ours_t:8.3f} {ours_len:8.3f} {clear:7.4f} |"
     if og is not None:
-        (nodes, _), ompl_t = timed(lambda: ompl_plan(sc, collision, qa, qb))
+        (nodes, _), ompl_t = timed(partial(ompl_plan, sc, collision, qa, qb))
         if nodes is None:
             line += f" {ompl_t:8.3f}   failed         |"
             rows.append((ours_ok, False, ours_t, ompl_t, ours_len, np.nan))

@@ -16,6 +16,15 @@ from planners.geometry import Obstacle  # noqa: E402
 COLOURS = {"shortest": "black", "avoiding": "tab:blue"}
 
 
+def _margins(fig, left: float, right: float, top: float, bottom: float, **space) -> None:
+    """Fixed margins [inch] around the axes grid (``space``: hspace / wspace as fractions).
+    The figures' layouts are known in advance, so this replaces tight_layout, which measured
+    every tick label once more before saving: 60 % of a figure's time."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
+                        **space)  # fmt: skip
+
+
 def _per_joint(
     out: Path, sims, plans, attr_plan: str, attr_sim: str, ylabel: str, title: str, limits
 ) -> None:
@@ -55,7 +64,7 @@ def _per_joint(
     axes[0].legend(ncol=4, fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
+    _margins(fig, left=1.0, right=0.15, top=0.45, bottom=0.5, hspace=0.12)
     fig.savefig(out, dpi=90)
     plt.close(fig)
 
@@ -104,7 +113,7 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(ncol=6, fontsize=7)
     fig.suptitle(f"{scenario_name}: angular displacement between path positions")
-    fig.tight_layout()
+    _margins(fig, left=0.8, right=0.15, top=0.5, bottom=0.35, hspace=0.35)
     fig.savefig(out, dpi=90)
     plt.close(fig)
 
@@ -143,7 +152,7 @@ def ik_convergence_plot(out: Path, order, study, solved, scenario_name: str) -> 
     fig.suptitle(
         f"{scenario_name}: IK convergence per waypoint (pure PSO; dashed: the solver used)"
     )
-    fig.tight_layout()
+    _margins(fig, left=0.85, right=0.15, top=0.6, bottom=0.5, hspace=0.25, wspace=0.08)
     fig.savefig(out, dpi=90)
     plt.close(fig)
 
@@ -199,6 +208,6 @@ def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
     )
     ax.legend(fontsize=8)
     ax.set_title(f"{scenario_name}: end-effector paths")
-    fig.tight_layout()
+    _margins(fig, left=0.2, right=0.2, top=0.4, bottom=0.2)
     fig.savefig(out, dpi=90)
     plt.close(fig)
