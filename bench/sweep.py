@@ -1,4 +1,5 @@
-"""Sweeps on this machine: throughput with 1 and 2 workers (renders off), a 200-scene sweep
+"""Sweeps on this machine: throughput with 1 and 2 workers (renders off; and 2 workers with the
+figures off, ``--no-plots``), a 200-scene sweep
 timed and extrapolated to 10^4 scenes, and the paper's PSO against OMPL's RRTConnect on the
 same 200 scenes (same validity, timing and simulation).
 
@@ -25,8 +26,8 @@ from planners.generate import SuiteOptions, generate_suite, write_suite  # noqa:
 from sim.sweep import ResultsDB, plan_sweep, run_sweep  # noqa: E402
 
 
-def timed_sweep(suite, out, settings, workers):
-    specs = plan_sweep([str(suite)], [0], settings, out)
+def timed_sweep(suite, out, settings, workers, plots=True):
+    specs = plan_sweep([str(suite)], [0], settings, out, plots=plots)
     t0 = time.perf_counter()
     run_sweep(specs, out, workers=workers, progress=False)
     wall = time.perf_counter() - t0
@@ -62,7 +63,13 @@ def main():
         print(
             f"throughput, {n_small} runs, {workers} worker(s): {wall:6.1f} s -> {rates[workers]:.1f} runs/min"
         )
-    print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (goal >= 1.8x)\n")
+    print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (goal >= 1.8x)")
+    wall, rows = timed_sweep(small, root / "tp_np", [()], 2, plots=False)
+    bare = len(rows) / wall * 60
+    print(
+        f"throughput, {n_small} runs, 2 workers, --no-plots: {wall:6.1f} s -> {bare:.1f} runs/min"
+        f" ({bare / rates[2]:.2f}x with plots; 10^4 scenes in {1e4 / bare / 60:.1f} h)\n"
+    )
     settings = [(("planner.method", "pso"),), (("planner.method", "rrtconnect"),)]
     wall, rows = timed_sweep(big, root / "big", settings, 2)
     print(f"{len(rows)} runs ({args.scenes} scenes x PSO, RRTConnect) with 2 workers: {wall:.0f} s")

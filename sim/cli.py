@@ -128,6 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", help="output folder (default: renders/<scenario>/)")
     run.add_argument("--no-render", action="store_true", help="skip the MP4 renders")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--seed", type=int, help="override every scenario's planner seed")
     run.add_argument("--force", action="store_true", help="replace an existing output folder")
     run.add_argument("--width", type=int, default=640)
@@ -188,6 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, help="local worker processes (default: the cores)")
     sw.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
     sw.add_argument("--render", action="store_true", help="render the MP4s of every run")
+    sw.add_argument(
+        "--no-plots", action="store_true", help="skip every run's figures (~40 %% of a run)"
+    )
     sw.add_argument("--quiet", action="store_true")
     sw.set_defaults(func=_cmd_sweep)
 

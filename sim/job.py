@@ -46,6 +46,7 @@ class OutputExistsError(ArmsimError):
 @dataclass(frozen=True)
 class JobOptions:
     render: bool = True
+    plots: bool = True
     force: bool = False
     quiet: bool = False
     render_options: RenderOptions = RenderOptions()
@@ -125,23 +126,24 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
                 waypoint_q=traj.nodes,
             )
         plans = {name: result.path(name) for name in PATHS}
-        t0 = time.perf_counter()
-        arm = scenario.robot
-        plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name, arm.max_velocity)
-        plots.acceleration_plot(
-            tmp / "acceleration.png", sims, plans, scenario.name, arm.max_acceleration
-        )
-        plots.angular_displacement_plot(
-            tmp / "angular_displacement.png",
-            plans,
-            [len(v) for v in result.avoiding.via_points],
-            scenario.name,
-        )
-        plots.ik_convergence_plot(
-            tmp / "ik_convergence.png", result.order, study, result.ik, scenario.name
-        )
-        plots.paths_3d_plot(tmp / "paths_3d.png", plans, scenario, scenario.name)
-        timing["plots"] = time.perf_counter() - t0
+        if options.plots:
+            t0 = time.perf_counter()
+            arm = scenario.robot
+            plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name, arm.max_velocity)
+            plots.acceleration_plot(
+                tmp / "acceleration.png", sims, plans, scenario.name, arm.max_acceleration
+            )
+            plots.angular_displacement_plot(
+                tmp / "angular_displacement.png",
+                plans,
+                [len(v) for v in result.avoiding.via_points],
+                scenario.name,
+            )
+            plots.ik_convergence_plot(
+                tmp / "ik_convergence.png", result.order, study, result.ik, scenario.name
+            )
+            plots.paths_3d_plot(tmp / "paths_3d.png", plans, scenario, scenario.name)
+            timing["plots"] = time.perf_counter() - t0
         if options.render:
             t0 = time.perf_counter()
             _render(model, sims, tmp, options, scenario.name)
@@ -222,6 +224,7 @@ def run_cli(args) -> int:
         raise ArmsimError(f"--jobs must be >= 1, got {jobs}")
     options = JobOptions(
         render=not args.no_render,
+        plots=not getattr(args, "no_plots", False),
         force=args.force,
         quiet=args.quiet,
         render_options=RenderOptions(args.width, args.height, args.fps, args.camera),

@@ -75,6 +75,7 @@ class RunSpec:
     settings: tuple[tuple[str, Any], ...]
     out: str
     render: bool = False
+    plots: bool = True  # (not part of run_id: the figures do not change the results)
 
     @property
     def run_id(self) -> str:
@@ -179,7 +180,7 @@ def execute(spec: RunSpec) -> dict:
             scenario=scenario.name, robot=scenario.robot.name, method=scenario.planner.method
         )
         out = Path(spec.out) / "runs" / spec.run_id
-        m = run_scenario(scenario, out, JobOptions(render=spec.render, force=True, quiet=True))
+        m = run_scenario(scenario, out, JobOptions(render=spec.render, plots=spec.plots, force=True, quiet=True))
         sh, av = m["paths"]["shortest"], m["paths"]["avoiding"]
         track = np.asarray(av["tracking_error_rad"]["max"])
         bound = np.asarray(av["tracking_error_rad"]["bound"])
@@ -260,10 +261,10 @@ class ResultsDB:
         self.conn.close()
 
 
-def plan_sweep(inputs, seeds, settings, out, render=False) -> list[RunSpec]:
+def plan_sweep(inputs, seeds, settings, out, render=False, plots=True) -> list[RunSpec]:
     files = scenario_files(inputs)
     return [
-        RunSpec(str(f), s, combo, str(out), render)
+        RunSpec(str(f), s, combo, str(out), render, plots)
         for f in files
         for combo in settings
         for s in seeds
@@ -358,7 +359,7 @@ def run_cli(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected >= 1, got {args.workers}")
     seeds, settings = parse_seeds(args.seeds), parse_settings(args.set or [])
-    specs = plan_sweep(args.inputs, seeds, settings, args.out, args.render)
+    specs = plan_sweep(args.inputs, seeds, settings, args.out, args.render, not args.no_plots)
     for combo in settings:  # a bad key or value is a user error now, not one row per run later
         load_with(specs[0].path, seeds[0], combo)
     counts = run_sweep(

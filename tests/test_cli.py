@@ -268,3 +268,13 @@ def test_sigterm_stops_the_workers_and_leaves_nothing_half_written(tmp_path):
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
     for name in ("tiny", "tiny_b"):  # a folder is there whole or not at all
         assert not (out / name).exists() or (out / name / "comparison.mp4").is_file()
+
+
+def test_no_plots_writes_everything_else(tiny_run, tmp_path):
+    _, scenario, _ = tiny_run
+    out = tmp_path / "np"
+    assert main(["run", str(scenario), "--out", str(out), "--no-render", "--no-plots", "--quiet"]) == 0
+    assert not list(out.glob("*.png")) and not list(out.glob("*.mp4"))
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert (out / "avoiding" / "trajectory.npz").is_file() and metrics["clean"] is True
+    assert "plots" not in metrics["timing_s"] and "render" not in metrics["timing_s"]

@@ -63,7 +63,7 @@ def suite(tmp_path_factory):
 
 
 def test_sweep_on_a_local_cluster_and_resume(suite, tmp_path):
-    specs = plan_sweep([str(suite)], [0, 1], [()], tmp_path)
+    specs = plan_sweep([str(suite)], [0, 1], [()], tmp_path, plots=False)
     assert len(specs) == 8 and len({s.run_id for s in specs}) == 8
     counts = run_sweep(specs, tmp_path, workers=2, progress=False)
     assert counts["skipped"] == 0 and sum(counts[k] for k in counts if k != "skipped") == 8
@@ -84,6 +84,9 @@ def test_sweep_on_a_local_cluster_and_resume(suite, tmp_path):
                 r["avoiding_length_m"] / r["shortest_length_m"]
             )
             assert (r["status"] == "ok") == metrics["clean"]
+            run = tmp_path / "runs" / r["run_id"]
+            assert not list(run.glob("*.png")) and (run / "avoiding" / "trajectory.npz").is_file()
+            assert "plots" not in metrics["timing_s"]
     assert sum(r["status"] == "ok" for r in rows) >= 6
     again = run_sweep(specs, tmp_path, workers=2, progress=False)  # resumed: nothing to do
     assert again["skipped"] == 8 and sum(v for k, v in again.items() if k != "skipped") == 0
