@@ -156,12 +156,20 @@ def load_with(path: str, seed: int, settings) -> Any:
     return scenario_from_dict(data, source=str(p), base_dir=p.parent)
 
 
-def execute(spec: RunSpec) -> dict:
-    """One run in a worker process -> its row (never raises: every outcome is a status)."""
+def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
+    """One run in a worker process -> its row (never raises: every outcome is a status).
+
+    ``kernel_threads``: numba threads for this run's compiled kernels (None: numba's default,
+    one per core). Local workers that share the cores take their share: TBB's idle threads
+    spin, so several processes with a thread per core each slow one another down."""
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
+    import numba
     import numpy as np
+
+    if kernel_threads is not None:
+        numba.set_num_threads(max(1, min(kernel_threads, numba.config.NUMBA_NUM_THREADS)))
 
     from sim.job import JobOptions, run_scenario
 
@@ -180,7 +188,9 @@ def execute(spec: RunSpec) -> dict:
             scenario=scenario.name, robot=scenario.robot.name, method=scenario.planner.method
         )
         out = Path(spec.out) / "runs" / spec.run_id
-        m = run_scenario(scenario, out, JobOptions(render=spec.render, plots=spec.plots, force=True, quiet=True))
+        m = run_scenario(
+            scenario, out, JobOptions(render=spec.render, plots=spec.plots, force=True, quiet=True)
+        )
         sh, av = m["paths"]["shortest"], m["paths"]["avoiding"]
         track = np.asarray(av["tracking_error_rad"]["max"])
         bound = np.asarray(av["tracking_error_rad"]["bound"])
@@ -301,10 +311,12 @@ def run_sweep(
     logging.getLogger("distributed").setLevel(logging.ERROR)  # one line per message, ours
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         try:
+            threads = None  # a given scheduler's workers: their own machines, numba's default
             if scheduler:
                 client = Client(scheduler)
             else:
                 n = workers or os.cpu_count() or 1
+                threads = max(1, (os.cpu_count() or 1) // n)
                 cluster = LocalCluster(
                     n_workers=n,
                     threads_per_worker=1,
@@ -313,7 +325,9 @@ def run_sweep(
                     silence_logs=40,
                 )
                 client = Client(cluster)
-            futures = {client.submit(execute, s, key=s.run_id, pure=False): s for s in todo}
+            futures = {
+                client.submit(execute, s, threads, key=s.run_id, pure=False): s for s in todo
+            }
             if progress:
                 from tqdm import tqdm
 
