@@ -229,14 +229,19 @@ def run_cli(args) -> int:
         quiet=args.quiet,
         render_options=RenderOptions(args.width, args.height, args.fps, args.camera),
     )
-    pool = _start_workers(len(scenarios), jobs)  # they start up while the backend is checked
+    quiet = replace(options, quiet=True)  # workers' progress bars would overwrite each other
+    tasks = [(scenario, out, quiet) for scenario, out in zip(scenarios, outs, strict=True)]
+    workers = _Workers.start(tasks, jobs)  # they start up while the backend is checked
     status = 0
     try:
         if not args.no_render:
             check_backend()  # a missing GL backend is reported before any planning
-        for scenario, out, (metrics, seconds) in zip(
-            scenarios, outs, _results(pool, scenarios, outs, options), strict=True
-        ):
+        results = (
+            workers.results()
+            if workers
+            else (_timed_run(sc, out, options) for sc, out in zip(scenarios, outs, strict=True))
+        )
+        for scenario, out, (metrics, seconds) in zip(scenarios, outs, results, strict=True):
             if not args.quiet:
                 print(table(metrics))
                 print(f"  wrote {out}/ in {seconds:.1f} s\n")
@@ -247,18 +252,16 @@ def run_cli(args) -> int:
                         f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
                         file=sys.stderr,
                     )
-        if pool is not None:
-            pool.close()
     except BaseException:
         # The first scenario that fails (or Ctrl-C, SIGTERM) stops the workers: SIGTERM to
         # each, which removes its temporary folder, so nothing half-written is left; the
         # folders of scenarios already finished stay, as they would one after the other.
-        if pool is not None:
-            pool.terminate()
+        if workers:
+            workers.stop()
         raise
     finally:
-        if pool is not None:
-            pool.join()
+        if workers:
+            workers.close()
     return status
 
 
@@ -306,30 +309,70 @@ def _leave(signum, frame) -> None:
     sys.exit(143)
 
 
-def _start_workers(n_scenarios: int, jobs: int | None):
-    """A pool of ``jobs`` spawned worker processes (default :func:`default_jobs`), or None to
-    run in this process (one job or one scenario). Scenarios side by side finish sooner than
-    one after the other: rendering and plotting leave a core half idle (measured on 2 cores:
-    the two demos 22.4 s -> 17.0 s)."""
-    jobs = default_jobs(n_scenarios) if jobs is None else jobs
-    if jobs == 1 or n_scenarios == 1:
-        return None
-    import multiprocessing
+class _Workers:
+    """Scenarios run side by side in spawned worker processes (``concurrent.futures``, which,
+    unlike ``multiprocessing.Pool``, notices a worker that dies instead of waiting forever)."""
 
-    context = multiprocessing.get_context("spawn")  # no GL or thread state inherited
-    return context.Pool(min(jobs, n_scenarios), initializer=_worker_init)
+    def __init__(self, executor, futures, outs):
+        self.executor, self.futures, self.outs = executor, futures, outs
 
+    @staticmethod
+    def start(tasks, jobs: int | None) -> _Workers | None:
+        """Workers for ``tasks`` [(scenario, out, options)], ``jobs`` of them (default
+        :func:`default_jobs`), already given their tasks; None to run in this process (one
+        job or one scenario). Side by side, scenarios finish sooner than one after the other:
+        rendering and plotting leave a core half idle (measured on 2 cores: the two demos
+        22.4 s -> 17.0 s)."""
+        jobs = default_jobs(len(tasks)) if jobs is None else jobs
+        if jobs == 1 or len(tasks) == 1:
+            return None
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
 
-def _results(pool, scenarios, outs, options: JobOptions):
-    """(metrics, seconds) per scenario, in order; in ``pool`` when given (with the workers'
-    progress bars off: several would overwrite one another)."""
-    if pool is None:
-        for scenario, out in zip(scenarios, outs, strict=True):
-            yield _timed_run(scenario, out, options)
-        return
-    quiet = replace(options, quiet=True)
-    tasks = [(scenario, out, quiet) for scenario, out in zip(scenarios, outs, strict=True)]
-    yield from pool.imap(_starred_run, tasks)
+        executor = ProcessPoolExecutor(
+            min(jobs, len(tasks)),
+            mp_context=multiprocessing.get_context("spawn"),  # no GL or thread state inherited
+            initializer=_worker_init,
+        )
+        futures = [executor.submit(_starred_run, task) for task in tasks]
+        return _Workers(executor, futures, [task[1] for task in tasks])
+
+    def results(self):
+        """(metrics, seconds) per scenario, in order."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        for future, out in zip(self.futures, self.outs, strict=True):
+            try:
+                yield future.result()
+            except BrokenProcessPool:
+                self.stop()
+                self._remove_leftovers()
+                raise RuntimeError(
+                    f"a worker process died while writing {out} (killed, or a crash in a "
+                    "native library); --jobs 1 runs the scenarios in this process"
+                ) from None
+
+    def stop(self) -> None:
+        """SIGTERM to every worker (a busy one removes its temporary folder), then wait."""
+        for future in self.futures:
+            future.cancel()
+        # (the executor keeps its processes in a private dict, None once it is broken)
+        for process in list((getattr(self.executor, "_processes", None) or {}).values()):
+            if process.is_alive():
+                process.terminate()
+        self.executor.shutdown(wait=True, cancel_futures=True)
+
+    def close(self) -> None:
+        self.executor.shutdown(wait=True, cancel_futures=True)
+
+    def _remove_leftovers(self) -> None:
+        """A worker killed outright could not remove its temporary folder: this process does,
+        for every scenario whose folder is not in place (see run_scenario's names)."""
+        for out in self.outs:
+            out = Path(out)
+            for tmp in out.parent.glob(f".{out.name}.*"):
+                if tmp.is_dir():
+                    shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _starred_run(task):

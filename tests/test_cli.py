@@ -273,8 +273,57 @@ def test_sigterm_stops_the_workers_and_leaves_nothing_half_written(tmp_path):
 def test_no_plots_writes_everything_else(tiny_run, tmp_path):
     _, scenario, _ = tiny_run
     out = tmp_path / "np"
-    assert main(["run", str(scenario), "--out", str(out), "--no-render", "--no-plots", "--quiet"]) == 0
+    assert (
+        main(["run", str(scenario), "--out", str(out), "--no-render", "--no-plots", "--quiet"]) == 0
+    )
     assert not list(out.glob("*.png")) and not list(out.glob("*.mp4"))
     metrics = json.loads((out / "metrics.json").read_text())
     assert (out / "avoiding" / "trajectory.npz").is_file() and metrics["clean"] is True
     assert "plots" not in metrics["timing_s"] and "render" not in metrics["timing_s"]
+
+
+def _children(pid: int) -> list[int]:
+    from pathlib import Path
+
+    out = []
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                stat = (p / "stat").read_text()
+                cmd = (p / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid and b"spawn" in cmd:
+                out.append(int(p.name))
+    return out
+
+
+def test_a_worker_that_dies_ends_the_run_instead_of_hanging(tmp_path):
+    """A worker killed outright (the OOM killer, a crash in a native library) cannot clean up
+    or answer: the run says so in one line, exits 1, and removes the worker's folder."""
+    import os
+    import signal
+    import time
+
+    a, b = _two_scenarios(tmp_path)
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sim", "run", str(a), str(b), "--out", str(out), "--jobs", "2"],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=dict(os.environ, MUJOCO_GL="egl"),
+    )
+    deadline = time.monotonic() + 120
+    while not (out.exists() and [p for p in out.iterdir() if p.name.startswith(".")]):
+        assert proc.poll() is None and time.monotonic() < deadline, "run ended before writing"
+        time.sleep(0.02)
+    workers = _children(proc.pid)
+    assert len(workers) == 2, workers
+    for pid in workers:
+        os.kill(pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)  # a hang fails here
+    assert proc.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "a worker process died while writing" in lines[0], err
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
