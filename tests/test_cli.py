@@ -240,9 +240,10 @@ def test_a_failing_scenario_stops_the_workers_in_one_line(tmp_path):
     assert bad.returncode == 2 and "--jobs must be >= 1, got 0" in bad.stderr
 
 
-def test_sigterm_stops_the_workers_and_leaves_nothing_half_written(tmp_path):
+def _two_side_by_side_writing(tmp_path):
+    """Two scenarios started with --jobs 2, returned once one writes its temporary folder:
+    (the process, the output folder)."""
     import os
-    import signal
     import time
 
     a, b = _two_scenarios(tmp_path)
@@ -258,6 +259,14 @@ def test_sigterm_stops_the_workers_and_leaves_nothing_half_written(tmp_path):
     while not (out.exists() and [p for p in out.iterdir() if p.name.startswith(".")]):
         assert proc.poll() is None and time.monotonic() < deadline, "run ended before writing"
         time.sleep(0.02)
+    return proc, out
+
+
+def test_sigterm_stops_the_workers_and_leaves_nothing_half_written(tmp_path):
+    import signal
+    import time
+
+    proc, out = _two_side_by_side_writing(tmp_path)
     proc.send_signal(signal.SIGTERM)  # to the parent only, as `timeout` or a scheduler does
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
@@ -303,21 +312,8 @@ def test_a_worker_that_dies_ends_the_run_instead_of_hanging(tmp_path):
     or answer: the run says so in one line, exits 1, and removes the worker's folder."""
     import os
     import signal
-    import time
 
-    a, b = _two_scenarios(tmp_path)
-    out = tmp_path / "o"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sim", "run", str(a), str(b), "--out", str(out), "--jobs", "2"],
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        text=True,
-        env=dict(os.environ, MUJOCO_GL="egl"),
-    )
-    deadline = time.monotonic() + 120
-    while not (out.exists() and [p for p in out.iterdir() if p.name.startswith(".")]):
-        assert proc.poll() is None and time.monotonic() < deadline, "run ended before writing"
-        time.sleep(0.02)
+    proc, out = _two_side_by_side_writing(tmp_path)
     workers = _children(proc.pid)
     assert len(workers) == 2, workers
     for pid in workers:
