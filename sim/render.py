@@ -1,7 +1,7 @@
 """Off-screen renders of simulated runs as H.264 MP4s (EGL by default; see :mod:`sim`).
 
 Each frame shows the arm at the simulated state, the end-effector trace so far (a polyline of
-thin capsules), contact points, and every obstacle the arm is touching turned yellow. The
+line segments), contact points, and every obstacle the arm is touching turned yellow. The
 comparison video puts two runs side by side in sync; a run that ends first holds its last frame.
 """
 
@@ -191,19 +191,6 @@ def _paste(frame: np.ndarray, patch: np.ndarray) -> np.ndarray:
     h, w = min(patch.shape[0], frame.shape[0]), min(patch.shape[1], frame.shape[1])
     frame[:h, :w] = patch[:h, :w]
     return frame
-
-
-def label(frames: list[np.ndarray], text: str) -> list[np.ndarray]:
-    """Copies of ``frames`` with ``text`` in the top-left corner (see :func:`label_patch`)."""
-    patch = label_patch(text)
-    return [_paste(fr.copy(), patch) for fr in frames]
-
-
-def side_by_side(left: list[np.ndarray], right: list[np.ndarray]) -> list[np.ndarray]:
-    """Frames of two runs next to each other, in sync; the shorter holds its last frame."""
-    n = max(len(left), len(right))
-    pad = lambda fr: fr + [fr[-1]] * (n - len(fr))  # noqa: E731
-    return [np.concatenate([a, b], axis=1) for a, b in zip(pad(left), pad(right), strict=True)]
 
 
 # x264's "veryfast" preset: on these frames (flat shading, a static background) it encodes

@@ -7,7 +7,7 @@ from planners import get_robot
 from planners.geometry import Obstacle
 from planners.trajectory import joint_trajectory
 from sim.errors import RenderError
-from sim.render import FrameRenderer, RenderOptions, frame_steps, side_by_side, write_video
+from sim.render import FrameRenderer, RenderOptions, frame_steps, write_video
 from sim.scene import scene_model
 from sim.simulate import Simulator
 
@@ -58,10 +58,6 @@ def test_mp4_decodes_with_expected_frames(run, tmp_path):
         for i in range(len(video) - 1)
     ]
     assert np.mean(diffs) > 0.5  # the arm moves: frames differ
-
-    both = side_by_side(frames, frames[:3])
-    assert len(both) == expected and both[0].shape == (64, 192, 3)
-    np.testing.assert_array_equal(both[-1][:, 96:], frames[2])  # the short run holds its last frame
 
 
 def test_bad_render_options(run):
