@@ -128,9 +128,12 @@ def test_a_killed_worker_loses_and_duplicates_no_row(suite, tmp_path):
     while True:  # wait for the first row, then kill one worker process mid-sweep
         assert proc.poll() is None and time.monotonic() < deadline
         if db_path.exists():
-            with sqlite3.connect(db_path) as conn:
-                if conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] >= 1:
-                    break
+            try:
+                with sqlite3.connect(db_path) as conn:
+                    if conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] >= 1:
+                        break
+            except sqlite3.OperationalError:  # the file is there, its table not yet, or locked
+                pass
         time.sleep(0.2)
     leaves = [p for p in _descendants(proc.pid) if not _descendants(p)]
     assert leaves
