@@ -199,18 +199,27 @@ def _paste(frame: np.ndarray, patch: np.ndarray) -> np.ndarray:
 ENCODER_ARGS = ("-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p")
 
 
+QUEUED_FRAMES = 4  # frames an encoder's writer thread may hold before add() waits
+
+
 class VideoEncoder:
     """An H.264 MP4 written by an ffmpeg process (the binary imageio-ffmpeg ships) that reads
     (height, width, 3) uint8 RGB frames from a pipe: ``with VideoEncoder(path, shape, fps) as
     video: video.add(frame)``. On leaving with an error, ffmpeg is killed.
 
-    ffmpeg runs in a session of its own, so a terminal's Ctrl-C reaches armsim (which then
-    stops it and removes the unfinished folder) instead of killing the encoder mid-frame and
-    turning the interruption into a write error."""
+    A thread feeds the pipe from a short queue, so the caller renders the next frame while
+    ffmpeg reads the last (a frame is ~1 MB, the pipe holds 64 kB: written straight, the
+    renderer waited for ffmpeg; measured, the Puma demo's renders 7.6-7.8 -> 7.4-7.5 s in one
+    process, no difference measurable beside a second worker). ffmpeg runs in a session of its own, so a
+    terminal's Ctrl-C reaches armsim (which then stops it and removes the unfinished folder)
+    instead of killing the encoder mid-frame and turning the interruption into a write
+    error."""
 
     def __init__(self, path: Path, shape: tuple[int, int], fps: int):
+        import queue
         import subprocess
         import tempfile
+        import threading
 
         import imageio_ffmpeg
 
@@ -227,20 +236,35 @@ class VideoEncoder:
         except OSError as exc:
             self._log.close()
             raise RenderError(f"could not start ffmpeg for {self.path}: {exc}") from None
+        self._queue: queue.Queue = queue.Queue(QUEUED_FRAMES)
+        self._broken = False
+        self._feeder = threading.Thread(target=self._feed, daemon=True)
+        self._feeder.start()
+
+    def _feed(self) -> None:
+        while (frame := self._queue.get()) is not None:
+            if self._broken:
+                continue  # drain: add() reports the failure
+            try:
+                self._proc.stdin.write(frame.data)
+            except OSError:  # BrokenPipeError among them: ffmpeg has gone
+                self._broken = True
 
     def add(self, frame: np.ndarray) -> None:
+        """Queue a copy of ``frame`` (the caller may reuse its array)."""
         if frame.shape != (*self.shape, 3) or frame.dtype != np.uint8:
             raise RenderError(
                 f"{self.path}: a frame must be {self.shape[0]}x{self.shape[1]}x3 uint8, "
                 f"got {frame.shape} {frame.dtype}"
             )
-        try:
-            self._proc.stdin.write(np.ascontiguousarray(frame).data)
-        except (BrokenPipeError, OSError):
-            raise RenderError(f"could not write {self.path}: {self._message()}") from None
+        if self._broken:
+            raise RenderError(f"could not write {self.path}: {self._message()}")
+        self._queue.put(np.array(frame, order="C", copy=True))
 
     def close(self) -> None:
         """Finish the file; a RenderError with ffmpeg's message if it failed."""
+        self._queue.put(None)
+        self._feeder.join()
         try:
             self._proc.stdin.close()
         except OSError:
@@ -248,17 +272,19 @@ class VideoEncoder:
         code = self._proc.wait()
         message = self._message()
         self._log.close()
-        if code:
+        if code or self._broken:
             raise RenderError(f"could not write {self.path}: ffmpeg exited {code}: {message}")
 
     def kill(self) -> None:
-        self._proc.kill()
+        self._broken = True  # the feeder drops what is queued
+        self._proc.kill()  # a write blocked in the pipe fails at once
+        self._queue.put(None)
+        self._feeder.join()
         self._proc.wait()
-        if self._proc.stdin:
-            try:
-                self._proc.stdin.close()
-            except OSError:
-                pass
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
         self._log.close()
 
     def _message(self) -> str:
