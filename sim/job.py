@@ -363,7 +363,10 @@ class _Workers:
         self.executor.shutdown(wait=True, cancel_futures=True)
 
     def close(self) -> None:
-        self.executor.shutdown(wait=True, cancel_futures=True)
+        """Every result is in: the idle workers leave at once on SIGTERM (see _leave) rather
+        than tearing their interpreters down (MuJoCo, EGL, numba: ~0.5 s at the end of a run,
+        measured)."""
+        self.stop()
 
     def _remove_leftovers(self) -> None:
         """A worker killed outright could not remove its temporary folder: this process does,
