@@ -252,16 +252,13 @@ def run_cli(args) -> int:
                         f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
                         file=sys.stderr,
                     )
-    except BaseException:
-        # The first scenario that fails (or Ctrl-C, SIGTERM) stops the workers: SIGTERM to
-        # each, which removes its temporary folder, so nothing half-written is left; the
-        # folders of scenarios already finished stay, as they would one after the other.
+    finally:
+        # Done, or the first scenario that failed (or Ctrl-C, SIGTERM): SIGTERM to every
+        # worker. A busy one removes its temporary folder, so nothing half-written is left (the
+        # folders of scenarios already finished stay, as they would one after the other); an
+        # idle one leaves at once instead of tearing down MuJoCo, EGL and numba (~0.5 s).
         if workers:
             workers.stop()
-        raise
-    finally:
-        if workers:
-            workers.close()
     return status
 
 
@@ -361,12 +358,6 @@ class _Workers:
             if process.is_alive():
                 process.terminate()
         self.executor.shutdown(wait=True, cancel_futures=True)
-
-    def close(self) -> None:
-        """Every result is in: the idle workers leave at once on SIGTERM (see _leave) rather
-        than tearing their interpreters down (MuJoCo, EGL, numba: ~0.5 s at the end of a run,
-        measured)."""
-        self.stop()
 
     def _remove_leftovers(self) -> None:
         """A worker killed outright could not remove its temporary folder: this process does,
