@@ -32,6 +32,26 @@ def test_rotation_log_matches_scipy_everywhere_including_near_pi():
     np.testing.assert_allclose(ours[away], rv[away], atol=1e-9)
 
 
+@pytest.mark.parametrize("name", ["puma560", "vx300"])
+def test_the_chain_is_the_dh_product_bit_for_bit(name):
+    """_chain keeps each link transform in registers; it must give the bits of
+    _affine_product(frame, dh_matrix(...)) step by step (its docstring's claim), at random
+    configurations and at the exact zeros and limits where signed zeros arise."""
+    robot = get_robot(name)
+    rng = np.random.default_rng(3)
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    q = np.concatenate([rng.uniform(lo, hi, (200, robot.n)), np.zeros((1, robot.n)), [lo], [hi]])
+    ca, sa = np.cos(robot.alpha), np.sin(robot.alpha)
+    got = kernels.dh_frames(q, robot.offset, robot.a, robot.alpha, robot.d, robot.base)
+    A, want = np.empty((4, 4)), np.empty_like(got)
+    for k in range(len(q)):
+        want[k, 0] = robot.base
+        for i in range(robot.n):
+            kernels.dh_matrix(q[k, i] + robot.offset[i], robot.a[i], ca[i], sa[i], robot.d[i], A)
+            kernels._affine_product(want[k, i], A, want[k, i + 1])
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
 @pytest.mark.parametrize("name, weights", [("puma560", None), ("vx300", None), ("vx300", [1, 1, 1, 0, 0, 0])])
 def test_ik_error_jacobian_matches_finite_differences(name, weights):
     """The LM's analytic Jacobian of the IK error (every rotation mode) against central
@@ -47,7 +67,7 @@ def test_ik_error_jacobian_matches_finite_differences(name, weights):
 
 def _check_jacobian(robot, problem, q, rows, atol):
     frames = np.empty((robot.n + 1, 4, 4))
-    A, T, E = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    T, E = np.empty((4, 4)), np.empty((4, 4))
     J = np.empty((6, robot.n))
     e = np.empty(6)
     h = 1e-6
@@ -55,7 +75,7 @@ def _check_jacobian(robot, problem, q, rows, atol):
         kernels._residual(
             q[b], problem.target_inv[b], robot.offset, robot.a, np.cos(robot.alpha),
             np.sin(robot.alpha), robot.d, robot.base,
-            robot.tool, problem.mode, np.sqrt(problem.weights), frames, A, T, E, e, J,
+            robot.tool, problem.mode, np.sqrt(problem.weights), frames, T, E, e, J,
         )  # fmt: skip
         steps = q[b] + h * np.eye(robot.n)[:, None, :] * np.array([1.0, -1.0])[None, :, None]
         err = problem.errors(steps.reshape(1, -1, robot.n), np.array([b])).reshape(robot.n, 2, 6)
