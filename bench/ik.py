@@ -61,15 +61,21 @@ for name in ("puma560", "vx300"):
     )
 
     # 2. Batch: all targets in one vectorised call (after a small batch has loaded the
-    #    threaded kernels from numba's cache, as the single solves above did for theirs).
+    #    threaded kernels from numba's cache, as the single solves above did for theirs), the
+    #    median of 5 calls (the same seed, the same answers): one call moved by 10-30 % on this
+    #    VM from run to run.
     solve_ik_batch(robot, T[:8], weights=W, seed=0)
-    t0 = time.perf_counter()
-    batch = solve_ik_batch(robot, T, weights=W, seed=0)
-    tb = time.perf_counter() - t0
+    t_batch = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        batch = solve_ik_batch(robot, T, weights=W, seed=0)
+        t_batch.append(time.perf_counter() - t0)
+    tb = float(np.median(t_batch))
     pe_b, oe_b = errors(robot, np.stack([r.q for r in batch]), T)
     print(
         f"PSO+LM, batch     success {rate(pe_b, oe_b, 1e-6, 1e-6):6.2f} %   amortised {1e3 * tb / N:6.3f} ms/target "
-        f"({med / (tb / N):.1f}x faster than single)"
+        f"(median of 5 calls, {1e3 * min(t_batch) / N:.3f}-{1e3 * max(t_batch) / N:.3f}; "
+        f"{med / (tb / N):.1f}x faster than single)"
     )
 
     # 3. Pure PSO (no refinement), batched: Algorithm I as written against RING_CONSTRICTION.

@@ -172,7 +172,62 @@ def pso_batch(
     record: Recorder | None = None,
     bounded: bool = False,
 ) -> list[PSOResult]:
-    """Solve ``problems`` independent PSO problems in one vectorised loop.
+    """Solve ``problems`` independent PSO problems in one vectorised loop: :func:`swarm_batch`
+    (same arguments), one :class:`PSOResult` per problem."""
+    run = swarm_batch(fitness, lower, upper, problems, options, seed=seed, init=init,
+                      record=record, bounded=bounded)  # fmt: skip
+    fit, its = run.fitness.tolist(), run.iterations.tolist()
+    return [
+        PSOResult(
+            position=run.position[b],  # rows of fresh arrays (views: nothing else writes them)
+            fitness=fit[b],
+            iterations=its[b],
+            reason=run.reason[b],
+            history={key: val[b, : its[b] + 1] for key, val in run.history.items()},
+            swarm_best=run.swarm_best[b],
+            swarm_fitness=run.swarm_fitness[b],
+        )
+        for b in range(problems)
+    ]
+
+
+@dataclass(frozen=True, eq=False)
+class SwarmBatch:
+    """The outcome of :func:`swarm_batch` as arrays over the B problems.
+
+    Attributes:
+        position: (B, dims) global bests; fitness: (B,) theirs.
+        iterations: (B,) iterations run; reason: B strings (see :class:`PSOResult`).
+        history: per key (B, steps, ...) with steps = the most iterations run + 1; problem b's
+            entries past ``iterations[b]`` repeat its last (it had stopped).
+        swarm_best: (B, particles, dims) personal bests at the end; swarm_fitness: (B,
+            particles).
+    """
+
+    position: np.ndarray
+    fitness: np.ndarray
+    iterations: np.ndarray
+    reason: list[str]
+    history: dict[str, np.ndarray]
+    swarm_best: np.ndarray
+    swarm_fitness: np.ndarray
+
+
+def swarm_batch(
+    fitness: BatchFitness,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    problems: int,
+    options: PSOOptions = PSOOptions(),
+    *,
+    seed: int | np.random.Generator | None = 0,
+    init: np.ndarray | None = None,
+    record: Recorder | None = None,
+    bounded: bool = False,
+) -> SwarmBatch:
+    """Solve ``problems`` independent PSO problems in one vectorised loop, results as arrays
+    (:func:`pso_batch` wraps them per problem; a caller of thousands of small problems skips
+    building the objects).
 
     Args:
         fitness: ``f(X, idx)``, X (b, particles, dims) for the problems ``idx`` (b,) still
@@ -279,21 +334,8 @@ def pso_batch(
             flat = active & (before - gbest_f <= options.stall_tol)
             reason[flat] = "stalled"
             active &= ~flat
-    # Each result's arrays are rows of these fresh arrays (views: nothing else writes them).
-    stacked = {key: np.stack(val, axis=1) for key, val in hist.items()}  # (B, steps)
-    fit, its, why = gbest_f.tolist(), iterations.tolist(), reason.tolist()
-    return [
-        PSOResult(
-            position=gbest[b],
-            fitness=fit[b],
-            iterations=its[b],
-            reason=why[b],
-            history={key: val[b, : its[b] + 1] for key, val in stacked.items()},
-            swarm_best=pbest[b],
-            swarm_fitness=pbest_f[b],
-        )
-        for b in range(B)
-    ]
+    stacked = {key: np.stack(val, axis=1) for key, val in hist.items()}  # (B, steps, ...)
+    return SwarmBatch(gbest, gbest_f, iterations, reason.tolist(), stacked, pbest, pbest_f)
 
 
 def pso(

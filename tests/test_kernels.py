@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 from planners import kernels
 from planners.collision import CollisionModel, Margins
 from planners.generate import SuiteOptions, generate_suite
-from planners.ik import IKProblem, default_weights
+from planners.ik import IKProblem, LMOptions, default_weights
 from planners.kinematics import fkine
 from planners.robots import get_robot
 from planners.scenario import scenario_from_dict
@@ -148,6 +148,41 @@ def test_lm_answers_do_not_depend_on_the_batch():
             np.clip(starts[b : b + 1], lo, hi), np.array([b]), lo, hi, 1e-6, 1e-6, 30
         )
         assert np.array_equal(alone[0], together[b]) and its_b[0] == its[b]
+
+
+@pytest.mark.parametrize("name", ["puma560", "vx300"])
+def test_the_lm_abandons_only_stalled_starts(name):
+    """The stall rule (LMOptions) on one random start per target, against the same starts
+    without it: it changes nothing before it fires; it fires only where the cost is above
+    ratio x the cost window iterations before; and what it stops would nearly always have
+    failed anyway (measured: 0.5 % of targets solved by another start; here at most 10 % of
+    the stopped starts may have converged later)."""
+    robot = get_robot(name)
+    rng = np.random.default_rng(8)
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    N, its = 300, 25
+    problem = IKProblem.make(robot, fkine(robot, rng.uniform(lo, hi, (N, robot.n))), np.ones(6))
+    starts = rng.uniform(lo, hi, (N, 1, robot.n))
+    stall = LMOptions().stall
+    q_a, _, n_a, tr_a, last_a = problem.refine(starts, np.arange(N), lo, hi, 1e-6, 1e-6, its)
+    q_s, _, n_s, tr_s, last_s = problem.refine(
+        starts, np.arange(N), lo, hi, 1e-6, 1e-6, its, stall
+    )
+    converged = last_a < its  # stopped before the budget: only on success without the rule
+    stopped = n_s < n_a
+    assert stopped.sum() >= 20
+
+    def cost(tr, b, k):
+        return np.sum(tr[b, k] ** 2)  # unit weights
+
+    for b in range(N):
+        k = last_s[b]
+        np.testing.assert_array_equal(tr_s[b, : k + 1], tr_a[b, : k + 1])  # the same path
+        if stopped[b]:
+            assert k >= stall[0] and cost(tr_s, b, k) > stall[2] * cost(tr_s, b, k - stall[1])
+        else:
+            assert np.array_equal(q_s[b], q_a[b]) and n_s[b] == n_a[b]
+    assert np.mean(converged[stopped]) <= 0.10
 
 
 def test_ik_errors_threaded_or_not_give_the_same_bits():
