@@ -79,7 +79,12 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         "geom",
         name=FLOOR_GEOM,
         type="plane",
-        size=[2 * R, 2 * R, 0.05],
+        # The third size is the spacing of the quads the renderer draws the plane with (not the
+        # checker, which is the texture's; lighting is per pixel): 8 quads a side instead of a
+        # 5 cm grid (18,000 quads for the Puma). Measured on llvmpipe, 640x480: a frame 29 ->
+        # 22 CPU-ms; the same image but for 76 of 307,200 pixels, where a checker edge rounds
+        # the other way.
+        size=[2 * R, 2 * R, R / 2],
         pos=[0.0, 0.0, FLOOR_HEIGHT] if FLOOR_HEIGHT else None,
         material=floor_mat,
         contype=FLOOR_CONTYPE,

@@ -1,5 +1,7 @@
 """A short, low-resolution render: the MP4 decodes with the expected frames, size and content."""
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,28 @@ def test_encoder_errors_name_the_file(tmp_path):
     with pytest.raises(RenderError, match=r"a frame must be 16x16x3 uint8, got \(8, 8, 3\)"):
         with VideoEncoder(tmp_path / "v.mp4", (16, 16), 10) as video:
             video.add(np.zeros((8, 8, 3), np.uint8))
+
+
+def test_the_floor_drawn_with_few_quads_looks_as_with_a_fine_grid():
+    """The floor plane's third size is only the spacing of the quads it is drawn with (lighting
+    is per pixel, the checker is a texture): ours (reach / 2) gives the image of a 5 cm grid
+    but for scattered pixels where a checker edge rounds the other way (measured 76 of
+    307,200 at 640x480)."""
+    import mujoco
+
+    robot = get_robot("puma560")
+    model, _ = scene_model(robot, [Obstacle.make("box", [0.5, 0.2, 0.3], [0.1, 0.1, 0.2])])
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    fine = copy.copy(model)
+    fine.geom_size[floor, 2] = 0.05
+    assert model.geom_size[floor, 2] > 10 * 0.05
+    images = []
+    for m in (model, fine):
+        renderer = _renderer(m, RenderOptions(width=320, height=240))
+        renderer.data.qpos[:] = robot.home
+        mujoco.mj_forward(m, renderer.data)
+        renderer.renderer.update_scene(renderer.data, camera="overview", scene_option=renderer.opt)
+        images.append(renderer.renderer.render().astype(int))
+        renderer.close()
+    differ = np.abs(images[0] - images[1]).max(axis=-1) > 0
+    assert differ.mean() < 1e-3, differ.mean()
