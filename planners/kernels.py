@@ -392,6 +392,7 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
     e = np.empty((K, 6))
     J = np.empty((K, 6, n))
     e_new = np.empty(6)
+    P = np.empty((6, n))  # sw^2 J, row by row
     H = np.empty((n, n))
     M = np.empty((n, n))
     g = np.empty(n)
@@ -412,6 +413,7 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
     for k in range(K):
         count = 0
         done = False
+        fresh = True  # H and g are of this start's current J and e
         for it in range(max_iterations + 1):
             trace[it] = e[k]
             ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
@@ -426,18 +428,25 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
                     and cost[k] > stall_ratio * history[it - stall_window]):  # fmt: skip
                 break
             count += 1
-            # H = (W^1/2 J)^T (W^1/2 J), g = (W^1/2 J)^T (W^1/2 e)
-            for i in range(n):
-                gi = 0.0
-                for r in range(6):
-                    gi += sw[r] * J[k, r, i] * sw[r] * e[k, r]
-                g[i] = gi
-                for j in range(i, n):
-                    h = 0.0
+            # H = (W^1/2 J)^T (W^1/2 J), g = (W^1/2 J)^T (W^1/2 e), once per accepted step (a
+            # rejected one changes only the damping). Each term is ((sw J_ri) sw) times J_rj or
+            # e_r, the left factor computed once: the same bits as multiplying out every term.
+            if fresh:
+                for i in range(n):
                     for r in range(6):
-                        h += sw[r] * J[k, r, i] * sw[r] * J[k, r, j]
-                    H[i, j] = h
-                    H[j, i] = h
+                        P[r, i] = sw[r] * J[k, r, i] * sw[r]
+                for i in range(n):
+                    gi = 0.0
+                    for r in range(6):
+                        gi += P[r, i] * e[k, r]
+                    g[i] = gi
+                    for j in range(i, n):
+                        h = 0.0
+                        for r in range(6):
+                            h += P[r, i] * J[k, r, j]
+                        H[i, j] = h
+                        H[j, i] = h
+                fresh = False
             for i in range(n):
                 for j in range(n):
                     M[i, j] = H[i, j]
@@ -486,6 +495,7 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
                 e[k] = e_new
                 cost[k] = c_new
                 lam[k] = max(lam[k] / 3.0, 1e-9)
+                fresh = True
             else:
                 lam[k] = min(lam[k] * 4.0, 1e9)
         for it in range(count + 1, max_iterations + 1):
