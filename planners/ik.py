@@ -130,7 +130,8 @@ class IKProblem:
         Returns:
             q (b, K, n), fitness (b, K), iterations (b,) of all starts tried, trace (b,
             max_iterations + 1, 6): the error per iteration of the last start tried (NaN after
-            it stopped), and that start's iterations (b,).
+            it stopped), that start's iterations (b,), and the error e (b, K, 6) of each q (as
+            :meth:`errors` gives it).
         """
         return kernels.lm_refine(
             np.ascontiguousarray(q, dtype=float),
@@ -281,8 +282,8 @@ def solve_ik_batch(
     rows = np.arange(B)
     ref = q0
 
-    def evaluate(cand, idx):
-        e = problem.errors(cand, idx)
+    def evaluate(cand, idx, e=None):
+        e = problem.errors(cand, idx) if e is None else e
         fit = np.sqrt(np.einsum("...k,k->...", e * e, problem.weights))
         pos_err = np.linalg.norm(e[..., :3], axis=-1)
         rot_err = np.linalg.norm(e[..., 3:], axis=-1)
@@ -329,7 +330,7 @@ def solve_ik_batch(
                 best = q_best[pending]  # the swarm's (no round has written q_best yet)
                 lead = best[:, None] if q0 is None else np.stack([q0[pending], best], 1)
                 starts[:, : lead.shape[1]] = lead[:, :K]
-            cand, _, its, trace, last = problem.refine(
+            cand, _, its, trace, last, e_cand = problem.refine(
                 starts,
                 pending,
                 lower,
@@ -342,7 +343,7 @@ def solve_ik_batch(
             lm_its[pending] += its
             for row, b in enumerate(pending):  # the LM's own convergence curve, round by round
                 lm_trace[b].append(trace[row, : last[row] + 1])
-            qc, okc, fitc, pec, rec = evaluate(cand, pending)
+            qc, okc, fitc, pec, rec = evaluate(cand, pending, e_cand)
             better = okc | (~ok_best[pending] & (fitc < fit_best[pending]))
             upd = pending[better]
             q_best[upd], ok_best[upd], fit_best[upd] = qc[better], okc[better], fitc[better]

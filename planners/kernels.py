@@ -375,11 +375,13 @@ def _solve_spd(A, g, x):
 
 @njit(cache=True)
 def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper, tol_p2, tol_r2,
-              max_iterations, cost, trace, stall_from=0, stall_window=0, stall_ratio=1.0):  # fmt: skip
+              max_iterations, cost, trace, e, stall_from=0, stall_window=0,
+              stall_ratio=1.0):  # fmt: skip
     """Projected Levenberg-Marquardt for one target (see lm_refine), in place: q (K, n) its
     starts, tried one after another (each up to max_iterations) until one reaches the
-    tolerances; cost (K,) their weighted squared errors (a start not tried keeps its own);
-    trace (max_iterations + 1, 6) the error per iteration of the last start tried. With
+    tolerances; cost (K,) their weighted squared errors and e (K, 6) their error vectors (a
+    start not tried keeps its own); trace (max_iterations + 1, 6) the error per iteration of
+    the last start tried. With
     stall_window > 0 a start is abandoned at iteration it >= stall_from once its cost is above
     stall_ratio times its cost stall_window iterations before (stalled: a relative-decrease
     test, as Ceres' function_tolerance, over a window).
@@ -389,7 +391,6 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
     frames = np.empty((n + 1, 4, 4))
     T = np.empty((4, 4))
     E = np.empty((4, 4))
-    e = np.empty((K, 6))
     J = np.empty((K, 6, n))
     e_new = np.empty(6)
     P = np.empty((6, n))  # sw^2 J, row by row
@@ -508,11 +509,11 @@ def lm_target(q, Tinv, offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
 
 @njit(cache=True)
 def _lm_outputs(q0, max_iterations):
-    """The arrays lm_refine fills: q (a copy of q0), cost, counts, last, trace."""
+    """The arrays lm_refine fills: q (a copy of q0), cost, counts, last, trace, errors."""
     B, K, _ = q0.shape
     return (
         q0.copy(), np.empty((B, K)), np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64),
-        np.full((B, max_iterations + 1, 6), np.nan),
+        np.full((B, max_iterations + 1, 6), np.nan), np.empty((B, K, 6)),
     )  # fmt: skip
 
 
@@ -522,13 +523,13 @@ def _lm_refine_parallel(q0, target_inv, offset, a, alpha, d, base, tool, mode, w
                         stall_ratio):  # fmt: skip
     """lm_refine on threads over the targets."""
     ca, sa, sw = np.cos(alpha), np.sin(alpha), np.sqrt(weights)
-    q, cost, counts, last, trace = _lm_outputs(q0, max_iterations)
+    q, cost, counts, last, trace, errors = _lm_outputs(q0, max_iterations)
     for b in prange(q.shape[0]):
         counts[b], last[b] = lm_target(q[b], target_inv[b], offset, a, ca, sa, d, base, tool,
                                        mode, sw, lower, upper, tol_p2, tol_r2, max_iterations,
-                                       cost[b], trace[b], stall_from, stall_window,
-                                       stall_ratio)  # fmt: skip
-    return q, np.sqrt(cost), counts, trace, last
+                                       cost[b], trace[b], errors[b], stall_from,
+                                       stall_window, stall_ratio)  # fmt: skip
+    return q, np.sqrt(cost), counts, trace, last, errors
 
 
 @njit(cache=True)
@@ -537,13 +538,13 @@ def _lm_refine_serial(q0, target_inv, offset, a, alpha, d, base, tool, mode, wei
                       stall_ratio):  # fmt: skip
     """lm_refine on one thread (the same bits: targets are independent)."""
     ca, sa, sw = np.cos(alpha), np.sin(alpha), np.sqrt(weights)
-    q, cost, counts, last, trace = _lm_outputs(q0, max_iterations)
+    q, cost, counts, last, trace, errors = _lm_outputs(q0, max_iterations)
     for b in range(q.shape[0]):
         counts[b], last[b] = lm_target(q[b], target_inv[b], offset, a, ca, sa, d, base, tool,
                                        mode, sw, lower, upper, tol_p2, tol_r2, max_iterations,
-                                       cost[b], trace[b], stall_from, stall_window,
-                                       stall_ratio)  # fmt: skip
-    return q, np.sqrt(cost), counts, trace, last
+                                       cost[b], trace[b], errors[b], stall_from,
+                                       stall_window, stall_ratio)  # fmt: skip
+    return q, np.sqrt(cost), counts, trace, last, errors
 
 
 def lm_refine(
@@ -562,7 +563,8 @@ def lm_refine(
     Returns:
         q (B, K, n), fitness (B, K) = sqrt(cost), iterations (B,) of all starts tried, trace
         (B, max_iterations + 1, 6): per iteration the error e of the last start tried (NaN
-        once it stopped), and that start's iterations (B,).
+        once it stopped), that start's iterations (B,), and the error e (B, K, 6) of each
+        returned q (the bits ik_errors gives for it).
     """
     fn = _lm_refine_parallel if q0.shape[0] > 1 else _lm_refine_serial
     return fn(
@@ -1272,6 +1274,7 @@ def track_line(
     sw = np.sqrt(weights)
     cost = np.empty(1)
     trace = np.empty((101, 6))
+    e_lm = np.empty((1, 6))  # the LM's error of its start
     q_min = np.empty(n)
     s_now, ds = 0.0, ds0
     while s_now < 1.0 - 1e-12:
@@ -1301,7 +1304,7 @@ def track_line(
             its = 30 if attempt == 0 else 100
             lm_target(
                 guess[0], Tinv[0], offset, a, ca, sa, d, base, tool, mode, sw, lower, upper,
-                tp2, tr2, its, cost, trace[: its + 1],
+                tp2, tr2, its, cost, trace[: its + 1], e_lm,
             )
             _chain(guess[0, 0], offset, a, ca, sa, d, base, frames)
             _affine_product(frames[n], tool, T)

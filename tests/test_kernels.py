@@ -164,10 +164,13 @@ def test_the_lm_abandons_only_stalled_starts(name):
     problem = IKProblem.make(robot, fkine(robot, rng.uniform(lo, hi, (N, robot.n))), np.ones(6))
     starts = rng.uniform(lo, hi, (N, 1, robot.n))
     stall = LMOptions().stall
-    q_a, _, n_a, tr_a, last_a = problem.refine(starts, np.arange(N), lo, hi, 1e-6, 1e-6, its)
-    q_s, _, n_s, tr_s, last_s = problem.refine(
+    q_a, _, n_a, tr_a, last_a, _ = problem.refine(starts, np.arange(N), lo, hi, 1e-6, 1e-6, its)
+    q_s, _, n_s, tr_s, last_s, e_s = problem.refine(
         starts, np.arange(N), lo, hi, 1e-6, 1e-6, its, stall
     )
+    # The errors the LM returns are those of its answers, bit for bit (solve_ik_batch uses them
+    # instead of evaluating the answers again).
+    assert np.array_equal(e_s, problem.errors(q_s, np.arange(N)))
     converged = last_a < its  # stopped before the budget: only on success without the rule
     stopped = n_s < n_a
     assert stopped.sum() >= 20
