@@ -60,11 +60,12 @@ for name in ("puma560", "vx300"):
         f"max err {pe.max():.1e} m"
     )
 
-    # 2. Batch: all targets in one vectorised call (after a small batch has loaded the
-    #    threaded kernels from numba's cache, as the single solves above did for theirs), the
+    # 2. Batch: all targets in one vectorised call (after a batch of 200 has loaded the
+    #    threaded kernels from numba's cache, as the single solves above did for theirs: the
+    #    IK error runs threaded from 2,048 configurations, so a batch of 8 did not load it), the
     #    median of 5 calls (the same seed, the same answers): one call moved by 10-30 % on this
     #    VM from run to run.
-    solve_ik_batch(robot, T[:8], weights=W, seed=0)
+    solve_ik_batch(robot, T[:200], weights=W, seed=0)
     t_batch = []
     for _ in range(5):
         t0 = time.perf_counter()
