@@ -358,7 +358,7 @@ def _polyline_fitness(
     samples. ``fitness(X, bound)``: a particle whose lower bound (its tool chord through the
     nodes, then its sampled length, each with the time) reaches its bound (P,) (its personal
     best) cannot win, so the rest is not computed and that lower bound is returned (the
-    bounded protocol of :func:`planners.pso.pso_batch`)."""
+    bounded protocol of :func:`planners.pso.swarm_batch`)."""
     n = robot.n
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
     vmax, amax = robot.max_velocity, robot.max_acceleration

@@ -160,37 +160,6 @@ def _check_bounds(lower, upper, problems: int) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def pso_batch(
-    fitness: BatchFitness,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    problems: int,
-    options: PSOOptions = PSOOptions(),
-    *,
-    seed: int | np.random.Generator | None = 0,
-    init: np.ndarray | None = None,
-    record: Recorder | None = None,
-    bounded: bool = False,
-) -> list[PSOResult]:
-    """Solve ``problems`` independent PSO problems in one vectorised loop: :func:`swarm_batch`
-    (same arguments), one :class:`PSOResult` per problem."""
-    run = swarm_batch(fitness, lower, upper, problems, options, seed=seed, init=init,
-                      record=record, bounded=bounded)  # fmt: skip
-    fit, its = run.fitness.tolist(), run.iterations.tolist()
-    return [
-        PSOResult(
-            position=run.position[b],  # rows of fresh arrays (views: nothing else writes them)
-            fitness=fit[b],
-            iterations=its[b],
-            reason=run.reason[b],
-            history={key: val[b, : its[b] + 1] for key, val in run.history.items()},
-            swarm_best=run.swarm_best[b],
-            swarm_fitness=run.swarm_fitness[b],
-        )
-        for b in range(problems)
-    ]
-
-
 @dataclass(frozen=True, eq=False)
 class SwarmBatch:
     """The outcome of :func:`swarm_batch` as arrays over the B problems.
@@ -212,6 +181,23 @@ class SwarmBatch:
     swarm_best: np.ndarray
     swarm_fitness: np.ndarray
 
+    def results(self) -> list[PSOResult]:
+        """One :class:`PSOResult` per problem, its arrays rows of these (views: nothing else
+        writes them)."""
+        fit, its = self.fitness.tolist(), self.iterations.tolist()
+        return [
+            PSOResult(
+                position=self.position[b],
+                fitness=fit[b],
+                iterations=its[b],
+                reason=self.reason[b],
+                history={key: val[b, : its[b] + 1] for key, val in self.history.items()},
+                swarm_best=self.swarm_best[b],
+                swarm_fitness=self.swarm_fitness[b],
+            )
+            for b in range(len(its))
+        ]
+
 
 def swarm_batch(
     fitness: BatchFitness,
@@ -226,8 +212,8 @@ def swarm_batch(
     bounded: bool = False,
 ) -> SwarmBatch:
     """Solve ``problems`` independent PSO problems in one vectorised loop, results as arrays
-    (:func:`pso_batch` wraps them per problem; a caller of thousands of small problems skips
-    building the objects).
+    (``.results()`` gives one :class:`PSOResult` per problem; a caller of thousands of small
+    problems can skip building them).
 
     Args:
         fitness: ``f(X, idx)``, X (b, particles, dims) for the problems ``idx`` (b,) still
@@ -354,7 +340,7 @@ def pso(
     Args:
         fitness: X (particles, dims) -> (particles,); with ``bounded``, ``f(X, bound)`` may
             return any value >= bound (particles,) where its value is >= bound (see
-            :func:`pso_batch`).
+            :func:`swarm_batch`).
         lower, upper: (dims,) bounds, finite, lower < upper.
         options: :class:`PSOOptions`.
         seed: int or Generator.
@@ -371,7 +357,7 @@ def pso(
         batch = lambda X, idx, bound: np.asarray(fitness(X[0], bound[0]))[None, :]  # noqa: E731
     else:
         batch = lambda X, idx: np.asarray(fitness(X[0]))[None, :]  # noqa: E731
-    return pso_batch(
+    return swarm_batch(
         batch,
         lower,
         upper,
@@ -381,4 +367,4 @@ def pso(
         init=None if init is None else np.asarray(init, float)[None],
         record=rec,
         bounded=bounded,
-    )[0]
+    ).results()[0]

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from planners.pso import PSOError, PSOOptions, pso, pso_batch
+from planners.pso import PSOError, PSOOptions, pso, swarm_batch
 
 
 def sphere(X):
@@ -117,14 +117,14 @@ def test_batch_matches_independent_problems_and_fitness_sees_whole_swarm():
         shapes.append(X.shape)
         return np.sum((X - idx[:, None, None] * 0.1) ** 2, axis=-1)
 
-    res = pso_batch(
+    res = swarm_batch(
         f,
         np.full(2, -1.0),
         np.full(2, 1.0),
         3,
         PSOOptions(particles=12, max_iterations=200),
         seed=0,
-    )
+    ).results()
     assert shapes[0] == (3, 12, 2)
     for b, r in enumerate(res):
         np.testing.assert_allclose(r.position, [0.1 * b] * 2, atol=1e-5)
@@ -227,17 +227,17 @@ def test_ring_constriction_reaches_position_targets_algorithm_one_misses():
 
     from planners import fkine, get_robot
     from planners.ik import POSITION_ONLY, IKProblem
-    from planners.pso import ALGORITHM_I, RING_CONSTRICTION, pso_batch
+    from planners.pso import ALGORITHM_I, RING_CONSTRICTION, swarm_batch
 
     robot = get_robot("puma560")
     q = np.random.default_rng(4).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (40, robot.n))
     problem = IKProblem.make(robot, fkine(robot, q), POSITION_ONLY)
     share = {}
     for name, opts in (("ring", RING_CONSTRICTION), ("alg1", ALGORITHM_I)):
-        runs = pso_batch(
+        runs = swarm_batch(
             problem.fitness, robot.qlim[:, 0], robot.qlim[:, 1], 40,
             replace(opts, particles=50, max_iterations=100), seed=1,
-        )  # fmt: skip
+        ).results()  # fmt: skip
         share[name] = np.mean([r.fitness <= 1e-3 for r in runs])
     assert share["ring"] >= 0.95
     assert share["ring"] > share["alg1"]
