@@ -12,10 +12,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from planners.errors import ArmsimError
-
 
 def _cmd_model(args: argparse.Namespace) -> int:
     from planners.robots import load_robot
@@ -48,6 +44,8 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from planners.ik import solve_ik, weights_for
     from planners.robots import load_robot
     from planners.transforms import pose
@@ -70,9 +68,22 @@ def _cmd_ik(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.job import run_cli
+    from sim.pool import Workers, scenario_count
 
-    return run_cli(args)
+    # The workers first: they import the project while this process does (sim.pool).
+    workers = Workers.start(scenario_count(args.scenarios), getattr(args, "jobs", None))
+    try:
+        _import_mujoco()
+        from sim.job import run_cli
+
+        return run_cli(args, workers)
+    finally:
+        # Done, or the first scenario that failed (or a bad file, Ctrl-C, SIGTERM): SIGTERM to
+        # every worker. A busy one removes its temporary folder, so nothing half-written is
+        # left (the folders of scenarios already finished stay, as they would one after the
+        # other); an idle one leaves at once instead of tearing down MuJoCo, EGL and numba.
+        if workers:
+            workers.stop()
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
@@ -227,6 +238,15 @@ def _import_mujoco() -> None:
         ) from None
 
 
+def _user_error() -> type:
+    """planners.errors.ArmsimError, imported only once an exception is being matched: this
+    module imports nothing of the project at the top, so ``armsim run`` starts its workers
+    before paying for the project's imports (sim.pool)."""
+    from planners.errors import ArmsimError
+
+    return ArmsimError
+
+
 class Terminated(BaseException):
     """SIGTERM (batch schedulers, ``timeout``): unwinds like Ctrl-C, so temporary output is
     removed on the way out."""
@@ -248,10 +268,10 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        if args.command in ("run", "model", "sweep"):
+        if args.command in ("model", "sweep"):  # run: after it has started its workers
             _import_mujoco()
         return int(args.func(args))
-    except ArmsimError as exc:
+    except _user_error() as exc:
         if args.debug:
             raise
         print(f"armsim: error: {exc}", file=sys.stderr)

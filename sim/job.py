@@ -9,7 +9,6 @@ all; an existing DIR is replaced only with ``force``.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import sys
 import tempfile
@@ -25,6 +24,7 @@ from planners.paths import PATH_NAMES, PlanResult, plan, pure_pso_study
 from planners.scenario import Scenario, demo_scenarios, load_scenario
 from sim import plots
 from sim.metrics import scenario_metrics, table
+from sim.pool import Workers
 from sim.render import (
     FrameRenderer,
     RenderOptions,
@@ -197,10 +197,11 @@ def _move_into_place(tmp: Path, out: Path, force: bool) -> None:
         tmp.rename(out)
 
 
-def run_cli(args) -> int:
+def run_cli(args, workers: Workers | None = None) -> int:
     """``armsim run``: see :func:`sim.cli.build_parser`. Returns 0 when every avoiding path is
     clean in its simulation, 3 when one is not (its results are still written: they are the
-    evidence)."""
+    evidence). ``workers`` (:class:`sim.pool.Workers`, started by the caller, who stops them)
+    run the scenarios side by side; None: one after the other in this process."""
     paths = [Path(p) for p in args.scenarios] or demo_scenarios()
     scenarios = [load_scenario(p) for p in paths]  # every file is checked before any work
     if args.seed is not None:
@@ -231,148 +232,31 @@ def run_cli(args) -> int:
     )
     quiet = replace(options, quiet=True)  # workers' progress bars would overwrite each other
     tasks = [(scenario, out, quiet) for scenario, out in zip(scenarios, outs, strict=True)]
-    workers = _Workers.start(tasks, jobs)  # they start up while the backend is checked
+    if workers:
+        workers.submit(tasks)  # they start on them while the backend is checked
     status = 0
-    try:
-        if not args.no_render:
-            check_backend()  # a missing GL backend is reported before any planning
-        results = (
-            workers.results()
-            if workers
-            else (_timed_run(sc, out, options) for sc, out in zip(scenarios, outs, strict=True))
-        )
-        for scenario, out, (metrics, seconds) in zip(scenarios, outs, results, strict=True):
-            if not args.quiet:
-                print(table(metrics))
-                print(f"  wrote {out}/ in {seconds:.1f} s\n")
-            if not metrics["clean"]:
-                status = EXIT_NOT_CLEAN
-                for fault in metrics["paths"]["avoiding"]["verdict"]["faults"]:
-                    print(
-                        f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
-                        file=sys.stderr,
-                    )
-    finally:
-        # Done, or the first scenario that failed (or Ctrl-C, SIGTERM): SIGTERM to every
-        # worker. A busy one removes its temporary folder, so nothing half-written is left (the
-        # folders of scenarios already finished stay, as they would one after the other); an
-        # idle one leaves at once instead of tearing down MuJoCo, EGL and numba (~0.5 s).
-        if workers:
-            workers.stop()
+    if not args.no_render:
+        check_backend()  # a missing GL backend is reported before any planning
+    results = (
+        workers.results()
+        if workers
+        else (_timed_run(sc, out, options) for sc, out in zip(scenarios, outs, strict=True))
+    )
+    for scenario, out, (metrics, seconds) in zip(scenarios, outs, results, strict=True):
+        if not args.quiet:
+            print(table(metrics))
+            print(f"  wrote {out}/ in {seconds:.1f} s\n")
+        if not metrics["clean"]:
+            status = EXIT_NOT_CLEAN
+            for fault in metrics["paths"]["avoiding"]["verdict"]["faults"]:
+                print(
+                    f"armsim: fault: {scenario.name}: avoiding path: {fault['message']}",
+                    file=sys.stderr,
+                )
     return status
-
-
-def default_jobs(n_scenarios: int) -> int:
-    """Worker processes for ``n_scenarios``: one per scenario, at most one per usable core."""
-    return max(1, min(n_scenarios, len(os.sched_getaffinity(0))))
 
 
 def _timed_run(scenario: Scenario, out: Path, options: JobOptions) -> tuple[dict, float]:
     t0 = time.perf_counter()
     metrics = run_scenario(scenario, out, options)
     return metrics, time.perf_counter() - t0
-
-
-def _worker_init() -> None:
-    import signal
-    import warnings
-
-    import numba
-
-    warnings.filterwarnings("ignore", module="glfw")
-    # One compiled-kernel thread per worker: the workers already fill the cores, and TBB's
-    # idle threads spin, so two processes with a thread per core each starve one another
-    # (measured: planning the two demos side by side took 27 s instead of 1.3 s).
-    numba.set_num_threads(1)
-    # The parent owns Ctrl-C and stops workers with SIGTERM; a worker leaves by SystemExit,
-    # which unwinds run_scenario (removing its temporary folder) and ends the process quietly.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _leave)
-
-
-_busy = False  # a worker is running a scenario (see _leave)
-
-
-def _leave(signum, frame) -> None:
-    """A worker's SIGTERM. While it runs a scenario: SystemExit, once (the pool may signal
-    twice), which unwinds run_scenario so its temporary folder is removed. Idle or already
-    exiting there is nothing to remove: leave at once, before the exit handlers (EGL's among
-    them) could be interrupted."""
-    import signal
-
-    if not _busy:
-        os._exit(143)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    sys.exit(143)
-
-
-class _Workers:
-    """Scenarios run side by side in spawned worker processes (``concurrent.futures``, which,
-    unlike ``multiprocessing.Pool``, notices a worker that dies instead of waiting forever)."""
-
-    def __init__(self, executor, futures, outs):
-        self.executor, self.futures, self.outs = executor, futures, outs
-
-    @staticmethod
-    def start(tasks, jobs: int | None) -> _Workers | None:
-        """Workers for ``tasks`` [(scenario, out, options)], ``jobs`` of them (default
-        :func:`default_jobs`), already given their tasks; None to run in this process (one
-        job or one scenario). Side by side, scenarios finish sooner than one after the other:
-        rendering and plotting leave a core half idle (measured on 2 cores: the two demos
-        22.4 s -> 17.0 s)."""
-        jobs = default_jobs(len(tasks)) if jobs is None else jobs
-        if jobs == 1 or len(tasks) == 1:
-            return None
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        executor = ProcessPoolExecutor(
-            min(jobs, len(tasks)),
-            mp_context=multiprocessing.get_context("spawn"),  # no GL or thread state inherited
-            initializer=_worker_init,
-        )
-        futures = [executor.submit(_starred_run, task) for task in tasks]
-        return _Workers(executor, futures, [task[1] for task in tasks])
-
-    def results(self):
-        """(metrics, seconds) per scenario, in order."""
-        from concurrent.futures.process import BrokenProcessPool
-
-        for future, out in zip(self.futures, self.outs, strict=True):
-            try:
-                yield future.result()
-            except BrokenProcessPool:
-                self.stop()
-                self._remove_leftovers()
-                raise RuntimeError(
-                    f"a worker process died while writing {out} (killed, or a crash in a "
-                    "native library); --jobs 1 runs the scenarios in this process"
-                ) from None
-
-    def stop(self) -> None:
-        """SIGTERM to every worker (a busy one removes its temporary folder), then wait."""
-        for future in self.futures:
-            future.cancel()
-        # (the executor keeps its processes in a private dict, None once it is broken)
-        for process in list((getattr(self.executor, "_processes", None) or {}).values()):
-            if process.is_alive():
-                process.terminate()
-        self.executor.shutdown(wait=True, cancel_futures=True)
-
-    def _remove_leftovers(self) -> None:
-        """A worker killed outright could not remove its temporary folder: this process does,
-        for every scenario whose folder is not in place (see run_scenario's names)."""
-        for out in self.outs:
-            out = Path(out)
-            for tmp in out.parent.glob(f".{out.name}.*"):
-                if tmp.is_dir():
-                    shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _starred_run(task):
-    global _busy
-    _busy = True
-    try:
-        return _timed_run(*task)
-    finally:
-        _busy = False

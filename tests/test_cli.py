@@ -323,3 +323,33 @@ def test_a_worker_that_dies_ends_the_run_instead_of_hanging(tmp_path):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "a worker process died while writing" in lines[0], err
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_a_bad_file_among_several_stops_the_early_workers(tmp_path, capsys):
+    """The workers start before the files are read (sim.pool): a bad second file still ends
+    the run in one line naming it, writes nothing, and leaves no worker behind."""
+    import multiprocessing
+
+    a, b = _two_scenarios(tmp_path, second=TINY.replace("size = [0.04]", "size = [0.04, 1, 2]"))
+    rc = main(["run", str(a), str(b), "--out", str(tmp_path / "o"), "--no-render", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.strip().count("\n") == 0, err
+    assert "tiny_b.toml" in err and "a sphere takes 1 value" in err
+    assert not (tmp_path / "o").exists()
+    assert multiprocessing.active_children() == []
+
+
+def test_the_pool_starts_without_importing_the_project():
+    """sim.cli and sim.pool import only the standard library, so the workers start before the
+    parent pays for numba, SciPy and MuJoCo; the pool's demo folder is planners.scenario's."""
+    code = (
+        "import sys, sim.cli, sim.pool; "
+        "print(sim.pool.scenario_count([]), sorted(m for m in ('planners', 'numpy', 'mujoco') "
+        "if m in sys.modules))"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    from planners.scenario import DEMO_DIR, demo_scenarios
+    from sim.pool import DEMO_DIR as POOL_DEMO_DIR
+
+    assert res.stdout.split(" ", 1) == [str(len(demo_scenarios())), "[]\n"], res.stderr
+    assert POOL_DEMO_DIR == DEMO_DIR

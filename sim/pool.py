@@ -1,0 +1,162 @@
+"""Worker processes for ``armsim run``: scenarios side by side, one per process.
+
+The pool is started before the parent imports anything heavy (this module imports only the
+standard library): each worker imports NumPy, numba, SciPy, MuJoCo and matplotlib while the
+parent does the same and loads the scenario files, instead of after it (measured on 2 cores:
+the two demos' first task started 2.3-2.7 s after the command, then ~1.5 s). The tasks follow
+once every scenario file has been checked; if one is bad, the idle workers are stopped at once
+and nothing was written.
+
+Processes are spawned (no GL or thread state inherited) under ``concurrent.futures``, which,
+unlike ``multiprocessing.Pool``, notices a worker that dies instead of waiting forever.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+# The built-in demos' folder, as planners.scenario.DEMO_DIR (a test checks they agree): read
+# here without importing planners, whose first import costs ~0.4 s.
+DEMO_DIR = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
+
+
+def default_jobs(n_scenarios: int) -> int:
+    """Worker processes for ``n_scenarios``: one per scenario, at most one per usable core."""
+    return max(1, min(n_scenarios, len(os.sched_getaffinity(0))))
+
+
+def scenario_count(paths: list[str]) -> int:
+    """How many scenarios ``armsim run`` was given (none: the built-in demos)."""
+    return len(paths) or len(list(DEMO_DIR.glob("*.toml")))
+
+
+class Workers:
+    """Spawned worker processes that run :func:`sim.job.run_scenario` for tasks (scenario,
+    out, options) handed to :meth:`submit`."""
+
+    def __init__(self, executor, size: int):
+        self.executor, self.size = executor, size
+        self.futures: list = []
+        self.outs: list[Path] = []
+
+    @staticmethod
+    def start(n_scenarios: int, jobs: int | None) -> Workers | None:
+        """``jobs`` workers (default :func:`default_jobs`) for ``n_scenarios``, started now
+        (each imports the project while the caller goes on); None to run in this process: one
+        job, one scenario, or a ``jobs`` below 1 (which :func:`sim.job.run_cli` reports).
+        Side by side, scenarios finish sooner than one after the other: rendering and plotting
+        leave a core half idle (measured on 2 cores: the two demos 22.4 s -> 17.0 s)."""
+        jobs = default_jobs(n_scenarios) if jobs is None else jobs
+        if jobs <= 1 or n_scenarios <= 1:
+            return None
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        size = min(jobs, n_scenarios)
+        executor = ProcessPoolExecutor(
+            size, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
+        )
+        for _ in range(size):  # the pool spawns a process per task it cannot give an idle one
+            executor.submit(_ready)
+        return Workers(executor, size)
+
+    def submit(self, tasks) -> None:
+        """Hand over the tasks [(scenario, out, options)], in order."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        self.outs = [task[1] for task in tasks]
+        try:
+            self.futures = [self.executor.submit(_starred_run, task) for task in tasks]
+        except BrokenProcessPool:
+            raise RuntimeError(_died("before it started")) from None
+
+    def results(self):
+        """(metrics, seconds) per scenario, in order."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        for future, out in zip(self.futures, self.outs, strict=True):
+            try:
+                yield future.result()
+            except BrokenProcessPool:
+                self.stop()
+                self._remove_leftovers()
+                raise RuntimeError(_died(f"while writing {out}")) from None
+
+    def stop(self) -> None:
+        """SIGTERM to every worker (a busy one removes its temporary folder; an idle one
+        leaves at once), then wait. Safe to call again."""
+        for future in self.futures:
+            future.cancel()
+        # (the executor keeps its processes in a private dict, None once it is broken or shut)
+        for process in list((getattr(self.executor, "_processes", None) or {}).values()):
+            if process.is_alive():
+                process.terminate()
+        self.executor.shutdown(wait=True, cancel_futures=True)
+
+    def _remove_leftovers(self) -> None:
+        """A worker killed outright could not remove its temporary folder: this process does,
+        for every scenario whose folder is not in place (see run_scenario's names)."""
+        for out in self.outs:
+            out = Path(out)
+            for tmp in out.parent.glob(f".{out.name}.*"):
+                if tmp.is_dir():
+                    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _died(when: str) -> str:
+    return (
+        f"a worker process died {when} (killed, or a crash in a native library); --jobs 1 "
+        "runs the scenarios in this process"
+    )
+
+
+def _worker_init() -> None:
+    import signal
+    import warnings
+
+    # The parent owns Ctrl-C and stops workers with SIGTERM; a worker leaves by SystemExit,
+    # which unwinds run_scenario (removing its temporary folder) and ends the process quietly.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _leave)
+    warnings.filterwarnings("ignore", module="glfw")
+    import numba
+
+    # One compiled-kernel thread per worker: the workers already fill the cores, and TBB's
+    # idle threads spin, so two processes with a thread per core each starve one another
+    # (measured: planning the two demos side by side took 27 s instead of 1.3 s).
+    numba.set_num_threads(1)
+    import sim.job  # noqa: F401  (everything a task needs, imported before the task comes)
+
+
+def _ready() -> None:
+    """The task each worker is started with (the pool spawns on demand)."""
+
+
+_busy = False  # a worker is running a scenario (see _leave)
+
+
+def _leave(signum, frame) -> None:
+    """A worker's SIGTERM. While it runs a scenario: SystemExit, once (the pool may signal
+    twice), which unwinds run_scenario so its temporary folder is removed. Idle or already
+    exiting there is nothing to remove: leave at once, before the exit handlers (EGL's among
+    them) could be interrupted."""
+    import signal
+
+    if not _busy:
+        os._exit(143)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(143)
+
+
+def _starred_run(task):
+    global _busy
+    from sim.job import _timed_run
+
+    _busy = True
+    try:
+        return _timed_run(*task)
+    finally:
+        _busy = False
