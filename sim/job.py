@@ -22,7 +22,6 @@ import numpy as np
 from planners.errors import ArmsimError
 from planners.paths import PATH_NAMES, PlanResult, plan, pure_pso_study
 from planners.scenario import Scenario, demo_scenarios, load_scenario
-from sim import plots
 from sim.metrics import scenario_metrics, table
 from sim.pool import Workers
 from sim.render import (
@@ -127,6 +126,8 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
             )
         plans = {name: result.path(name) for name in PATHS}
         if options.plots:
+            from sim import plots  # matplotlib: not for the parent of side-by-side workers
+
             t0 = time.perf_counter()
             arm = scenario.robot
             plots.velocity_plot(tmp / "velocity.png", sims, plans, scenario.name, arm.max_velocity)

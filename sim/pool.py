@@ -129,6 +129,7 @@ def _worker_init() -> None:
     # (measured: planning the two demos side by side took 27 s instead of 1.3 s).
     numba.set_num_threads(1)
     import sim.job  # noqa: F401  (everything a task needs, imported before the task comes)
+    import sim.plots  # noqa: F401
 
 
 def _ready() -> None:
