@@ -11,7 +11,7 @@ line (:meth:`CartesianPath.at`): what is sampled is what is simulated.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -24,6 +24,10 @@ from planners.robots import Robot
 from planners.transforms import matrix_to_quat
 
 FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of a line
+# [rad] most the exact-line IK may differ from the grid's spline between grid points (see
+# track_cartesian_line), and how many rounds of midpoints may be added to get there.
+SPLINE_TOL = 1e-6
+SPLINE_ROUNDS = 12
 
 
 def line_quaternions(T0: np.ndarray, T1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +149,34 @@ def track_cartesian_line(
             f"{label}: IK branch jump of {value:.3f} rad between s = {s_prev:.3f} and "
             f"{s_fail:.3f} (limit {max_joint_step} rad); the line passes a singularity"
         )
-    spline = CubicSpline(s_grid, q_grid, axis=0)
-    return CartesianPath(
-        robot, T_start, T_end, s_grid, q_grid, spline, np.asarray(weights, float), label
-    )
+    path = CartesianPath(
+        robot, T_start, T_end, s_grid, q_grid, CubicSpline(s_grid, q_grid, axis=0),
+        np.asarray(weights, float), label,
+    )  # fmt: skip
+    return _follow_the_line(path)
+
+
+def _follow_the_line(path: CartesianPath) -> CartesianPath:
+    """The grid refined until its spline follows the exact-line IK between grid points within
+    SPLINE_TOL: at() gives the IK configurations and the spline's derivatives, which must be
+    the derivatives of those configurations. Where the joint path turns sharply between two
+    grid points (a joint that reaches its limit part-way and stays on it while the others take
+    over, with redundant joints), the spline rounds the corner and its Q' was up to 10 % off
+    the configurations' own for a millisecond of motion; each round adds the midpoints that
+    miss, with their IK solutions."""
+    s_grid, q_grid = path.s_grid, path.q_grid
+    for _ in range(SPLINE_ROUNDS):
+        mid = 0.5 * (s_grid[1:] + s_grid[:-1])
+        wide = np.diff(s_grid) > 1e-7
+        guess = path.spline(mid[wide])
+        q_mid = path.on_line(mid[wide], guess)
+        miss = np.abs(q_mid - guess).max(axis=1) > SPLINE_TOL
+        if not np.any(miss):
+            break
+        s_grid = np.concatenate([s_grid, mid[wide][miss]])
+        q_grid = np.concatenate([q_grid, q_mid[miss]])
+        order = np.argsort(s_grid, kind="stable")
+        s_grid, q_grid = s_grid[order], q_grid[order]
+        path = replace(path, s_grid=s_grid, q_grid=q_grid,
+                       spline=CubicSpline(s_grid, q_grid, axis=0))  # fmt: skip
+    return path

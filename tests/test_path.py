@@ -50,3 +50,25 @@ def test_a_line_into_a_joint_limit_says_which_joint():
     T1 = fkine(robot, q1)
     with pytest.raises(TrajectoryError, match="runs into the limit of joint 1 at s"):
         track_cartesian_line(robot, q0, T1, weights=np.r_[1.0, 1, 1, 0, 0, 0], label="segment 1")
+
+
+def test_the_path_derivative_is_that_of_its_configurations_where_a_joint_takes_its_limit():
+    """A random vx300 scene (position-only lines: two redundant joints) whose line drives a
+    joint onto its limit part-way: the exact-line configurations turn a corner there, which the
+    grid's spline rounded, so qd = Q'(s) s_dot was up to 0.028 rad/s off the configurations'
+    own derivative (10 % for a millisecond). With the grid refined until the spline follows
+    the exact line within SPLINE_TOL, the two agree at the simulation's 1 ms (0.0018 rad/s)."""
+    from planners.generate import SuiteOptions, generate_suite
+    from planners.paths import plan
+    from planners.scenario import scenario_from_dict
+
+    table = generate_suite(SuiteOptions(robot="vx300"), 2, seed=402)[1]
+    result = plan(scenario_from_dict(table))
+    lines = [s for s in result.shortest.trajectory.segments if hasattr(s, "path")]
+    assert lines
+    worst = 0.0
+    for segment in lines:
+        tau = np.arange(0.0, segment.duration, 1e-3)
+        q, qd, _ = segment.evaluate(tau)
+        worst = max(worst, np.abs(np.gradient(q, tau, axis=0) - qd)[2:-2].max())
+    assert worst <= 0.005
