@@ -3,7 +3,7 @@
 The pool is started before the parent imports anything heavy (this module imports only the
 standard library): each worker imports NumPy, numba, SciPy, MuJoCo and matplotlib while the
 parent does the same and loads the scenario files, instead of after it (measured on 2 cores:
-the two demos' first task started 2.3-2.7 s after the command, then ~1.5 s). The tasks follow
+the two demos' tasks started 2.3-2.7 s after the command, now 1.65-1.75 s). The tasks follow
 once every scenario file has been checked; if one is bad, the idle workers are stopped at once
 and nothing was written.
 
