@@ -166,14 +166,15 @@ def _follow_the_line(path: CartesianPath) -> CartesianPath:
     miss, with their IK solutions."""
     s_grid, q_grid = path.s_grid, path.q_grid
     for _ in range(SPLINE_ROUNDS):
-        mid = 0.5 * (s_grid[1:] + s_grid[:-1])
-        wide = np.diff(s_grid) > 1e-7
-        guess = path.spline(mid[wide])
-        q_mid = path.on_line(mid[wide], guess)
+        # Every interval again, not only the split ones: a new knot moves the whole spline a
+        # little (not-a-knot conditions), so an interval that passed may not pass any more.
+        mid = (0.5 * (s_grid[1:] + s_grid[:-1]))[np.diff(s_grid) > 1e-7]
+        guess = path.spline(mid)
+        q_mid = path.on_line(mid, guess)
         miss = np.abs(q_mid - guess).max(axis=1) > SPLINE_TOL
         if not np.any(miss):
             break
-        s_grid = np.concatenate([s_grid, mid[wide][miss]])
+        s_grid = np.concatenate([s_grid, mid[miss]])
         q_grid = np.concatenate([q_grid, q_mid[miss]])
         order = np.argsort(s_grid, kind="stable")
         s_grid, q_grid = s_grid[order], q_grid[order]
