@@ -14,11 +14,50 @@ Conventions: transforms are 4x4 row-major; DH parameters as in :class:`planners.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import sys
+import sysconfig
+from pathlib import Path
 
-import numba
-import numpy as np
-from numba import njit, prange
+
+def _load_tbb() -> bool:
+    """Load Intel TBB (the ``tbb`` wheel, a dependency) before numba picks its threading layer.
+
+    pip puts ``libtbb.so.12`` in the environment's own ``lib/`` folder, which is on the loader's
+    path for the system interpreter but not in a virtual environment, where numba's TBB layer
+    then fails to load and numba silently takes GNU OpenMP: not fork-safe (a child forked after
+    a parallel kernel aborts) and it spins under load (numba issues 6108, 7148). Loaded here by
+    its full path (RTLD_GLOBAL), the layer's own ``dlopen("libtbb.so.12")`` finds it by its
+    soname. Returns whether it is loaded."""
+    if not sys.platform.startswith("linux"):
+        return False
+    folders = dict.fromkeys(
+        Path(p) / "lib" for p in (sys.prefix, sys.base_prefix, sysconfig.get_path("data"))
+    )
+    for folder in folders:
+        lib = folder / "libtbb.so.12"
+        if lib.is_file():
+            try:
+                ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+                return True
+            except OSError:
+                continue
+    return False
+
+
+TBB_LOADED = _load_tbb()
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
+
+# The threading layer is chosen, not left to numba's search: one that survives fork (TBB, or
+# numba's own workqueue where TBB is missing), never GNU OpenMP. A user's NUMBA_THREADING_LAYER
+# wins.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "forksafe"
 
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
@@ -292,6 +331,7 @@ def _ik_errors_parallel(q, target_inv, offset, a, alpha, d, base, tool, mode, ch
 
 
 PARALLEL_CONFIGURATIONS = 2048  # from this many configurations the IK error runs threaded
+PARALLEL_TARGETS = 8  # from this many targets the LM runs threaded (below: no thread launch)
 
 
 def ik_errors(q, target_inv, offset, a, alpha, d, base, tool, mode):
@@ -551,9 +591,9 @@ def lm_refine(
     q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2, tol_r2,
     max_iterations, stall=(0, 0, 1.0),
 ):
-    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik), targets in
-    parallel from two targets on (each on its own: the same bits whatever the batch or the
-    threads; one target runs without a thread launch).
+    """Projected Levenberg-Marquardt on the weighted IK error (planners.ik), targets on
+    threads from PARALLEL_TARGETS targets on (each on its own: the same bits whatever the
+    batch or the threads).
 
     q0 (B, K, n): K starts per target, tried in order, target_inv (B, 4, 4). A target stops
     once one of its starts has |e_xyz|^2 <= tol_p2 and |e_r|^2 <= tol_r2. A step that would cross a joint limit
@@ -566,7 +606,7 @@ def lm_refine(
         once it stopped), that start's iterations (B,), and the error e (B, K, 6) of each
         returned q (the bits ik_errors gives for it).
     """
-    fn = _lm_refine_parallel if q0.shape[0] > 1 else _lm_refine_serial
+    fn = _lm_refine_parallel if q0.shape[0] >= PARALLEL_TARGETS else _lm_refine_serial
     return fn(
         q0, target_inv, offset, a, alpha, d, base, tool, mode, weights, lower, upper, tol_p2,
         tol_r2, max_iterations, int(stall[0]), int(stall[1]), float(stall[2]),

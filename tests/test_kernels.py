@@ -1,6 +1,8 @@
 """The compiled kernels against independent computations: scipy's rotation log, finite
 differences of the IK error, and the numpy-level collision queries built on other kernels."""
 
+import importlib.metadata
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -233,26 +235,53 @@ def test_quintic_peaks_and_tight_duration_against_dense_sampling():
         assert within(q0, q1, Tt, v0, v1) and not within(q0, q1, Tt * (1 - 1e-9), v0, v1)
 
 
+def _installed(distribution: str) -> bool:
+    try:
+        importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    return True
+
+
+def _threaded_ik_errors():
+    """IK errors of 4,096 configurations (above PARALLEL_CONFIGURATIONS: the threaded kernel)."""
+    robot = get_robot("vx300")
+    rng = np.random.default_rng(3)
+    q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(64, 64, robot.n))
+    problem = IKProblem.make(robot, fkine(robot, q[:, 0]))
+    assert q.shape[0] * q.shape[1] >= kernels.PARALLEL_CONFIGURATIONS
+    return problem.errors(q, np.arange(q.shape[0]))
+
+
 def _child_runs_a_parallel_kernel(queue):
-    robot = get_robot("vx300")
-    q = np.zeros((2000, robot.n))
-    tip = kernels.tool_positions(q, robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool)
-    queue.put(float(tip[0, 0]))
+    import numba
+
+    errors = _threaded_ik_errors()
+    queue.put((numba.threading_layer(), errors.tobytes()))
 
 
-def test_a_process_forked_after_a_parallel_kernel_can_run_one():
+def test_a_process_forked_after_a_parallel_kernel_runs_one_in_the_chosen_layer():
     """A user's multiprocessing Pool (fork, Linux's default) after planning in the parent: the
-    child must be able to run the parallel kernels (GNU OpenMP, numba's fallback threading
-    layer, aborts it; TBB, a dependency, does not)."""
+    child runs a threaded kernel in the layer armsim chose (TBB, loaded by its path, since a
+    virtual environment hides it from the loader; numba's own workqueue where TBB is missing),
+    never GNU OpenMP, which aborts a forked child ("fork() called from a process already using
+    GNU OpenMP")."""
     import multiprocessing as mp
+    import platform
 
-    robot = get_robot("vx300")
-    q = np.zeros((2000, robot.n))
-    expected = kernels.tool_positions(q, robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool)
+    import numba
+
+    expected = _threaded_ik_errors()
+    layer = numba.threading_layer()
+    if platform.machine() in ("x86_64", "AMD64") and _installed("tbb"):
+        assert kernels.TBB_LOADED, "the tbb wheel is installed but libtbb.so.12 did not load"
+    assert layer == ("tbb" if kernels.TBB_LOADED else "workqueue")
     ctx = mp.get_context("fork")
     queue = ctx.Queue()
     child = ctx.Process(target=_child_runs_a_parallel_kernel, args=(queue,))
     child.start()
+    child_layer, child_errors = queue.get(timeout=60)  # before join: the pipe holds 200 kB
     child.join(60)
     assert child.exitcode == 0
-    assert queue.get(timeout=5) == float(expected[0, 0])
+    assert child_layer == layer
+    assert child_errors == expected.tobytes()
