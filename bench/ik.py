@@ -60,11 +60,9 @@ for name in ("puma560", "vx300"):
         f"max err {pe.max():.1e} m"
     )
 
-    # 2. Batch: all targets in one vectorised call (after a batch of 200 has loaded the
-    #    threaded kernels from numba's cache, as the single solves above did for theirs: the
-    #    IK error runs threaded from 2,048 configurations, so a batch of 8 did not load it), the
-    #    median of 5 calls (the same seed, the same answers): one call moved by 10-30 % on this
-    #    VM from run to run.
+    # 2. Batch: all targets in one vectorised call (after an untimed batch of 200: blocks of a
+    #    large batch run in threads, planners.kernels.map_blocks), the median of 5 calls (the
+    #    same seed, the same answers): one call moved by 10-30 % on this VM from run to run.
     solve_ik_batch(robot, T[:200], weights=W, seed=0)
     t_batch = []
     for _ in range(5):

@@ -84,7 +84,7 @@ def cases():
             continue
         obs = (Obstacle.make("sphere", mid, [0.05], name="obstacle_0"),)
         cm = CollisionModel.make(robot, obs)
-        if cm.clearance(np.stack([qa, qb])).min() < 0.03:
+        if cm.world(np.stack([qa, qb])).obstacle.min() < 0.03:
             continue
         sc = Scenario(
             f"random{made}",
@@ -138,7 +138,7 @@ for label, sc, qa, qb, k in cases():
             rows.append((ours_ok, False, ours_t, ompl_t, ours_len, np.nan))
         else:
             ompl_len, dense = polyline_length(robot, nodes)
-            ompl_clear = collision.clearance(dense).min()
+            ompl_clear = collision.world(dense).obstacle.min()
             line += f" {ompl_t:8.3f} {ompl_len:8.3f} {ompl_clear:7.4f} | {ours_t / ompl_t:9.2f}x {ours_len / ompl_len:11.3f}x"
             rows.append((ours_ok, True, ours_t, ompl_t, ours_len, ompl_len))
     print(line, flush=True)

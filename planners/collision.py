@@ -33,16 +33,16 @@ from typing import Sequence
 
 import numpy as np
 
-from planners import kernels
 from planners.geometry import (
     FLOOR_HEIGHT,
     Obstacle,
     arm_capsules,
-    capsule_segments,
     floor_capsules,
     self_collision_pairs,
 )
-from planners.kinematics import fkine_all
+from planners.kernels import chain as kchain
+from planners.kernels import distance as kdistance
+from planners.kernels import world as kworld
 from planners.robots import Robot
 
 
@@ -56,27 +56,27 @@ def _rows(*arrays) -> tuple[tuple[int, ...], list[np.ndarray]]:
 def point_segment_distance(p, a, b) -> np.ndarray:
     """Distance from points p to segments [a, b] (broadcast over leading axes, last axis 3)."""
     lead, (p, a, b) = _rows(p, a, b)
-    return kernels.point_segment_many(p, a, b).reshape(lead)
+    return kdistance.point_segment_many(p, a, b).reshape(lead)
 
 
 def segment_segment_distance(p1, q1, p2, q2) -> np.ndarray:
     """Distance between segments [p1, q1] and [p2, q2] (Ericson, Real-Time Collision Detection
     5.1.9), broadcast over leading axes; handles parallel and degenerate segments."""
     lead, rows = _rows(p1, q1, p2, q2)
-    return kernels.segment_segment_many(*rows).reshape(lead)
+    return kdistance.segment_segment_many(*rows).reshape(lead)
 
 
 def box_sdf(p: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Signed distance of points p (..., 3) in the box frame to a box of half extents (..., 3)."""
     lead, (p, half) = _rows(p, half)
-    return kernels.sdf_many(kernels.BOX, p, half).reshape(lead)
+    return kdistance.sdf_many(kdistance.BOX, p, half).reshape(lead)
 
 
 def cylinder_sdf(p: np.ndarray, radius: np.ndarray, half_length: np.ndarray) -> np.ndarray:
     """Signed distance of points (..., 3) in the cylinder frame (axis z) to a finite cylinder."""
     size = np.stack(np.broadcast_arrays(radius, half_length, 0.0), axis=-1)
     lead, (p, size) = _rows(p, size)
-    return kernels.sdf_many(kernels.CYLINDER, p, size).reshape(lead)
+    return kdistance.sdf_many(kdistance.CYLINDER, p, size).reshape(lead)
 
 
 @dataclass(frozen=True)
@@ -152,46 +152,48 @@ class WorldDistances:
 @dataclass(frozen=True, eq=False)
 class CollisionModel:
     """The arm's world (obstacles packed by shape, the floor, the self-collision pairs) for
-    vectorised distance queries.
+    vectorised distance queries, all from one compiled pass per configuration
+    (:func:`planners.kernels.world.query`).
 
-    Use :meth:`distances` for the full (m, C, O) obstacle array, :meth:`clearance` for its
-    minimum, :meth:`world` for every kind and :meth:`slack` for the free test.
+    Use :meth:`world` for the smallest distance of every kind, :meth:`slack` for the free test.
 
     Attributes:
         floor: whether the floor plane z = FLOOR_HEIGHT is part of the world (scenes have one).
+        kernel_world: the :class:`planners.kernels.world.World` the kernels take.
+        cap_links: (C,) 1-based link of each capsule.
     """
 
     robot: Robot
     obstacles: tuple[Obstacle, ...]
     iterations: int = 60
     floor: bool = True
-    packed: tuple = field(init=False, repr=False)  # (shape codes, centres, rotations, sizes)
-    self_pairs: np.ndarray = field(init=False, repr=False)  # (P, 2) capsule indices
-    floor_caps: np.ndarray = field(init=False, repr=False)  # (F,) capsule indices
-    cap_links: np.ndarray = field(init=False, repr=False)  # (C,) 1-based link of each capsule
-    cap_is_d: np.ndarray = field(init=False, repr=False)  # (C,) the capsule runs along z_{i-1}
-    radii: np.ndarray = field(init=False, repr=False)  # (C,) [m]
+    kernel_world: kworld.World = field(init=False, repr=False)
+    cap_links: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        object.__setattr__(self, "self_pairs", self_collision_pairs(self.robot))
-        caps = floor_capsules(self.robot) if self.floor else np.empty(0, dtype=int)
-        object.__setattr__(self, "floor_caps", caps)
         caps = arm_capsules(self.robot)
         object.__setattr__(self, "cap_links", np.array([c.link for c in caps], dtype=np.int64))
-        object.__setattr__(self, "cap_is_d", np.array([c.kind == "d" for c in caps]))
-        object.__setattr__(self, "radii", np.array([c.radius for c in caps], dtype=float))
         O = len(self.obstacles)
         size = np.zeros((O, 3))
         for k, o in enumerate(self.obstacles):
             size[k, : len(o.size)] = o.size
-        packed = (
-            np.array([kernels.SHAPE_CODES[o.shape] for o in self.obstacles], dtype=np.int64),
-            np.array([o.position for o in self.obstacles], dtype=float).reshape(O, 3),
-            np.array([o.rotation for o in self.obstacles], dtype=float).reshape(O, 3, 3),
-            size,
+        floor_caps = floor_capsules(self.robot) if self.floor else np.empty(0, dtype=int)
+        world = kworld.World(
+            cap_frame=np.array([c.frames for c in caps], dtype=np.int64).reshape(-1, 2),
+            cap_point=np.array([c.points for c in caps], dtype=float).reshape(-1, 2, 3),
+            radius=np.array([c.radius for c in caps], dtype=float),
+            shape=np.array([kdistance.SHAPE_CODES[o.shape] for o in self.obstacles],
+                           dtype=np.int64),  # fmt: skip
+            position=np.array([o.position for o in self.obstacles], dtype=float).reshape(O, 3),
+            rotation=np.array([o.rotation for o in self.obstacles], dtype=float).reshape(O, 3, 3),
+            size=size,
+            iterations=int(self.iterations),
+            floor_caps=np.array(floor_caps, dtype=np.int64),
+            floor_height=float(FLOOR_HEIGHT),
+            pairs=np.array(self_collision_pairs(self.robot), dtype=np.int64).reshape(-1, 2),
         )
-        object.__setattr__(self, "packed", packed)  # packed once, not per query
+        object.__setattr__(self, "kernel_world", world)  # packed once, not per query
 
     @staticmethod
     def make(
@@ -199,65 +201,33 @@ class CollisionModel:
     ) -> CollisionModel:
         return CollisionModel(robot, tuple(obstacles), iterations, floor)
 
-    def segment_distances(
-        self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray, cutoff: float | None = None
-    ) -> np.ndarray:
-        """Capsules with endpoints p0, p1 (m, C, 3) and radii (C,) -> (m, C, O) distances [m].
-
-        With ``cutoff`` [m], box and cylinder pairs whose bounding-sphere lower bound exceeds it
-        return that lower bound instead of the exact distance (everything below the cutoff is
-        exact): the planner's fitness only needs exact values below the clearance.
-        """
-        shapes, pos, rot, size = self.packed
-        return kernels.obstacle_distances(
-            np.ascontiguousarray(p0),
-            np.ascontiguousarray(p1),
-            np.ascontiguousarray(radii, dtype=float),
-            shapes,
-            pos,
-            rot,
-            size,
-            self.iterations,
-            np.inf if cutoff is None else float(cutoff),
-        )
-
-    def floor_distances(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray) -> np.ndarray:
-        """Capsules (m, C, 3) -> (m, F) signed distances to the floor plane [m]."""
-        k = self.floor_caps
-        return np.minimum(p0[:, k, 2], p1[:, k, 2]) - radii[k] - FLOOR_HEIGHT
-
-    def self_distances(self, p0: np.ndarray, p1: np.ndarray, radii: np.ndarray) -> np.ndarray:
-        """Capsules (m, C, 3) -> (m, P) signed distances between the self-collision pairs [m]."""
-        return kernels.pair_distances(
-            np.ascontiguousarray(p0), np.ascontiguousarray(p1), radii, self.self_pairs
-        )
+    @property
+    def self_pairs(self) -> np.ndarray:
+        """(P, 2) indices into the capsules of the pairs that can collide."""
+        return self.kernel_world.pairs
 
     def _query(self, q, margins: Margins, cutoff: float | None, slack_only: bool):
-        r = self.robot
         q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
-        shapes, pos, rot, size = self.packed
-        return kernels.world_query(
-            q, r.offset, r.a, r.alpha, r.d, r.base, r.tool,
-            self.cap_links, self.cap_is_d, self.radii, shapes, pos, rot, size, self.iterations,
-            self.floor_caps, FLOOR_HEIGHT, self.self_pairs,
-            np.array([margins.obstacle, margins.floor, margins.self], dtype=float),
-            np.inf if cutoff is None else float(cutoff), slack_only,
+        return kworld.query(
+            self.robot.chain, self.kernel_world, q, _margin_array(margins),
+            np.inf if cutoff is None else float(cutoff), bool(slack_only),
         )  # fmt: skip
 
     def world(self, q: np.ndarray, cutoff: float | None = None) -> WorldDistances:
         """Smallest distance per kind for q (m, n); obstacle distances exact below ``cutoff``
-        (one compiled pass, :func:`planners.kernels.world_query`)."""
+        (one compiled pass, :func:`planners.kernels.world.query`)."""
         obstacle, o_idx, o_cap, floor, f_cap, self_d, pair, _, _ = self._query(
             q, Margins(), cutoff, False
         )
+        pairs = self.self_pairs
         self_links = (
-            self.cap_links[self.self_pairs[pair]]
-            if self.self_pairs.size
+            self.cap_links[pairs[pair]]
+            if pairs.size
             else np.zeros((obstacle.shape[0], 2), dtype=int)
         )
         none = np.zeros(obstacle.shape[0], dtype=int)  # no obstacle / floor: link 0
         obstacle_link = self.cap_links[o_cap] if self.obstacles else none
-        floor_link = self.cap_links[f_cap] if self.floor_caps.size else none
+        floor_link = self.cap_links[f_cap] if self.kernel_world.floor_caps.size else none
         return WorldDistances(
             obstacle, floor, self_d, o_idx, obstacle_link, floor_link, self_links
         )
@@ -289,41 +259,34 @@ class CollisionModel:
         """Violations max(-slack, 0) (L, N) of L paths sampled at q (L, N, n), each path's
         samples taken in ``order`` (N,) only while base + weights[0] mean + weights[1] max of
         its violations so far stays below its bound (L,): -> (violation (L, N), done (L,),
-        lower bound (L,)); see :func:`planners.kernels.bounded_violations`. Where a path is
-        done its violations are those of :meth:`slack`, bit for bit."""
-        r = self.robot
+        lower bound (L,)); see :func:`planners.kernels.world.bounded_violations`. Where a path
+        is done its violations are those of :meth:`slack`, bit for bit."""
         q = np.ascontiguousarray(np.asarray(q, dtype=float))
-        shapes, pos, rot, size = self.packed
-        return kernels.bounded_violations(
-            q, np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(base, float),
-            np.ascontiguousarray(bound, float), float(weights[0]), float(weights[1]),
-            r.offset, r.a, r.alpha, r.d, r.base, r.tool,
-            self.cap_links, self.cap_is_d, self.radii, shapes, pos, rot, size, self.iterations,
-            self.floor_caps, FLOOR_HEIGHT, self.self_pairs,
-            np.array([margins.obstacle, margins.floor, margins.self], dtype=float),
-            np.inf if cutoff is None else float(cutoff),
+        return kworld.bounded_violations(
+            self.robot.chain, self.kernel_world, q, np.ascontiguousarray(order, dtype=np.int64),
+            np.ascontiguousarray(base, float), np.ascontiguousarray(bound, float),
+            float(weights[0]), float(weights[1]), _margin_array(margins),
+            np.inf if cutoff is None else float(cutoff), True,
         )  # fmt: skip
+
+    def capsule_segments(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The capsules' world endpoints p0, p1 (m, C, 3) [m] and radii (C,) [m] for q (m, n),
+        by the rule every distance here is measured with (for plots and tests)."""
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        p0, p1 = kworld.capsule_segments(self.robot.chain, self.kernel_world, q)
+        return p0, p1, self.kernel_world.radius.copy()
+
+    @property
+    def floor_caps(self) -> np.ndarray:
+        """(F,) indices of the capsules that collide with the floor."""
+        return self.kernel_world.floor_caps
 
     def tool_positions(self, q: np.ndarray) -> np.ndarray:
         """The tool positions (m, 3) [m] of q (m, n), the same bits as :meth:`slack_and_tool`'s
         (no distances: for a caller that decides from them whether it needs the slack)."""
-        r = self.robot
         q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
-        return kernels.tool_positions(q, r.offset, r.a, r.alpha, r.d, r.base, r.tool)
+        return kchain.tool_positions(self.robot.chain, q)
 
-    def distances(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
-        """Signed distance of every arm capsule to every obstacle: q (m, n) -> (m, C, O) [m]."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        p0, p1, radii = capsule_segments(self.robot, fkine_all(self.robot, q))
-        if not self.obstacles:
-            return np.full(p0.shape[:2] + (0,), np.inf)
-        return self.segment_distances(p0, p1, radii, cutoff)
 
-    def clearance(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
-        """Smallest signed distance over capsules and obstacles: q (m, n) -> (m,) [m]
-        (+inf without obstacles); exact wherever it is below ``cutoff`` (see
-        :meth:`segment_distances`)."""
-        d = self.distances(q, cutoff)
-        if d.shape[-1] == 0:
-            return np.full(d.shape[0], np.inf)
-        return d.min(axis=(1, 2))
+def _margin_array(margins: Margins) -> np.ndarray:
+    return np.array([margins.obstacle, margins.floor, margins.self], dtype=float)

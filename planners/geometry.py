@@ -32,6 +32,12 @@ class LinkCapsule:
         radius: [m].
         local_from, local_to: (3,) endpoints [m] in link i's body frame (frame i-1 turned by q_i
             about its z axis), as written in the MJCF.
+        frames: the chain frames (0 ... n, :mod:`planners.kernels.chain`) the two endpoints are
+            fixed in, for the planner's distances;
+        points: ((3,), (3,)) the endpoints [m] in those frames. For a DH link the ``d``
+            capsule runs from the origin of frame i-1 along its z axis (which joint i turns
+            about, so the points stay fixed in link i) and the ``a`` capsule from there to the
+            origin of frame i: each endpoint is then an exact frame point.
     """
 
     link: int
@@ -39,6 +45,8 @@ class LinkCapsule:
     radius: float
     local_from: tuple[float, float, float]
     local_to: tuple[float, float, float]
+    frames: tuple[int, int]
+    points: tuple[tuple[float, float, float], tuple[float, float, float]]
 
     @property
     def name(self) -> str:
@@ -48,37 +56,17 @@ class LinkCapsule:
 def arm_capsules(robot: Robot) -> tuple[LinkCapsule, ...]:
     """The arm's collision capsules, in link order."""
     caps = []
+    origin = (0.0, 0.0, 0.0)
     for i in range(robot.n):
         a, _, d, off = robot.dh[i]
         r = float(robot.link_radii[i])
         top = (0.0, 0.0, float(d))
         if abs(d) >= MIN_SEGMENT:
-            caps.append(LinkCapsule(i + 1, "d", r, (0.0, 0.0, 0.0), top))
+            caps.append(LinkCapsule(i + 1, "d", r, origin, top, (i, i), (origin, top)))
         if abs(a) >= MIN_SEGMENT:
             end = (float(a * np.cos(off)), float(a * np.sin(off)), float(d))
-            caps.append(LinkCapsule(i + 1, "a", r, top, end))
+            caps.append(LinkCapsule(i + 1, "a", r, top, end, (i, i + 1), (top, origin)))
     return tuple(caps)
-
-
-def capsule_segments(robot: Robot, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """World endpoints of every capsule from all DH frames.
-
-    Args:
-        frames: (m, n + 1, 4, 4) from ``fkine(robot, q, all_frames=True)``.
-
-    Returns:
-        p0, p1: (m, C, 3) capsule endpoints [m]; radii: (C,) [m].
-    """
-    caps = arm_capsules(robot)
-    o = frames[..., :3, 3]  # origins of frames 0..n
-    z = frames[..., :3, 2]
-    idx = np.array([c.link for c in caps])
-    d = robot.d[idx - 1]
-    mid = o[:, idx - 1] + d[None, :, None] * z[:, idx - 1]
-    is_d = np.array([c.kind == "d" for c in caps])
-    p0 = np.where(is_d[None, :, None], o[:, idx - 1], mid)
-    p1 = np.where(is_d[None, :, None], mid, o[:, idx])
-    return p0, p1, np.array([c.radius for c in caps])
 
 
 # ---------------------------------------------------------------------------------------------

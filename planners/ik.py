@@ -29,8 +29,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from planners import kernels
 from planners.errors import IKError
+from planners.kernels import ik as kik
+from planners.kernels import map_blocks
 from planners.pso import PSOOptions, swarm_batch
 from planners.robots import Robot
 from planners.transforms import invert_transform
@@ -56,13 +57,13 @@ POSITION_ONLY = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 
 def rotation_mode(weights: np.ndarray) -> int:
     """The rotation error the gains ask for (module docstring), as a kernel code:
-    :data:`planners.kernels.ROT_FULL`, :data:`~planners.kernels.ROT_NONE` or the free axis k."""
+    :data:`planners.kik.ROT_FULL`, :data:`~planners.kik.ROT_NONE` or the free axis k."""
     rot = weights[3:]
     zero = np.flatnonzero(rot == 0)
     if zero.size == 0:
-        return kernels.ROT_FULL
+        return kik.ROT_FULL
     if zero.size == 3:
-        return kernels.ROT_NONE
+        return kik.ROT_NONE
     if zero.size == 1:
         return int(zero[0])
     raise IKError(
@@ -106,26 +107,29 @@ class IKProblem:
         target_inv = np.ascontiguousarray(invert_transform(targets))
         return IKProblem(robot, target_inv, w, rotation_mode(w))
 
-    def _args(self, idx: np.ndarray):
-        r = self.robot
-        return (self.target_inv[idx], r.offset, r.a, r.alpha, r.d, r.base, r.tool, self.mode)
-
     def errors(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """q (b, K, n) for the targets idx (b,) -> e (b, K, 6) as in the module docstring."""
-        return kernels.ik_errors(np.ascontiguousarray(q, dtype=float), *self._args(idx))
+        """q (b, K, n) for the targets idx (b,) -> e (b, K, 6) as in the module docstring
+        (blocks of targets in threads for a large batch: :func:`planners.kernels.map_blocks`)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        target_inv, chain = self.target_inv[idx], self.robot.chain
+        blocks = map_blocks(
+            lambda a, b: kik.ik_errors(chain, q[a:b], target_inv[a:b], self.mode),
+            q.shape[0], minimum=PARALLEL_CONFIGURATIONS // max(1, q.shape[1]),
+        )  # fmt: skip
+        return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
 
     def fitness(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """q (b, K, n) for the targets idx (b,) -> the Eq. 5 fitness (b, K)."""
-        q = np.ascontiguousarray(q, dtype=float)
-        return kernels.ik_fitness(q, *self._args(idx), self.weights)
+        return kik.weighted_norms(self.errors(q, idx), self.weights)
 
-    def refine(self, q, idx, lower, upper, tol_p: float, tol_r: float, max_iterations: int,
+    def refine(self, q, idx, tol_p: float, tol_r: float, max_iterations: int,
                stall: tuple[int, int, float] = (0, 0, 1.0)):  # fmt: skip
-        """Projected Levenberg-Marquardt (:func:`planners.kernels.lm_refine`) from q (b, K, n):
-        each target's starts are tried in order, and it stops once one is within LM_MARGIN of
-        both tolerances. ``stall`` = (from, window, ratio) abandons a start whose cost, from
-        iteration ``from`` on, is above ``ratio`` times its cost ``window`` iterations earlier
-        (window 0: never; see :class:`LMOptions`).
+        """Projected Levenberg-Marquardt (:func:`planners.kernels.ik.lm_refine`) from q (b, K,
+        n) within the robot's joint range: each target's starts are tried in order, and it
+        stops once one is within LM_MARGIN of both tolerances. ``stall`` = (from, window,
+        ratio) abandons a start whose cost, from iteration ``from`` on, is above ``ratio``
+        times its cost ``window`` iterations earlier (window 0: never; see :class:`LMOptions`).
+        Targets are independent: blocks of a large batch run in threads, with the same bits.
 
         Returns:
             q (b, K, n), fitness (b, K), iterations (b,) of all starts tried, trace (b,
@@ -133,17 +137,19 @@ class IKProblem:
             it stopped), that start's iterations (b,), and the error e (b, K, 6) of each q (as
             :meth:`errors` gives it).
         """
-        return kernels.lm_refine(
-            np.ascontiguousarray(q, dtype=float),
-            *self._args(idx),
-            self.weights,
-            lower,
-            upper,
-            (LM_MARGIN * tol_p) ** 2,
-            (LM_MARGIN * tol_r) ** 2,
-            max_iterations,
-            stall,
-        )
+        q = np.ascontiguousarray(q, dtype=float)
+        target_inv, chain = self.target_inv[idx], self.robot.chain
+        lower, upper = self.robot.lower, self.robot.upper
+        tol = ((LM_MARGIN * tol_p) ** 2, (LM_MARGIN * tol_r) ** 2)
+
+        def block(a, b):
+            return kik.lm_refine(chain, q[a:b], target_inv[a:b], self.mode, self.weights, lower,
+                                 upper, tol[0], tol[1], max_iterations, stall)  # fmt: skip
+
+        blocks = map_blocks(block, q.shape[0], minimum=PARALLEL_TARGETS)
+        if len(blocks) == 1:
+            return blocks[0]
+        return tuple(np.concatenate(parts) for parts in zip(*blocks, strict=True))
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,6 +187,10 @@ class IKResult:
 
 
 LM_MARGIN = 0.01  # LM stops a target once its errors are this fraction of the tolerances
+# Batches from these sizes are split across threads (a suite's or a benchmark's thousand
+# targets); planning's own calls are far smaller and stay on the caller's thread.
+PARALLEL_CONFIGURATIONS = 2048
+PARALLEL_TARGETS = 64
 
 
 @dataclass(frozen=True)
@@ -333,8 +343,6 @@ def solve_ik_batch(
             cand, _, its, trace, last, e_cand = problem.refine(
                 starts,
                 pending,
-                lower,
-                upper,
                 options.tol_position,
                 options.tol_orientation,
                 options.lm.iterations,
@@ -431,6 +439,6 @@ def track_ik(
     B = problem.target_inv.shape[0]
     q = np.clip(np.asarray(q_start, dtype=float).reshape(B, 1, robot.n), lower, upper)
     rows = np.arange(B)
-    q, *_ = problem.refine(q, rows, lower, upper, tol_position, tol_orientation, iterations)
+    q, *_ = problem.refine(q, rows, tol_position, tol_orientation, iterations)
     e = problem.errors(q, rows)[:, 0]
     return q[:, 0], np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)

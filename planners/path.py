@@ -16,9 +16,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planners import kernels
 from planners.errors import TrajectoryError
 from planners.ik import LM_MARGIN, IKProblem, track_ik
+from planners.kernels import line as kline
 from planners.kinematics import fkine
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
@@ -40,11 +40,12 @@ def line_quaternions(T0: np.ndarray, T1: np.ndarray) -> tuple[np.ndarray, np.nda
 def ctraj(T0: np.ndarray, T1: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Poses along the straight line from T0 to T1 (position linear, orientation slerp) at path
     fractions s (N,) in [0, 1] -> (N, 4, 4), like the toolbox's ``ctraj``
-    (:func:`planners.kernels.line_poses`, the rule the line tracker follows)."""
+    (:func:`planners.kernels.line.line_poses`, the rule the line tracker follows)."""
     s = np.ascontiguousarray(np.atleast_1d(np.asarray(s, float)))
     T0, T1 = np.asarray(T0, float), np.asarray(T1, float)
     qa, qb = line_quaternions(T0, T1)
-    return kernels.line_poses(T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s)
+    return kline.line_poses(T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, np.asarray(s, float),
+                            False, np.eye(3))  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,13 +124,12 @@ def track_cartesian_line(
     qa, qb = line_quaternions(T_start, T_end)
     problem = IKProblem.make(robot, T_end[None], weights)
     # Compiled, sequential by nature: each point starts from the last.
-    s_grid, q_grid, status, s_prev, s_fail, value, value2, q_end = kernels.track_line(
-        np.clip(np.asarray(q_start, float), robot.qlim[:, 0], robot.qlim[:, 1]),
+    s_grid, q_grid, status, s_prev, s_fail, value, value2, q_end = kline.track_line(
+        robot.chain, np.clip(np.asarray(q_start, float), robot.qlim[:, 0], robot.qlim[:, 1]),
         np.ascontiguousarray(T_start[:3, 3]), T_end[:3, 3].copy(), qa, qb,
-        rotation_free, np.ascontiguousarray(T_start[:3, :3]),
-        robot.offset, robot.a, robot.alpha, robot.d, robot.base, robot.tool, problem.mode,
-        problem.weights, robot.qlim[:, 0], robot.qlim[:, 1], 1.0 / (M - 1), FINE_JOINT_STEP,
-        max_joint_step, 1e-6, 1e-6, LM_MARGIN,
+        rotation_free, np.ascontiguousarray(T_start[:3, :3]), problem.mode, problem.weights,
+        robot.lower, robot.upper, 1.0 / (M - 1), FINE_JOINT_STEP, max_joint_step, 1e-6, 1e-6,
+        LM_MARGIN, 0, 0, 1.0,
     )  # fmt: skip
     if status == 1:
         lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]

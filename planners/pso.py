@@ -46,8 +46,8 @@ from typing import Callable
 
 import numpy as np
 
-from planners import kernels
 from planners.errors import ArmsimError
+from planners.kernels import swarm as kswarm
 
 
 class PSOError(ArmsimError, ValueError):
@@ -155,9 +155,11 @@ def _check_bounds(lower, upper, problems: int) -> tuple[np.ndarray, np.ndarray]:
         raise PSOError("bounds must be finite")
     if np.any(lower >= upper):
         raise PSOError("every lower bound must be < its upper bound")
-    return np.broadcast_to(lower, (problems, lower.shape[-1])), np.broadcast_to(
-        upper, (problems, lower.shape[-1])
-    )
+    # Writable contiguous copies: the compiled update then sees one array type, whatever the
+    # caller passed (a broadcast view is read-only and strided: a second compilation).
+    shape = (problems, lower.shape[-1])
+    return (np.ascontiguousarray(np.broadcast_to(lower, shape)).copy(),
+            np.ascontiguousarray(np.broadcast_to(upper, shape)).copy())  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,12 +295,12 @@ def swarm_batch(
             shrink = options.velocity_clamp_final / options.velocity_clamp - 1.0
             va_max = va_max * (1.0 + k / options.max_iterations * shrink)
         # Steps 4-5 in one compiled pass (in place; gathered copies when some have stopped).
-        kernels.swarm_move(Xa, Va, pb, social, r1, r2, w, options.c1, options.c2,
+        kswarm.swarm_move(Xa, Va, pb, social, r1, r2, w, options.c1, options.c2,
                            np.ascontiguousarray(va_max[:, 0]), lo[sel], hi[sel])  # fmt: skip
         Fa = fitness(Xa, idx, pbf) if bounded else fitness(Xa, idx)
         Fa = np.ascontiguousarray(Fa, dtype=float)
         gb, gbf = (gbest, gbest_f) if whole else (gbest[idx], gbest_f[idx])
-        kernels.swarm_bests(Xa, Fa, pb, pbf, gb, gbf)  # step 6
+        kswarm.swarm_bests(Xa, Fa, pb, pbf, gb, gbf)  # step 6
         if not whole:
             X[idx], V[idx], pbest[idx], pbest_f[idx] = Xa, Va, pb, pbf
             gbest[idx], gbest_f[idx] = gb, gbf

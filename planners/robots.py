@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from planners.errors import RobotFileError
+from planners.kernels.chain import Chain
 from planners.tables import TableChecker
 from planners.toml_io import read_toml
 from planners.transforms import pose
@@ -96,6 +98,42 @@ class Robot:
     @property
     def home(self) -> np.ndarray:
         return self.configurations["home"]
+
+    @property
+    def lower(self) -> np.ndarray:
+        """(n,) lower joint limits [rad], a contiguous copy (as the kernels take them)."""
+        return np.array(self.qlim[:, 0])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(n,) upper joint limits [rad], a contiguous copy."""
+        return np.array(self.qlim[:, 1])
+
+    @cached_property
+    def chain(self) -> Chain:
+        """The serial chain the kernels evaluate (:mod:`planners.kernels.chain`): joint i turns
+        about z of frame X_{i-1} by q_i + offset_i, then ``F_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``
+        (so ``X_i`` is DH frame i). Writable copies: every kernel call sees the same array
+        types, so each kernel compiles once."""
+        fixed = np.zeros((self.n, 4, 4))
+        for i, (a, alpha, d, _) in enumerate(self.dh):
+            ca, sa = math.cos(alpha), math.sin(alpha)
+            fixed[i] = [[1.0, 0.0, 0.0, a], [0.0, ca, -sa, 0.0], [0.0, sa, ca, d],
+                        [0.0, 0.0, 0.0, 1.0]]  # fmt: skip
+        return Chain(np.array(self.base, dtype=float), fixed, np.array(self.offset, dtype=float),
+                     np.zeros(self.n, dtype=np.bool_), np.array(self.tool, dtype=float))  # fmt: skip
+
+    def body_transforms(self) -> np.ndarray:
+        """(n, 4, 4): link i's body frame (frame X_{i-1} turned by q_i, as a MuJoCo hinge turns
+        its body) to link i+1's body frame, at q = 0: ``Rz(offset_i) F_i``; the last is link n's
+        body frame to X_n (the flange)."""
+        c = self.chain
+        out = np.empty_like(c.fixed)
+        for i in range(self.n):
+            ct, st = math.cos(c.offset[i]), math.sin(c.offset[i])
+            rz = np.array([[ct, -st, 0, 0], [st, ct, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+            out[i] = rz @ c.fixed[i]
+        return out
 
     @property
     def joint_names(self) -> tuple[str, ...]:

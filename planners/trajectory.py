@@ -34,8 +34,8 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from planners import kernels
 from planners.errors import TrajectoryError
+from planners.kernels import quintic as kquintic
 from planners.kinematics import fkine
 from planners.path import CartesianPath, track_cartesian_line
 from planners.robots import Robot
@@ -138,10 +138,10 @@ class QuinticSegment:
         (vectorised over joints)."""
         # In u = t / T: qd T = b1 + 2 b2 u + 3 b3 u^2 + 4 b4 u^3 + 5 b5 u^4, whose extrema are
         # the roots of qdd T^2 = 2 b2 + 6 b3 u + 12 b4 u^2 + 20 b5 u^3; likewise qdd and jerk
-        # (compiled: :func:`planners.kernels.quintic_peaks`).
+        # (compiled: :func:`planners.kernels.quintic.quintic_peaks`).
         n = self.normalised.shape[1]
         peak_v, peak_a = np.empty(n), np.empty(n)
-        kernels.quintic_peaks(
+        kquintic.quintic_peaks(
             np.ascontiguousarray(self.normalised), self.duration, peak_v, peak_a
         )
         return peak_v, peak_a
@@ -193,10 +193,10 @@ def _within(peak_v, peak_a, vmax, amax, rel=1e-12) -> bool:
 
 
 def _tight_duration(q0, q1, v0, v1, vmax, amax, step) -> float:
-    """Smallest T (bisection, compiled: :func:`planners.kernels.tight_duration`) whose segment
+    """Smallest T (bisection, compiled: :func:`planners.kernels.quintic.tight_duration`) whose segment
     with fixed boundary velocities is within limits."""
     f = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
-    T_hi = kernels.tight_duration(
+    T_hi = kquintic.tight_duration(
         f(q0), f(q1), f(v0), f(v1), f(vmax), f(amax),
         max(rest_to_rest_duration(q1 - q0, vmax, amax), 1e-3),
     )  # fmt: skip

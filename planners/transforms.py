@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from planners import kernels
+from planners.kernels import rotation as krotation
 
 
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
@@ -82,10 +82,10 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
     """Log map of rotations (..., 3, 3) -> rotation vectors (..., 3) [rad] (axis x angle, angle
-    in [0, pi]); robust near 0 and pi (:func:`planners.kernels.rotation_log`)."""
+    in [0, pi]); robust near 0 and pi (:func:`planners.kernels.rotation.rotation_log`)."""
     R = np.asarray(R, dtype=float)
     flat = np.ascontiguousarray(R.reshape(-1, 3, 3))
-    return kernels.rotation_logs(flat).reshape(R.shape[:-2] + (3,))
+    return krotation.rotation_logs(flat).reshape(R.shape[:-2] + (3,))
 
 
 def rotation_angle(R: np.ndarray) -> np.ndarray:

@@ -45,7 +45,6 @@ from planners.geometry import (
     excluded_link_pairs,
     link_collision_bits,
 )
-from planners.kinematics import link_transforms
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
 
@@ -97,9 +96,9 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
     )
 
     caps = arm_capsules(robot)
-    # Frame i in link i's body frame (link i's joint turns the body): the DH transform A_i at
-    # q_i = 0, the same rule the planner's kinematics use.
-    fixed = link_transforms(robot, np.zeros((1, robot.n)))[0]
+    # Link i+1's body frame in link i's (link i's joint turns the body): the same chain the
+    # planner's kinematics use (Rz(offset_i) F_i, for a DH link A_i at q_i = 0).
+    fixed = robot.body_transforms()
     parent = root.worldbody
     for i in range(robot.n):
         T_parent = robot.base if i == 0 else fixed[i - 1]

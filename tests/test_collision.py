@@ -12,8 +12,7 @@ from planners.collision import (
     point_segment_distance,
     segment_segment_distance,
 )
-from planners.geometry import Obstacle, arm_capsules, capsule_segments
-from planners.kinematics import fkine_all
+from planners.geometry import Obstacle, arm_capsules
 
 vec = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
 
@@ -72,44 +71,50 @@ def _brute_capsule_obstacle(a, b, r, sdf, n=4001):
 
 
 def test_box_and_cylinder_match_dense_search():
+    """The query's obstacle distance (the one planning calls) of each box and cylinder, alone in
+    its world, against a dense search along every capsule axis of the box's or cylinder's
+    closed-form SDF."""
     rng = np.random.default_rng(0)
     robot = get_robot("puma560")
     obs = [
         Obstacle.make("box", [0.3, 0.1, 0.5], [0.05, 0.1, 0.15], euler=[0.3, -0.2, 0.8]),
         Obstacle.make("cylinder", [0.2, -0.3, 0.4], [0.06, 0.12], euler=[0.5, 0.1, 0.0]),
     ]
-    cm = CollisionModel.make(robot, obs)
     q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(30, robot.n))
-    D = cm.distances(q)
-    p0, p1, radii = capsule_segments(robot, fkine_all(robot, q))
-    for k in range(30):
-        for c in range(len(radii)):
-            for o, ob in enumerate(obs):
-                a = ob.rotation.T @ (p0[k, c] - ob.position)
-                b = ob.rotation.T @ (p1[k, c] - ob.position)
-                size = ob.size
-                if ob.shape == "box":
-                    sdf = partial(box_sdf, half=size)
-                else:
-                    sdf = partial(cylinder_sdf, radius=size[0], half_length=size[1])
-                brute = _brute_capsule_obstacle(a, b, radii[c], sdf)
-                assert D[k, c, o] <= brute + 1e-12
-                assert brute - D[k, c, o] < 1e-6
+    for ob in obs:
+        cm = CollisionModel.make(robot, [ob])
+        ours = cm.world(q).obstacle
+        p0, p1, radii = cm.capsule_segments(q)
+        if ob.shape == "box":
+            sdf = partial(box_sdf, half=ob.size)
+        else:
+            sdf = partial(cylinder_sdf, radius=ob.size[0], half_length=ob.size[1])
+        for k in range(30):
+            brute = min(
+                _brute_capsule_obstacle(ob.rotation.T @ (p0[k, c] - ob.position),
+                                        ob.rotation.T @ (p1[k, c] - ob.position), radii[c], sdf)
+                for c in range(len(radii))
+            )  # fmt: skip
+            assert ours[k] <= brute + 1e-12
+            assert brute - ours[k] < 1e-6
 
 
 def test_cutoff_keeps_everything_below_it_exact():
+    """With a cutoff, what lies below it is exact and what lies above is a lower bound that
+    stays above it (so no free configuration looks blocked)."""
     robot = get_robot("vx300")
     obs = [
         Obstacle.make("box", [0.3, 0.0, 0.3], [0.05, 0.05, 0.05]),
         Obstacle.make("cylinder", [0.0, 0.3, 0.3], [0.04, 0.1]),
     ]
     cm = CollisionModel.make(robot, obs)
-    q = np.random.default_rng(1).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(200, robot.n))
-    exact = cm.distances(q)
-    cut = cm.distances(q, cutoff=0.05)
+    q = np.random.default_rng(1).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(400, robot.n))
+    exact = cm.world(q).obstacle
+    cut = cm.world(q, cutoff=0.05).obstacle
     below = exact <= 0.05
+    assert below.any() and (~below).any()
     np.testing.assert_allclose(cut[below], exact[below], atol=1e-12)
-    assert np.all(cut <= exact + 1e-12)  # above the cutoff: lower bounds
+    assert np.all(cut <= exact + 1e-12) and np.all(cut[~below] > 0.05 - 1e-12)
 
 
 def test_capsule_count_and_shapes():
@@ -118,8 +123,9 @@ def test_capsule_count_and_shapes():
     # Puma: link1 d, link2 a, link3 d and a, link4 d; links 5 and 6 are a pure wrist.
     assert [c.name for c in caps] == ["link1_d", "link2_a", "link3_d", "link3_a", "link4_d"]
     cm = CollisionModel.make(robot, [Obstacle.make("sphere", [5.0, 0, 0], [0.1])])
-    assert cm.distances(robot.home[None]).shape == (1, 5, 1)
-    assert CollisionModel.make(robot, []).clearance(robot.home[None])[0] == np.inf
+    p0, p1, radii = cm.capsule_segments(robot.home[None])
+    assert p0.shape == p1.shape == (1, 5, 3) and radii.shape == (5,)
+    assert CollisionModel.make(robot, []).world(robot.home[None]).obstacle[0] == np.inf
 
 
 def test_tool_positions_are_the_slack_pass_tool_positions_bit_for_bit():

@@ -1,7 +1,10 @@
 """The compiled kernels against independent computations: scipy's rotation log, finite
-differences of the IK error, and the numpy-level collision queries built on other kernels."""
+differences of the IK error, the DH product written out in plain Python, and the numpy-level
+collision queries built on other kernels; and the rules the kernels are written by (no
+threading runtime, one compilation per kernel)."""
 
-import importlib.metadata
+import inspect
+import math
 
 import numpy as np
 import pytest
@@ -11,6 +14,9 @@ from planners import kernels
 from planners.collision import CollisionModel, Margins
 from planners.generate import SuiteOptions, generate_suite
 from planners.ik import IKProblem, LMOptions, default_weights
+from planners.kernels import chain as kchain
+from planners.kernels import ik as kik
+from planners.kernels import quintic as kquintic
 from planners.kinematics import fkine
 from planners.robots import get_robot
 from planners.scenario import scenario_from_dict
@@ -34,24 +40,38 @@ def test_rotation_log_matches_scipy_everywhere_including_near_pi():
     np.testing.assert_allclose(ours[away], rv[away], atol=1e-9)
 
 
+def _dh_frames_plain(robot, q):
+    """Eq. 1 frame by frame in plain Python floats (IEEE doubles, no fused multiply-add): A_i =
+    Rz(theta) Tz(d) Tx(a) Rx(alpha) entry by entry, then frame i-1 @ A_i row by row."""
+    frames = [np.array(robot.base, dtype=float)]
+    for i in range(robot.n):
+        a, alpha, d, off = (float(x) for x in robot.dh[i])
+        ct, st = math.cos(float(q[i]) + off), math.sin(float(q[i]) + off)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        A = [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d]]
+        P, out = frames[-1], np.zeros((4, 4))
+        for r in range(3):
+            t0, t1, t2 = float(P[r, 0]), float(P[r, 1]), float(P[r, 2])
+            for c in range(4):
+                out[r, c] = t0 * A[0][c] + t1 * A[1][c] + t2 * A[2][c]
+            out[r, 3] += float(P[r, 3])
+        out[3, 3] = 1.0
+        frames.append(out)
+    return np.stack(frames)
+
+
 @pytest.mark.parametrize("name", ["puma560", "vx300"])
 def test_the_chain_is_the_dh_product_bit_for_bit(name):
-    """_chain keeps each link transform in registers; it must give the bits of
-    _affine_product(frame, dh_matrix(...)) step by step (its docstring's claim), at random
-    configurations and at the exact zeros and limits where signed zeros arise."""
+    """The general chain (Rz(theta) F_i formed from F's rows) gives a DH table's frames bit for
+    bit (the docstring of planners.kernels.chain), at random configurations and at the exact
+    zeros and limits where signed zeros arise."""
     robot = get_robot(name)
     rng = np.random.default_rng(3)
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     q = np.concatenate([rng.uniform(lo, hi, (200, robot.n)), np.zeros((1, robot.n)), [lo], [hi]])
-    ca, sa = np.cos(robot.alpha), np.sin(robot.alpha)
-    got = kernels.dh_frames(q, robot.offset, robot.a, robot.alpha, robot.d, robot.base)
-    A, want = np.empty((4, 4)), np.empty_like(got)
-    for k in range(len(q)):
-        want[k, 0] = robot.base
-        for i in range(robot.n):
-            kernels.dh_matrix(q[k, i] + robot.offset[i], robot.a[i], ca[i], sa[i], robot.d[i], A)
-            kernels._affine_product(want[k, i], A, want[k, i + 1])
-    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    got = kchain.all_frames(robot.chain, q)
+    want = np.stack([_dh_frames_plain(robot, qk) for qk in q])
+    assert np.array_equal(got + 0.0, want + 0.0)  # + 0.0: -0 and 0 compare equal bitwise too
 
 
 @pytest.mark.parametrize("name, weights", [("puma560", None), ("vx300", None), ("vx300", [1, 1, 1, 0, 0, 0])])
@@ -74,11 +94,8 @@ def _check_jacobian(robot, problem, q, rows, atol):
     e = np.empty(6)
     h = 1e-6
     for b in range(len(q)):
-        kernels._residual(
-            q[b], problem.target_inv[b], robot.offset, robot.a, np.cos(robot.alpha),
-            np.sin(robot.alpha), robot.d, robot.base,
-            robot.tool, problem.mode, np.sqrt(problem.weights), frames, T, E, e, J,
-        )  # fmt: skip
+        kik.residual(robot.chain, q, b, problem.target_inv[b], problem.mode,
+                     np.sqrt(problem.weights), frames, T, E, e, J)  # fmt: skip
         steps = q[b] + h * np.eye(robot.n)[:, None, :] * np.array([1.0, -1.0])[None, :, None]
         err = problem.errors(steps.reshape(1, -1, robot.n), np.array([b])).reshape(robot.n, 2, 6)
         fd = ((err[:, 0] - err[:, 1]) / (2 * h)).T
@@ -144,10 +161,10 @@ def test_lm_answers_do_not_depend_on_the_batch():
     problem = IKProblem.make(robot, fkine(robot, q_t), default_weights(robot))
     starts = q_t[:, None] + rng.normal(0, 0.2, (6, 3, robot.n))
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
-    together, _, its, *_ = problem.refine(np.clip(starts, lo, hi), np.arange(6), lo, hi, 1e-6, 1e-6, 30)
+    together, _, its, *_ = problem.refine(np.clip(starts, lo, hi), np.arange(6), 1e-6, 1e-6, 30)
     for b in range(6):
         alone, _, its_b, *_ = problem.refine(
-            np.clip(starts[b : b + 1], lo, hi), np.array([b]), lo, hi, 1e-6, 1e-6, 30
+            np.clip(starts[b : b + 1], lo, hi), np.array([b]), 1e-6, 1e-6, 30
         )
         assert np.array_equal(alone[0], together[b]) and its_b[0] == its[b]
 
@@ -166,10 +183,8 @@ def test_the_lm_abandons_only_stalled_starts(name):
     problem = IKProblem.make(robot, fkine(robot, rng.uniform(lo, hi, (N, robot.n))), np.ones(6))
     starts = rng.uniform(lo, hi, (N, 1, robot.n))
     stall = LMOptions().stall
-    q_a, _, n_a, tr_a, last_a, _ = problem.refine(starts, np.arange(N), lo, hi, 1e-6, 1e-6, its)
-    q_s, _, n_s, tr_s, last_s, e_s = problem.refine(
-        starts, np.arange(N), lo, hi, 1e-6, 1e-6, its, stall
-    )
+    q_a, _, n_a, tr_a, last_a, _ = problem.refine(starts, np.arange(N), 1e-6, 1e-6, its)
+    q_s, _, n_s, tr_s, last_s, e_s = problem.refine(starts, np.arange(N), 1e-6, 1e-6, its, stall)
     # The errors the LM returns are those of its answers, bit for bit (solve_ik_batch uses them
     # instead of evaluating the answers again).
     assert np.array_equal(e_s, problem.errors(q_s, np.arange(N)))
@@ -190,22 +205,33 @@ def test_the_lm_abandons_only_stalled_starts(name):
     assert np.mean(converged[stopped]) <= 0.10
 
 
-def test_ik_errors_threaded_or_not_give_the_same_bits():
-    """A swarm's batch runs threaded above PARALLEL_CONFIGURATIONS: the same bits as serially,
-    and a target's errors do not depend on the block it falls in."""
+def test_ik_batches_in_threads_or_not_give_the_same_bits():
+    """A large batch is split into blocks of targets run in threads (planners.kernels.
+    map_blocks): the errors and the LM's answers are the same bits as in one block, and a
+    target's do not depend on the block it falls in."""
+    from planners.ik import PARALLEL_TARGETS
+
     robot = get_robot("vx300")
     rng = np.random.default_rng(8)
-    B, K = 301, 8  # a block boundary inside the batch, and B K above the threshold
-    assert B * K >= kernels.PARALLEL_CONFIGURATIONS
+    B, K = 301, 8  # block boundaries inside the batch, and B K above the threshold
     q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (B, K, robot.n))
     problem = IKProblem.make(robot, fkine(robot, q[:, 0]), default_weights(robot))
-    args = problem._args(np.arange(B))
-    threaded = kernels.ik_errors(q, *args)
-    serial = kernels._ik_errors_serial(q, *args)
+    rows = np.arange(B)
+    try:
+        kernels.set_threads(3)
+        threaded = problem.errors(q, rows)
+        lm_threaded = problem.refine(q[:, 1:3] * 0.999, rows, 1e-6, 1e-6, 10)
+        kernels.set_threads(1)
+        serial = problem.errors(q, rows)
+        lm_serial = problem.refine(q[:, 1:3] * 0.999, rows, 1e-6, 1e-6, 10)
+    finally:
+        kernels.set_threads(None)
+    assert B >= PARALLEL_TARGETS
     np.testing.assert_array_equal(threaded, serial)
+    for a, b in zip(lm_threaded, lm_serial, strict=True):
+        np.testing.assert_array_equal(a, b)
     np.testing.assert_allclose(threaded[:, 0], 0.0, atol=1e-12)  # q[:, 0] are the targets
-    few = kernels.ik_errors(q[:5], *problem._args(np.arange(5)))
-    np.testing.assert_array_equal(few, serial[:5])
+    np.testing.assert_array_equal(problem.errors(q[:5], np.arange(5)), serial[:5])
 
 
 def test_quintic_peaks_and_tight_duration_against_dense_sampling():
@@ -231,57 +257,88 @@ def test_quintic_peaks_and_tight_duration_against_dense_sampling():
         sv, sa = np.abs(qd).max(axis=0), np.abs(qdd).max(axis=0)
         assert np.all(pv >= sv * (1 - 1e-12)) and np.all(pv <= sv * (1 + 1e-9))
         assert np.all(pa >= sa * (1 - 1e-12)) and np.all(pa <= sa * (1 + 1e-9))
-        Tt = kernels.tight_duration(q0, q1, v0, v1, vmax, amax, 1.0)
+        Tt = kquintic.tight_duration(q0, q1, v0, v1, vmax, amax, 1.0)
         assert within(q0, q1, Tt, v0, v1) and not within(q0, q1, Tt * (1 - 1e-9), v0, v1)
 
 
-def _installed(distribution: str) -> bool:
-    try:
-        importlib.metadata.version(distribution)
-    except importlib.metadata.PackageNotFoundError:
-        return False
-    return True
-
-
 def _threaded_ik_errors():
-    """IK errors of 4,096 configurations (above PARALLEL_CONFIGURATIONS: the threaded kernel)."""
+    """IK errors of 4,096 configurations, in threads (planners.kernels.map_blocks)."""
     robot = get_robot("vx300")
     rng = np.random.default_rng(3)
     q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(64, 64, robot.n))
     problem = IKProblem.make(robot, fkine(robot, q[:, 0]))
-    assert q.shape[0] * q.shape[1] >= kernels.PARALLEL_CONFIGURATIONS
     return problem.errors(q, np.arange(q.shape[0]))
 
 
-def _child_runs_a_parallel_kernel(queue):
-    import numba
-
-    errors = _threaded_ik_errors()
-    queue.put((numba.threading_layer(), errors.tobytes()))
+def _child_runs_a_threaded_batch(queue):
+    queue.put(_threaded_ik_errors().tobytes())
 
 
-def test_a_process_forked_after_a_parallel_kernel_runs_one_in_the_chosen_layer():
+def test_a_process_forked_after_planning_runs_kernels_and_no_threading_layer_is_started():
     """A user's multiprocessing Pool (fork, Linux's default) after planning in the parent: the
-    child runs a threaded kernel in the layer armsim chose (TBB, loaded by its path, since a
-    virtual environment hides it from the loader; numba's own workqueue where TBB is missing),
-    never GNU OpenMP, which aborts a forked child ("fork() called from a process already using
-    GNU OpenMP")."""
+    child runs the kernels, a threaded batch included, with the parent's bits. armsim starts
+    no numba threading layer (the layer a venv fell back to, GNU OpenMP, aborts a forked child:
+    "fork() called from a process already using GNU OpenMP"), and its batch threads live only
+    for the call."""
     import multiprocessing as mp
-    import platform
+    import threading
 
-    import numba
+    from numba.np.ufunc import parallel
 
+    from planners.paths import plan
+    from planners.scenario import demo_scenarios, load_scenario
+
+    plan(load_scenario(demo_scenarios()[1]))
     expected = _threaded_ik_errors()
-    layer = numba.threading_layer()
-    if platform.machine() in ("x86_64", "AMD64") and _installed("tbb"):
-        assert kernels.TBB_LOADED, "the tbb wheel is installed but libtbb.so.12 did not load"
-    assert layer == ("tbb" if kernels.TBB_LOADED else "workqueue")
+    assert not parallel._is_initialized, "a kernel started numba's threading layer"
+    assert threading.active_count() == 1  # the batch's threads are gone
     ctx = mp.get_context("fork")
     queue = ctx.Queue()
-    child = ctx.Process(target=_child_runs_a_parallel_kernel, args=(queue,))
+    child = ctx.Process(target=_child_runs_a_threaded_batch, args=(queue,))
     child.start()
-    child_layer, child_errors = queue.get(timeout=60)  # before join: the pipe holds 200 kB
+    child_errors = queue.get(timeout=60)  # before join: the pipe holds 200 kB
     child.join(60)
     assert child.exitcode == 0
-    assert child_layer == layer
     assert child_errors == expected.tobytes()
+
+
+def _dispatchers():
+    from planners.kernels import distance, line, rotation, swarm, world
+
+    for module in (kchain, distance, kik, line, kquintic, rotation, swarm, world):
+        for name, obj in inspect.getmembers(module):
+            if hasattr(obj, "signatures") and hasattr(obj, "py_func"):
+                yield f"{module.__name__}.{name}", obj
+
+
+_COMPILE_ONCE = """
+from dataclasses import replace
+from planners.paths import plan, pure_pso_study
+from planners.scenario import demo_scenarios, load_scenario
+import test_kernels
+for path in demo_scenarios():
+    scenario = load_scenario(path)
+    pure_pso_study(plan(scenario))
+    plan(replace(scenario, interpolation="joint", via="continuous", timing="time_optimal"))
+for name, d in test_kernels._dispatchers():
+    if len(d.signatures) > 1:
+        print(name, d.signatures)
+"""
+
+
+def test_every_kernel_compiles_once_for_the_demos_and_both_timing_methods():
+    """Each kernel gets one type signature (so one compilation) over everything a run does:
+    the demos (Cartesian lines) and a joint-mode continuous scenario under time_optimal, in a
+    fresh process (other tests call kernels with their own arrays). A second signature means a
+    caller passes other array types (read-only, non-contiguous) or a literal constant, and the
+    first run compiles that kernel again."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = subprocess.run(
+        [sys.executable, "-c", _COMPILE_ONCE], capture_output=True, text=True, timeout=600,
+        cwd=Path(__file__).parent,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout == "", out.stdout[-3000:]

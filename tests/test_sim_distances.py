@@ -1,4 +1,6 @@
-"""Our numpy distances against MuJoCo's mj_geomDistance on the generated scene."""
+"""The planner's distances, as planning calls them (the world query of
+planners.collision.CollisionModel, smallest distance of each kind), against MuJoCo's
+mj_geomDistance on the scene it simulates."""
 
 import mujoco
 import numpy as np
@@ -17,30 +19,43 @@ OBSTACLES = [
 ]
 
 
-@pytest.mark.parametrize("name", robot_names())
-def test_distances_equal_mj_geomdistance(name):
-    robot = get_robot(name)
-    model, _ = scene_model(robot, OBSTACLES)
-    # Cylinders go through MuJoCo's general convex (GJK) path: ask it for full precision.
-    model.opt.ccd_tolerance = 1e-12
-    model.opt.ccd_iterations = 500
+def _mujoco_minima(model, q, groups):
+    """Per configuration, the smallest mj_geomDistance over each group of geom pairs."""
     data = mujoco.MjData(model)
-    q = np.random.default_rng(3).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(1000, robot.n))
-    ours = CollisionModel.make(robot, OBSTACLES).distances(q)
-    caps = [model.geom(f"{c.name}_collision").id for c in arm_capsules(robot)]
-    obs = [model.geom(f"obstacle_{k}").id for k in range(len(OBSTACLES))]
-    theirs = np.empty_like(ours)
+    out = np.full((len(q), len(groups)), np.inf)
     for k in range(len(q)):
         data.qpos[:] = q[k]
         mujoco.mj_kinematics(model, data)
-        for c, g1 in enumerate(caps):
-            for o, g2 in enumerate(obs):
-                theirs[k, c, o] = mujoco.mj_geomDistance(model, data, g1, g2, 10.0, None)
-    separated = (ours > 0) & (theirs > 0)
-    assert separated.mean() > 0.8
-    np.testing.assert_allclose(ours[separated], theirs[separated], atol=1e-6, rtol=0)
-    # Overlaps: the sign agrees everywhere (depth conventions differ, see planners.collision).
-    assert np.array_equal(ours > 0, theirs > 0)
+        for j, pairs in enumerate(groups):
+            for g1, g2 in pairs:
+                out[k, j] = min(out[k, j], mujoco.mj_geomDistance(model, data, g1, g2, 10.0, None))
+    return out
+
+
+@pytest.mark.parametrize("name", robot_names())
+def test_obstacle_distance_planning_uses_equals_mj_geomdistance(name):
+    """The query's obstacle minimum over every capsule and obstacle (each shape: sphere, box,
+    capsule, cylinder) equals MuJoCo's smallest pairwise distance within 1e-9 m where they are
+    apart, with the same sign everywhere."""
+    robot = get_robot(name)
+    model, _ = scene_model(robot, OBSTACLES)
+    # Cylinders go through MuJoCo's general convex (GJK) path: ask it for full precision.
+    model.opt.ccd_tolerance = 1e-15
+    model.opt.ccd_iterations = 1000
+    q = np.random.default_rng(3).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(1000, robot.n))
+    caps = [model.geom(f"{c.name}_collision").id for c in arm_capsules(robot)]
+    groups = [[(c, model.geom(f"obstacle_{o}").id) for c in caps] for o in range(len(OBSTACLES))]
+    theirs = _mujoco_minima(model, q, groups)
+    for o, ob in enumerate(OBSTACLES):  # each obstacle alone, so each shape is held apart
+        ours = CollisionModel.make(robot, [ob]).world(q).obstacle
+        apart = (ours > 0) & (theirs[:, o] > 0)
+        assert apart.mean() > 0.8
+        np.testing.assert_allclose(ours[apart], theirs[apart, o], atol=1e-9, rtol=0)
+        # Overlaps: the sign agrees (depth conventions differ, see planners.collision).
+        assert np.array_equal(ours > 0, theirs[:, o] > 0)
+    both = CollisionModel.make(robot, OBSTACLES).world(q).obstacle
+    np.testing.assert_array_equal(both, np.min([CollisionModel.make(robot, [ob]).world(q).obstacle
+                                                for ob in OBSTACLES], axis=0))  # fmt: skip
 
 
 def _mujoco_collides(model, g1: int, g2: int) -> bool:
@@ -84,36 +99,21 @@ def test_planner_world_is_the_scene_world(name):
 
 
 @pytest.mark.parametrize("name", robot_names())
-def test_floor_and_self_distances_equal_mj_geomdistance(name):
+def test_floor_and_self_distances_planning_uses_equal_mj_geomdistance(name):
+    """The query's floor and self minima (what planning's slack is made of) against MuJoCo's
+    smallest floor and self pair distances: closed forms on both sides, equal to 1e-9 m,
+    overlaps included; and the pair each names is one of the closest."""
     robot = get_robot(name)
     model, _ = scene_model(robot, ())
-    data = mujoco.MjData(model)
     q = np.random.default_rng(5).uniform(robot.qlim[:, 0], robot.qlim[:, 1], size=(1000, robot.n))
     cm = CollisionModel.make(robot, ())
-    from planners.geometry import capsule_segments
-    from planners.kinematics import fkine_all
-
-    p0, p1, radii = capsule_segments(robot, fkine_all(robot, q))
-    ours_floor = cm.floor_distances(p0, p1, radii)
-    ours_self = cm.self_distances(p0, p1, radii)
     caps = [model.geom(f"{c.name}_collision").id for c in arm_capsules(robot)]
     floor = model.geom("floor").id
-    theirs_floor = np.empty_like(ours_floor)
-    theirs_self = np.empty_like(ours_self)
-    for k in range(len(q)):
-        data.qpos[:] = q[k]
-        mujoco.mj_kinematics(model, data)
-        for f, c in enumerate(cm.floor_caps):
-            theirs_floor[k, f] = mujoco.mj_geomDistance(model, data, caps[c], floor, 10.0, None)
-        for p, (i, j) in enumerate(cm.self_pairs):
-            theirs_self[k, p] = mujoco.mj_geomDistance(model, data, caps[i], caps[j], 10.0, None)
-    # Both kinds are closed forms here and in MuJoCo: equal to rounding, overlaps included.
-    assert (ours_floor < 0).any() and ours_self.min() < 0.02  # near and through contact
-    np.testing.assert_allclose(ours_floor, theirs_floor, atol=1e-9, rtol=0)
-    sep = ours_self > 0
-    np.testing.assert_allclose(ours_self[sep], theirs_self[sep], atol=1e-9, rtol=0)
-    assert np.array_equal(ours_self > 0, theirs_self > 0)
-    # The world summary picks the smallest of each kind.
+    groups = [[(caps[c], floor) for c in cm.floor_caps], [(caps[i], caps[j]) for i, j in cm.self_pairs]]
+    theirs = _mujoco_minima(model, q, groups)
     w = cm.world(q)
-    np.testing.assert_allclose(w.floor, theirs_floor.min(axis=1), atol=1e-9)
-    np.testing.assert_allclose(w.self, theirs_self.min(axis=1), atol=1e-9)
+    assert (w.floor < 0).any() and w.self.min() < 0.02  # near and through contact
+    np.testing.assert_allclose(w.floor, theirs[:, 0], atol=1e-9, rtol=0)
+    sep = w.self > 0
+    np.testing.assert_allclose(w.self[sep], theirs[sep, 1], atol=1e-9, rtol=0)
+    assert np.array_equal(w.self > 0, theirs[:, 1] > 0)

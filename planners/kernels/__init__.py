@@ -1,0 +1,125 @@
+"""Compiled inner loops (numba), one module per concept, each imported by the module that uses it.
+
+Planning calls forward kinematics, the IK error and its Jacobian, and capsule distances tens of
+thousands of times on small batches, where numpy's per-call overhead (~1 us a ufunc) is most of
+the cost. Each rule is written once, as a scalar numba function, and looped over the batch in
+compiled code; the numpy-facing modules (:mod:`planners.kinematics`, :mod:`planners.collision`,
+:mod:`planners.ik`, :mod:`planners.transforms`, ...) shape the arrays and call these. No
+``fastmath``: the arithmetic is IEEE, as numpy's.
+
+=================  ===========================================================================
+module             concept
+=================  ===========================================================================
+``chain``          a serial chain (:class:`~planners.kernels.chain.Chain`): frames, tool, Jacobian
+``rotation``       rigid transforms, the rotation log, slerp
+``ik``             the IK error (Eq. 5), its Jacobian and the projected Levenberg-Marquardt
+``line``           straight Cartesian lines tracked by IK
+``distance``       point, segment, box and cylinder distances
+``world``          the world query (:class:`~planners.kernels.world.World`): every distance
+``quintic``        exact peaks of quintics and their tightest duration
+``swarm``          the swarm's update (PSO steps 4-6)
+=================  ===========================================================================
+
+Arrays travel into compiled code as small NamedTuples (``Chain``, ``World``) instead of long
+positional lists. Inside hot loops entries are read one by one, never through slices: a slice
+of an array costs a reference-count round trip (two atomic operations), and with them the
+world query took twice as long (105 against 50 ms for 20,000 Puma configurations, exact
+distances). Shared callees are never handed literal constants (numba types a literal ``0`` or
+``True`` apart from an ``int64`` or ``bool`` and compiles the callee again).
+Conventions: transforms are 4x4 row-major. Compiled code is cached on disk (``cache=True``):
+only the first run on a machine compiles it; every kernel's cache entry is stamped with a hash
+of the whole package (below), so a change anywhere recompiles everything that may call it.
+
+Threads. Every kernel is serial and releases the GIL (``nogil``); none uses numba's
+``parallel=True``, so no threading layer (TBB, OpenMP, workqueue) is ever started: a process
+forked after planning is safe, and kernels never spin or oversubscribe cores under load.
+Measured on the two demos: numba's TBB layer on two threads planned 20 % faster alone, but
+under load it waits for its slowest thread, and GNU OpenMP (what a venv fell back to) aborted
+forked children; its ``parallel=True`` wrappers were also half of the first run's 48 s of
+compilation (all serial: 25 s). Large batches (a suite's or benchmark's thousand IK targets)
+are split across Python threads per call by :func:`map_blocks` (:func:`set_threads`; 1 in
+armsim's worker processes, which already fill the cores).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from numba.core import caching
+
+KERNELS_DIR = Path(__file__).resolve().parent
+
+
+def _package_stamp() -> bytes:
+    """A hash of every kernel module's source: the freshness stamp of each cached kernel."""
+    h = hashlib.sha256()
+    for path in sorted(KERNELS_DIR.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.digest()
+
+
+_STAMP = _package_stamp()
+
+
+class _PackageStamp:
+    """numba stamps a cached function with its own file's hash, so a change to a callee in
+    another file (world.query calls distance.capsule_obstacle) would leave the caller's cached
+    machine code stale. Kernels are stamped with the whole package's hash instead: any change
+    to any kernel module recompiles them all."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if Path(py_file).resolve().parent != KERNELS_DIR:
+            return None
+        return super().from_function(py_func, py_file)
+
+    def get_source_stamp(self):
+        return _STAMP
+
+
+def _numba(name: str):
+    """A name of numba's caching module (numba < 0.62 spelt these with a leading underscore)."""
+    return getattr(caching, name, None) or getattr(caching, "_" + name)
+
+
+_LOCATORS = [
+    type(f"Package{name}", (_PackageStamp, _numba(name)), {"__module__": __name__})
+    for name in ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+]
+_numba("CacheImpl")._locator_classes[:0] = _LOCATORS
+
+_threads: int | None = None
+
+
+def set_threads(n: int | None) -> None:
+    """Threads for :func:`map_blocks` (None: one per usable core)."""
+    global _threads
+    _threads = None if n is None else max(1, int(n))
+
+
+def get_threads() -> int:
+    """Threads :func:`map_blocks` uses (``ARMSIM_THREADS`` if set, else :func:`set_threads`'s,
+    else one per usable core)."""
+    if _threads is not None:
+        return _threads
+    env = os.environ.get("ARMSIM_THREADS", "")
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return max(1, len(os.sched_getaffinity(0)))
+
+
+def map_blocks(fn, B: int, minimum: int = 64):
+    """``fn(first, last)`` over contiguous blocks of range(B), in threads when B >= ``minimum``
+    and more than one thread is allowed; returns the blocks' results in order. The pool lives
+    only for the call (no thread survives it, so a later fork inherits none)."""
+    threads = min(get_threads(), B // max(1, minimum // 2))
+    if threads <= 1 or B < minimum:
+        return [fn(0, B)]
+    edges = np.linspace(0, B, threads + 1).astype(int)
+    with ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(fn, edges[:-1], edges[1:]))
