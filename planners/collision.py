@@ -40,6 +40,7 @@ from planners.geometry import (
     floor_capsules,
     self_collision_pairs,
 )
+from planners.kernels import as_input
 from planners.kernels import chain as kchain
 from planners.kernels import distance as kdistance
 from planners.kernels import world as kworld
@@ -207,7 +208,7 @@ class CollisionModel:
         return self.kernel_world.pairs
 
     def _query(self, q, margins: Margins, cutoff: float | None, slack_only: bool):
-        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        q = as_input(np.atleast_2d(np.asarray(q, dtype=float)))
         return kworld.query(
             self.robot.chain, self.kernel_world, q, _margin_array(margins),
             np.inf if cutoff is None else float(cutoff), bool(slack_only),
@@ -261,10 +262,9 @@ class CollisionModel:
         its violations so far stays below its bound (L,): -> (violation (L, N), done (L,),
         lower bound (L,)); see :func:`planners.kernels.world.bounded_violations`. Where a path
         is done its violations are those of :meth:`slack`, bit for bit."""
-        q = np.ascontiguousarray(np.asarray(q, dtype=float))
+        q = as_input(q)
         return kworld.bounded_violations(
-            self.robot.chain, self.kernel_world, q, np.ascontiguousarray(order, dtype=np.int64),
-            np.ascontiguousarray(base, float), np.ascontiguousarray(bound, float),
+            self.robot.chain, self.kernel_world, q, as_input(order, np.int64), as_input(base), as_input(bound),
             float(weights[0]), float(weights[1]), _margin_array(margins),
             np.inf if cutoff is None else float(cutoff), True,
         )  # fmt: skip
@@ -272,7 +272,7 @@ class CollisionModel:
     def capsule_segments(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The capsules' world endpoints p0, p1 (m, C, 3) [m] and radii (C,) [m] for q (m, n),
         by the rule every distance here is measured with (for plots and tests)."""
-        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        q = as_input(np.atleast_2d(np.asarray(q, dtype=float)))
         p0, p1 = kworld.capsule_segments(self.robot.chain, self.kernel_world, q)
         return p0, p1, self.kernel_world.radius.copy()
 
@@ -284,7 +284,7 @@ class CollisionModel:
     def tool_positions(self, q: np.ndarray) -> np.ndarray:
         """The tool positions (m, 3) [m] of q (m, n), the same bits as :meth:`slack_and_tool`'s
         (no distances: for a caller that decides from them whether it needs the slack)."""
-        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        q = as_input(np.atleast_2d(np.asarray(q, dtype=float)))
         return kchain.tool_positions(self.robot.chain, q)
 
 

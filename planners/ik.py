@@ -30,8 +30,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from planners.errors import IKError
+from planners.kernels import as_input, map_blocks
 from planners.kernels import ik as kik
-from planners.kernels import map_blocks
 from planners.pso import PSOOptions, swarm_batch
 from planners.robots import Robot
 from planners.transforms import invert_transform
@@ -110,7 +110,7 @@ class IKProblem:
     def errors(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """q (b, K, n) for the targets idx (b,) -> e (b, K, 6) as in the module docstring
         (blocks of targets in threads for a large batch: :func:`planners.kernels.map_blocks`)."""
-        q = np.ascontiguousarray(q, dtype=float)
+        q = as_input(q)
         target_inv, chain = self.target_inv[idx], self.robot.chain
         blocks = map_blocks(
             lambda a, b: kik.ik_errors(chain, q[a:b], target_inv[a:b], self.mode),
@@ -137,7 +137,7 @@ class IKProblem:
             it stopped), that start's iterations (b,), and the error e (b, K, 6) of each q (as
             :meth:`errors` gives it).
         """
-        q = np.ascontiguousarray(q, dtype=float)
+        q = as_input(q)
         target_inv, chain = self.target_inv[idx], self.robot.chain
         lower, upper = self.robot.lower, self.robot.upper
         tol = ((LM_MARGIN * tol_p) ** 2, (LM_MARGIN * tol_r) ** 2)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planners.kernels import as_input
 from planners.kernels import chain as kchain
 from planners.robots import Robot
 from planners.transforms import rotation_angle
@@ -17,7 +18,7 @@ from planners.transforms import rotation_angle
 def _as_batch(robot: Robot, q) -> tuple[np.ndarray, bool]:
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
-    q2 = np.ascontiguousarray(q.reshape(1, -1) if single else q.reshape(-1, q.shape[-1]))
+    q2 = as_input(q.reshape(1, -1) if single else q.reshape(-1, q.shape[-1]))
     if q2.shape[-1] != robot.n:
         raise ValueError(f"{robot.name} has {robot.n} joints, got q of shape {q.shape}")
     return q2, single

@@ -23,7 +23,10 @@ line, or a Cartesian line's IK-tracked joint path). A time law says s(t). Two me
 
 from __future__ import annotations
 
+import importlib
 import math
+import sys
+import types
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,11 +94,9 @@ def time_optimal_law(
             line, whose joint velocities are linear and accelerations constant between grid
             points, so its checked samples hold its peaks exactly.
     """
-    import toppra as ta
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
+    ta = _toppra()
+    algo, constraint = ta.algorithm, ta.constraint
 
-    ta.setup_logging("WARNING")
     grid = np.linspace(0.0, 1.0, GRID)
     if knots is not None:
         grid = np.unique(np.concatenate([grid, np.clip(np.asarray(knots, float), 0.0, 1.0)]))
@@ -136,6 +137,37 @@ def time_optimal_law(
         grid = np.union1d(grid, split.ravel())
     stretch = max(1.0, float(ratio.max()))
     return OptimalTimeLaw(grid, sd, law.t, stretch * (1.0 + margin))
+
+
+def _toppra():
+    """toppra, imported once. Its ``toppra.parametrizer`` imports matplotlib.pyplot at import
+    time, for plotting helpers armsim never calls (0.5 s of a fresh process's first plan): if
+    pyplot is not loaded yet, toppra gets a stand-in that imports the real pyplot on first use,
+    and the stand-in is taken out of ``sys.modules`` again, so that everyone else imports the
+    real one. (The standard library's LazyLoader does not serve: the import statement itself
+    reads the module's ``__spec__``, which loads it.)"""
+    if "toppra" in sys.modules:
+        return sys.modules["toppra"]
+    stand_in = None
+    if "matplotlib.pyplot" not in sys.modules:
+        stand_in = types.ModuleType("matplotlib.pyplot")
+
+        def __getattr__(name):  # the real pyplot, on first use
+            if sys.modules.get("matplotlib.pyplot") is stand_in:
+                del sys.modules["matplotlib.pyplot"]
+            return getattr(importlib.import_module("matplotlib.pyplot"), name)
+
+        stand_in.__getattr__ = __getattr__
+        sys.modules["matplotlib.pyplot"] = stand_in
+    try:
+        import toppra
+        import toppra.algorithm
+        import toppra.constraint
+    finally:
+        if stand_in is not None and sys.modules.get("matplotlib.pyplot") is stand_in:
+            del sys.modules["matplotlib.pyplot"]
+    toppra.setup_logging("WARNING")
+    return toppra
 
 
 def _check_times(law: OptimalTimeLaw, per_interval: int = 8) -> np.ndarray:

@@ -9,8 +9,16 @@ line; 130 interrupted (Ctrl-C), 143 terminated (SIGTERM). ``--debug`` shows trac
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+
+# One BLAS thread (before numpy is imported, and inherited by the worker processes): armsim's
+# matrices are 4x4 and n x n, which a second thread cannot speed up, and OpenBLAS's idle
+# threads spin, taking a core from the kernels beside them (two copies are loaded, numpy's
+# and SciPy's). A user's own setting wins.
+for _blas in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_blas, "1")
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
@@ -68,10 +76,12 @@ def _cmd_ik(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.pool import Workers, scenario_count
+    from sim.pool import Workers, kernel_groups, scenario_count
 
     # The workers first: they import the project while this process does (sim.pool).
-    workers = Workers.start(scenario_count(args.scenarios), getattr(args, "jobs", None))
+    workers = Workers.start(
+        scenario_count(args.scenarios), getattr(args, "jobs", None), kernel_groups(args.scenarios)
+    )
     try:
         _import_mujoco()
         from sim.job import run_cli

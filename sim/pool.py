@@ -33,6 +33,22 @@ def scenario_count(paths: list[str]) -> int:
     return len(paths) or len(list(DEMO_DIR.glob("*.toml")))
 
 
+def kernel_groups(paths: list[str]) -> tuple[str, ...]:
+    """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs IK,
+    the world query and the time laws; the line tracker only a run with Cartesian lines (the
+    default interpolation). Read with tomllib alone; an unreadable file counts as Cartesian
+    (it will be reported as the user error it is by the parent)."""
+    import tomllib
+
+    lines = False
+    for path in [Path(p) for p in paths] or sorted(DEMO_DIR.glob("*.toml")):
+        try:
+            lines = lines or tomllib.loads(path.read_text()).get("interpolation") != "joint"
+        except (OSError, ValueError, AttributeError):
+            lines = True
+    return ("ik", "world", "line", "timing") if lines else ("ik", "world", "timing")
+
+
 class Workers:
     """Spawned worker processes that run :func:`sim.job.run_scenario` for tasks (scenario,
     out, options) handed to :meth:`submit`."""
@@ -43,10 +59,13 @@ class Workers:
         self.outs: list[Path] = []
 
     @staticmethod
-    def start(n_scenarios: int, jobs: int | None) -> Workers | None:
+    def start(
+        n_scenarios: int, jobs: int | None, groups=("ik", "world", "timing")
+    ) -> Workers | None:
         """``jobs`` workers (default :func:`default_jobs`) for ``n_scenarios``, started now
-        (each imports the project while the caller goes on); None to run in this process: one
-        job, one scenario, or a ``jobs`` below 1 (which :func:`sim.job.run_cli` reports).
+        (each imports the project and warms the kernel ``groups`` while the caller goes on);
+        None to run in this process: one job, one scenario, or a ``jobs`` below 1 (which
+        :func:`sim.job.run_cli` reports).
         Side by side, scenarios finish sooner than one after the other: rendering and plotting
         leave a core half idle (measured on 2 cores: the two demos 22.4 s -> 17.0 s)."""
         jobs = default_jobs(n_scenarios) if jobs is None else jobs
@@ -56,9 +75,11 @@ class Workers:
         from concurrent.futures import ProcessPoolExecutor
 
         size = min(jobs, n_scenarios)
+        context = multiprocessing.get_context("spawn")
         executor = ProcessPoolExecutor(
-            size, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
-        )
+            size, mp_context=context, initializer=_worker_init,
+            initargs=(context.Value("i", 0), size, tuple(groups)),
+        )  # fmt: skip
         for _ in range(size):  # the pool spawns a process per task it cannot give an idle one
             executor.submit(_ready)
         return Workers(executor, size)
@@ -113,23 +134,34 @@ def _died(when: str) -> str:
     )
 
 
-def _worker_init() -> None:
+_number = 0  # this worker's number, 0 ... size - 1 (see _worker_init)
+
+
+def _worker_init(counter, size: int, groups) -> None:
+    global _number
     import signal
     import warnings
 
+    with counter.get_lock():  # each worker its own number, for the order it warms kernels in
+        _number = counter.value
+        counter.value += 1
     # The parent owns Ctrl-C and stops workers with SIGTERM; a worker leaves by SystemExit,
     # which unwinds run_scenario (removing its temporary folder) and ends the process quietly.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _leave)
     warnings.filterwarnings("ignore", module="glfw")
-    import numba
+    from planners.kernels import set_threads
 
-    # One compiled-kernel thread per worker: the workers already fill the cores, and TBB's
-    # idle threads spin, so two processes with a thread per core each starve one another
-    # (measured: planning the two demos side by side took 27 s instead of 1.3 s).
-    numba.set_num_threads(1)
+    # One thread per worker for the kernels' large batches: the workers already fill the cores.
+    set_threads(1)
     import sim.job  # noqa: F401  (everything a task needs, imported before the task comes)
     import sim.plots  # noqa: F401
+    from planners.warmup import warm
+
+    # The kernels the scenarios need, while the parent reads their files: on a first run each
+    # worker compiles a different group first (planners.warmup; the kernels' lock keeps any
+    # kernel from being compiled twice), afterwards this only loads them from the cache.
+    warm(groups, worker=_number, workers=size)
 
 
 def _ready() -> None:

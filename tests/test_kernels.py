@@ -313,9 +313,19 @@ def _dispatchers():
 
 _COMPILE_ONCE = """
 from dataclasses import replace
+from numba.core import event
 from planners.paths import plan, pure_pso_study
 from planners.scenario import demo_scenarios, load_scenario
+from planners.warmup import warm
 import test_kernels
+warm()
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Listener())
 for path in demo_scenarios():
     scenario = load_scenario(path)
     pure_pso_study(plan(scenario))
@@ -323,15 +333,18 @@ for path in demo_scenarios():
 for name, d in test_kernels._dispatchers():
     if len(d.signatures) > 1:
         print(name, d.signatures)
+if compiled:
+    print("compiled after warm():", sorted(set(compiled)))
 """
 
 
-def test_every_kernel_compiles_once_for_the_demos_and_both_timing_methods():
-    """Each kernel gets one type signature (so one compilation) over everything a run does:
-    the demos (Cartesian lines) and a joint-mode continuous scenario under time_optimal, in a
-    fresh process (other tests call kernels with their own arrays). A second signature means a
-    caller passes other array types (read-only, non-contiguous) or a literal constant, and the
-    first run compiles that kernel again."""
+def test_every_kernel_compiles_once_and_warm_covers_what_runs_need():
+    """In a fresh process, planners.warmup.warm() and then everything a run does (the demos'
+    Cartesian lines and a joint-mode continuous variant under time_optimal, the pure-PSO
+    study): nothing compiles after warm() (it covers what runs need, so workers that warm first
+    compile everything a run needs, each kernel once), and each kernel has one type signature.
+    A second signature means a caller passes other array types (read-only, non-contiguous) or
+    a literal constant, and the first run compiles that kernel again."""
     import subprocess
     import sys
     from pathlib import Path
@@ -342,3 +355,42 @@ def test_every_kernel_compiles_once_for_the_demos_and_both_timing_methods():
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout == "", out.stdout[-3000:]
+
+
+_WARM_AND_COUNT = """
+import sys
+from planners.warmup import warm
+import test_kernels
+warm(worker=int(sys.argv[1]), workers=2)
+for name, d in test_kernels._dispatchers():
+    for sig, n in d._cache_misses.items():
+        print(name, n)
+"""
+
+
+def test_workers_that_start_together_compile_each_kernel_once(tmp_path):
+    """Two processes warming at once on an empty cache (armsim run's two workers on a first
+    run): every kernel is compiled by one of them (a cache miss), the other waits on the
+    kernel's lock and loads it (a cache hit)."""
+    import os
+    import subprocess
+    import sys
+    from collections import Counter
+    from pathlib import Path
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    procs = [
+        subprocess.Popen([sys.executable, "-c", _WARM_AND_COUNT, str(w)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env, cwd=Path(__file__).parent)
+        for w in range(2)
+    ]  # fmt: skip
+    outputs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [err[-2000:] for _, err in outputs]
+    misses = Counter()
+    for out, _ in outputs:
+        for line in out.splitlines():
+            name, n = line.split()
+            misses[name] += int(n)
+    assert misses and max(misses.values()) == 1, {k: v for k, v in misses.items() if v > 1}
+    both = [set(line.split()[0] for line in out.splitlines()) for out, _ in outputs]
+    assert both[0] and both[1]  # each compiled some: they shared the work

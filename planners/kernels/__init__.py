@@ -43,13 +43,20 @@ armsim's worker processes, which already fill the cores).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 from numba.core import caching
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no cross-process lock, each process compiles for itself
+    fcntl = None
 
 KERNELS_DIR = Path(__file__).resolve().parent
 
@@ -93,7 +100,56 @@ _LOCATORS = [
 ]
 _numba("CacheImpl")._locator_classes[:0] = _LOCATORS
 
+
+@contextlib.contextmanager
+def _compile_lock(dispatcher):
+    """An exclusive lock on a kernel's cache entry for the time it is compiled, shared by every
+    process on the machine: several workers that start together (armsim run's, a sweep's)
+    compile each kernel once, the others waiting and then loading it from the cache."""
+    path = Path(dispatcher._cache._cache_path) / f"{dispatcher.py_func.__qualname__}.lock"
+    try:
+        handle = open(path, "a")
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def kernel(fn=None, **options):
+    """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
+    (:func:`_compile_lock`); every kernel of this package is one."""
+
+    def wrap(f):
+        dispatcher = njit(cache=True, **options)(f)
+        if fcntl is None:
+            return dispatcher
+        compile_now = dispatcher.compile
+
+        def compile(sig):
+            if dispatcher.overloads.get(tuple(sig)) is not None:  # already in this process
+                return compile_now(sig)
+            with _compile_lock(dispatcher):
+                return compile_now(sig)  # loads the entry if another process just wrote it
+
+        dispatcher.compile = compile
+        return dispatcher
+
+    return wrap if fn is None else wrap(fn)
+
 _threads: int | None = None
+
+
+def as_input(a, dtype=float) -> np.ndarray:
+    """``a`` as the kernels take arrays: contiguous, writable, of ``dtype`` (a copy where it is
+    not already). A read-only or strided array is another type to numba, and would compile the
+    kernel a second time."""
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return a if a.flags.writeable else a.copy()
 
 
 def set_threads(n: int | None) -> None:

@@ -20,7 +20,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from planners.kernels import kernel
 
 
 class Chain(NamedTuple):
@@ -41,7 +42,7 @@ class Chain(NamedTuple):
     tool: np.ndarray
 
 
-@njit(cache=True)
+@kernel
 def frames_of(chain, q, k, frames):
     """Every frame X_0 ... X_n of configuration q[k] (q (m, n)) into frames (n + 1, 4, 4).
     Entries are read and written one by one, never through slices (on planning's hottest path
@@ -80,7 +81,7 @@ def frames_of(chain, q, k, frames):
         frames[i + 1, 3, 3] = 1.0
 
 
-@njit(cache=True)
+@kernel
 def tool_frame(chain, frames, T):
     """T (4, 4) = X_n @ tool from one configuration's frames (n + 1, 4, 4) (the products of
     :func:`planners.kernels.rotation.affine_product`, entry by entry)."""
@@ -97,7 +98,7 @@ def tool_frame(chain, frames, T):
     T[3, 3] = 1.0
 
 
-@njit(cache=True)
+@kernel
 def all_frames(chain, q):
     """q (m, n) -> every frame (m, n + 1, 4, 4); index 0 is X_0."""
     m, n = q.shape
@@ -107,7 +108,7 @@ def all_frames(chain, q):
     return frames
 
 
-@njit(cache=True)
+@kernel
 def tool_poses(chain, q):
     """q (m, n) -> world_T_tool (m, 4, 4)."""
     m, n = q.shape
@@ -119,7 +120,7 @@ def tool_poses(chain, q):
     return out
 
 
-@njit(cache=True)
+@kernel
 def tool_positions(chain, q):
     """The tool positions (m, 3) [m] of configurations q (m, n)."""
     m, n = q.shape
@@ -133,7 +134,7 @@ def tool_positions(chain, q):
     return tip
 
 
-@njit(cache=True)
+@kernel
 def jacobian_from_frames(chain, frames, px, py, pz, J):
     """Geometric Jacobian (6, n) of the point p from one configuration's frames (n + 1, 4, 4):
     joint i moves along or about z of X_{i-1} (through its origin)."""
@@ -155,7 +156,7 @@ def jacobian_from_frames(chain, frames, px, py, pz, J):
         J[5, i] = zz
 
 
-@njit(cache=True)
+@kernel
 def jacobians(chain, q):
     """Geometric Jacobians of the tool frame in the world, q (m, n) -> (m, 6, n)."""
     m, n = q.shape

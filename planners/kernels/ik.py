@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from planners.kernels import kernel
 from planners.kernels.chain import frames_of, jacobian_from_frames, tool_frame
 from planners.kernels.rotation import affine_product, rotation_log
 
@@ -16,14 +16,14 @@ ROT_FULL = -1
 ROT_NONE = -2
 
 
-@njit(cache=True)
+@kernel
 def pose_error(Tinv, T, mode, E, e):
     """e (6,) of the tool pose T against the target (Tinv = target_T_world): E = Tinv @ T;
     e[:3] its translation, e[3:] the rotation error of ``mode`` (planners.ik's docstring)."""
     affine_product(Tinv, T, E)
     e[0], e[1], e[2] = E[0, 3], E[1, 3], E[2, 3]
     if mode == ROT_FULL:
-        rotation_log(E[:3, :3], e[3:])
+        rotation_log(E, e[3:])
     elif mode == ROT_NONE:
         e[3] = e[4] = e[5] = 0.0
     else:
@@ -46,7 +46,7 @@ def pose_error(Tinv, T, mode, E, e):
                 e[3 + (k + 1) % 3] = math.pi
 
 
-@njit(cache=True)
+@kernel
 def error_jacobian(chain, frames, T, Tinv, E, mode, J):
     """J (6, n): d e / d q at the configuration of ``frames``, in the target frame (e as in
     pose_error, whose E = Tinv @ T is given). The position rows are exact; the rotation rows are
@@ -78,7 +78,7 @@ def error_jacobian(chain, frames, T, Tinv, E, mode, J):
                 J[3, i], J[4, i], J[5, i] = -dy, dx, 0.0
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def ik_errors(chain, q, target_inv, mode):
     """q (B, K, n), target_inv (B, 4, 4) -> e (B, K, 6): K configurations per target."""
     B, K, n = q.shape
@@ -95,7 +95,7 @@ def ik_errors(chain, q, target_inv, mode):
     return out
 
 
-@njit(cache=True)
+@kernel
 def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
     """e of configuration q[k] (q (K, n)) and its cost sum w e^2; leaves frames, T and E of it
     behind, from which error_jacobian gives its J."""
@@ -108,7 +108,7 @@ def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
     return total
 
 
-@njit(cache=True)
+@kernel
 def residual(chain, q, k, Tinv, mode, sw, frames, T, E, e, J):
     """e and J of configuration q[k], weighted by sqrt(weights); returns the cost sum w e^2."""
     c = cost(chain, q, k, Tinv, mode, sw, frames, T, E, e)
@@ -116,7 +116,7 @@ def residual(chain, q, k, Tinv, mode, sw, frames, T, E, e, J):
     return c
 
 
-@njit(cache=True)
+@kernel
 def solve_spd(A, g, x):
     """x = A^-1 g for a symmetric positive definite A (n, n), by Cholesky (A is overwritten)."""
     n = A.shape[0]
@@ -143,7 +143,7 @@ def solve_spd(A, g, x):
         x[i] = t / A[i, i]
 
 
-@njit(cache=True)
+@kernel
 def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterations, cost_k,
               trace, e, stall_from, stall_window, stall_ratio):  # fmt: skip
     """Projected Levenberg-Marquardt for one target (see lm_refine), in place: q (K, n) its
@@ -182,7 +182,8 @@ def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterat
         done = False
         fresh = True  # H and g are of this start's current J and e
         for it in range(max_iterations + 1):
-            trace[it] = e[k]
+            for j in range(6):
+                trace[it, j] = e[k, j]
             ep = e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2
             er = e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2
             if ep <= tol_p2 and er <= tol_r2:
@@ -258,21 +259,23 @@ def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterat
                 error_jacobian(chain, frames, T, Tinv, E, mode, J[k])
                 for i in range(n):
                     q[k, i] = q_new[new, i]
-                e[k] = e_new
+                for j in range(6):
+                    e[k, j] = e_new[j]
                 cost_k[k] = c_new
                 lam[k] = max(lam[k] / 3.0, 1e-9)
                 fresh = True
             else:
                 lam[k] = min(lam[k] * 4.0, 1e9)
         for it in range(count + 1, max_iterations + 1):
-            trace[it] = np.nan
+            for j in range(6):
+                trace[it, j] = np.nan
         total += count
         if done:
             break
     return total, count
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _lm_refine(chain, q0, target_inv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterations,
                stall_from, stall_window, stall_ratio):  # fmt: skip
     B, K, _ = q0.shape
@@ -312,7 +315,7 @@ def lm_refine(chain, q0, target_inv, mode, weights, lower, upper, tol_p2, tol_r2
     )  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def weighted_norms(e, weights):
     """The Eq. 5 fitness sqrt(sum_j w_j e_j^2) of errors e (B, K, 6) -> (B, K)."""
     B, K = e.shape[0], e.shape[1]

@@ -6,19 +6,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from planners.kernels import kernel
 from planners.kernels.chain import frames_of, tool_frame
 from planners.kernels.ik import lm_target, pose_error, residual, solve_spd
 from planners.kernels.rotation import invert_rigid, slerp_matrix
 
 
-@njit(cache=True)
+@kernel
 def line_pose(p0, p1, qa, qb, s, rotation_free, R_fixed, T):
     """world_T_target (4, 4) into T of the straight line's pose at fraction s: position linear
     from p0 to p1, orientation the slerp from qa to qb (or R_fixed where it is free)."""
     if rotation_free:
-        T[:3, :3] = R_fixed
+        for i in range(3):
+            for j in range(3):
+                T[i, j] = R_fixed[i, j]
     else:
         slerp_matrix(qa, qb, s, T[:3, :3])
     for i in range(3):
@@ -27,7 +29,7 @@ def line_pose(p0, p1, qa, qb, s, rotation_free, R_fixed, T):
     T[3, 3] = 1.0
 
 
-@njit(cache=True)
+@kernel
 def line_poses(p0, p1, qa, qb, s, rotation_free, R_fixed):
     """Poses (N, 4, 4) of the straight line at fractions s (N,) (planners.path.ctraj)."""
     out = np.empty((s.shape[0], 4, 4))
@@ -36,7 +38,7 @@ def line_poses(p0, p1, qa, qb, s, rotation_free, R_fixed):
     return out
 
 
-@njit(cache=True)
+@kernel
 def dls_step_to(chain, q, k, Tinv, mode, sw, lower, upper, tp2, tr2, iterations, mu2):
     """Minimum-joint-motion IK from q[k] (q (m, n)), in place: damped least-squares steps ``dq = -J^T
     (J J^T + mu2 I)^-1 e`` (weighted rows; the smallest joint motion that removes the error, so
@@ -73,7 +75,7 @@ def dls_step_to(chain, q, k, Tinv, mode, sw, lower, upper, tp2, tr2, iterations,
     return False
 
 
-@njit(cache=True)
+@kernel
 def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, weights, lower,
                upper, ds0, fine_step, max_jump, tol_p, tol_r, lm_margin, stall_from,
                stall_window, stall_ratio):  # fmt: skip
@@ -93,7 +95,8 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
     s_out = np.empty(cap)
     q_out = np.empty((cap, n))
     s_out[0] = 0.0
-    q_out[0] = q_start
+    for i in range(n):
+        q_out[0, i] = q_start[i]
     M = 1
     prev = q_start.copy()
     velocity = np.zeros(n)
@@ -163,11 +166,14 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
         if M == s_out.shape[0]:
             s_big = np.empty(2 * M)
             q_big = np.empty((2 * M, n))
-            s_big[:M] = s_out
-            q_big[:M] = q_out
+            for r in range(M):
+                s_big[r] = s_out[r]
+                for i in range(n):
+                    q_big[r, i] = q_out[r, i]
             s_out, q_out = s_big, q_big
         s_out[M] = s_next
-        q_out[M] = prev
+        for i in range(n):
+            q_out[M, i] = prev[i]
         M += 1
         s_now, ds = s_next, min(ds0, 2.0 * ds)
     return s_out[:M], q_out[:M], 0, s_now, 1.0, 0.0, 0.0, prev.copy()

@@ -7,10 +7,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from planners.kernels import kernel
 
 
-@njit(cache=True)
+@kernel
 def _horner(c, deg, u):
     """sum_k c[k] u^k for k <= deg."""
     v = 0.0
@@ -19,7 +20,7 @@ def _horner(c, deg, u):
     return v
 
 
-@njit(cache=True)
+@kernel
 def _max_abs_on_unit(c, deg):
     """max |p(u)| over u in [0, 1] for the polynomial p = c[0] + ... + c[deg] u^deg (deg <= 4):
     at the ends and at every root of p' in (0, 1). p' is monotone between the roots of p''
@@ -83,21 +84,22 @@ def _max_abs_on_unit(c, deg):
     return best
 
 
-@njit(cache=True)
+@kernel
 def quintic_peaks(b, T, peak_v, peak_a):
     """Exact max |qd| and max |qdd| per joint over [0, T] into peak_v, peak_a (n,), for the
     normalised quintic coefficients b (6, n) (q = sum_k b_k u^k, u = t / T)."""
     n = b.shape[1]
     vel = np.empty(5)
     acc = np.empty(5)
+    deg_v = vel.shape[0] - 1  # 4 (a variable: literal degrees would compile the callees twice)
     for j in range(n):
         vel[0], vel[1], vel[2], vel[3], vel[4] = b[1, j], 2 * b[2, j], 3 * b[3, j], 4 * b[4, j], 5 * b[5, j]
         acc[0], acc[1], acc[2], acc[3], acc[4] = 2 * b[2, j], 6 * b[3, j], 12 * b[4, j], 20 * b[5, j], 0.0
-        peak_v[j] = _max_abs_on_unit(vel, 4) / T
-        peak_a[j] = _max_abs_on_unit(acc, 3) / (T * T)
+        peak_v[j] = _max_abs_on_unit(vel, deg_v) / T
+        peak_a[j] = _max_abs_on_unit(acc, deg_v - 1) / (T * T)
 
 
-@njit(cache=True)
+@kernel
 def _quintic_into(q0, q1, T, v0, v1, b):
     """quintic_normalised with zero boundary accelerations, into b (6, n)."""
     for j in range(q0.shape[0]):
@@ -109,22 +111,23 @@ def _quintic_into(q0, q1, T, v0, v1, b):
         b[5, j] = 6 * dq - 3 * V0 - 3 * V1
 
 
-@njit(cache=True)
+@kernel
 def _quintic_within(q0, q1, T, v0, v1, vmax, amax, b, vel, acc):
     """Whether that quintic keeps every joint within vmax, amax (1e-12 relative); stops at the
     first joint that does not."""
     _quintic_into(q0, q1, T, v0, v1, b)
+    deg_v = vel.shape[0] - 1
     for j in range(q0.shape[0]):
         vel[0], vel[1], vel[2], vel[3], vel[4] = b[1, j], 2 * b[2, j], 3 * b[3, j], 4 * b[4, j], 5 * b[5, j]
-        if _max_abs_on_unit(vel, 4) / T > vmax[j] * (1 + 1e-12):
+        if _max_abs_on_unit(vel, deg_v) / T > vmax[j] * (1 + 1e-12):
             return False
         acc[0], acc[1], acc[2], acc[3], acc[4] = 2 * b[2, j], 6 * b[3, j], 12 * b[4, j], 20 * b[5, j], 0.0
-        if _max_abs_on_unit(acc, 3) / (T * T) > amax[j] * (1 + 1e-12):
+        if _max_abs_on_unit(acc, deg_v - 1) / (T * T) > amax[j] * (1 + 1e-12):
             return False
     return True
 
 
-@njit(cache=True)
+@kernel
 def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
     """Smallest T (bisection, 50 halvings after growing T_start by 1.25 until feasible) for
     which the quintic q0 -> q1 with boundary velocities v0, v1 (zero accelerations) is within

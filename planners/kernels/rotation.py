@@ -8,10 +8,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from planners.kernels import kernel
 
 
-@njit(cache=True)
+@kernel
 def affine_product(T, A, out):
     """out = T @ A for rigid transforms T, A (4, 4) (last rows 0 0 0 1)."""
     for r in range(3):
@@ -25,7 +26,7 @@ def affine_product(T, A, out):
     out[3, 3] = 1.0
 
 
-@njit(cache=True)
+@kernel
 def invert_rigid(T, out):
     """out = T^-1 for a rigid transform T (4, 4)."""
     for i in range(3):
@@ -36,9 +37,10 @@ def invert_rigid(T, out):
     out[3, 3] = 1.0
 
 
-@njit(cache=True)
+@kernel
 def rotation_log(R, out):
-    """The log map of a rotation R (3, 3) into out (3,) [rad]: axis times angle, robust at 0 and
+    """The log map of the rotation R[:3, :3] (R (3, 3), or a (4, 4) transform) into out (3,)
+    [rad]: axis times angle, robust at 0 and
     near pi (where the skew part loses the axis and the symmetric part keeps it)."""
     vx = 0.5 * (R[2, 1] - R[1, 2])
     vy = 0.5 * (R[0, 2] - R[2, 0])
@@ -65,7 +67,7 @@ def rotation_log(R, out):
     out[0], out[1], out[2] = ux * f, uy * f, uz * f
 
 
-@njit(cache=True)
+@kernel
 def rotation_logs(R):
     """R (m, 3, 3) -> rotation vectors (m, 3) [rad]."""
     m = R.shape[0]
@@ -75,7 +77,7 @@ def rotation_logs(R):
     return out
 
 
-@njit(cache=True)
+@kernel
 def slerp_matrix(qa, qb, s, out):
     """The rotation (3, 3) into out at fraction s of the short-way slerp between unit
     quaternions qa, qb ([w, x, y, z]; qb already on qa's side)."""

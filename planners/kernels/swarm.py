@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from numba import njit
+from planners.kernels import kernel
 
 
-@njit(cache=True)
+@kernel
 def swarm_move(X, V, pb, social, r1, r2, w, c1, c2, vmax, lo, hi):
     """In place, for X, V, pb, r1, r2 (b, P, D): ``V = w V + c1 r1 (pb - X) + c2 r2 (social -
     X)`` (social (b, 1, D): the global best, or (b, P, D): each particle's neighbourhood best),
@@ -30,7 +30,7 @@ def swarm_move(X, V, pb, social, r1, r2, w, c1, c2, vmax, lo, hi):
                 V[i, p, j] = v
 
 
-@njit(cache=True)
+@kernel
 def swarm_bests(X, F, pb, pbf, gbest, gbest_f):
     """In place: personal bests pb (b, P, D), pbf (b, P) take X, F where F < pbf; the global
     best gbest (b, D), gbest_f (b,) takes the best personal best (the first of equals) where it

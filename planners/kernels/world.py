@@ -13,8 +13,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from planners.kernels import kernel
 from planners.kernels.chain import frames_of, tool_frame
 from planners.kernels.distance import capsule_obstacle, segment_segment
 
@@ -48,7 +48,7 @@ class World(NamedTuple):
     pairs: np.ndarray
 
 
-@njit(cache=True)
+@kernel
 def capsule_endpoints(world, frames, p0, p1):
     """World endpoints p0, p1 (C, 3) of every capsule from one configuration's frames (entries
     read one by one, never through slices)."""
@@ -62,7 +62,7 @@ def capsule_endpoints(world, frames, p0, p1):
                         + frames[f1, j, 2] * P[c, 1, 2] + frames[f1, j, 3])  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _sphere_gap(p0, p1, i, j):
     """A lower bound of the distance between capsule axes i and j (rows of p0, p1 (C, 3)): the
     distance of their midpoints less both half lengths."""
@@ -76,7 +76,7 @@ def _sphere_gap(p0, p1, i, j):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - ha - hb
 
 
-@njit(cache=True)
+@kernel
 def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling, frames, T,
                         p0, p1):  # fmt: skip
     """The world query of configuration q[k] (q (m, n)); frames, T, p0, p1 are scratch.
@@ -141,7 +141,7 @@ def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling
             T[0, 3], T[1, 3], T[2, 3])  # fmt: skip
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def query(chain, world, q, margins, cutoff, slack_only):
     """:func:`configuration_query` of every configuration q (m, n).
 
@@ -169,7 +169,7 @@ def query(chain, world, q, margins, cutoff, slack_only):
     return obstacle, o_index, o_cap, floor, f_cap, self_d, pair, slack, tip
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, max_weight,
                        margins, cutoff, slack_only):  # fmt: skip
     """The clearance penalty of the via-point search, stopping early per particle.
@@ -214,7 +214,7 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
     return violation, done, lower
 
 
-@njit(cache=True)
+@kernel
 def capsule_segments(chain, world, q):
     """World endpoints (m, C, 3) twice of every capsule for configurations q (m, n) (the same
     rule the query measures with)."""

@@ -1,0 +1,98 @@
+"""Compiling (or loading) every kernel a run needs before the run, in groups that worker
+processes take in different orders.
+
+A first run on a machine compiles the kernels (numba, cached on disk afterwards). Workers that
+start together (``armsim run``'s, a sweep's) would each compile the same kernels; the kernels'
+cross-process lock (:func:`planners.kernels.kernel`) makes one compile while the others wait,
+and :func:`warm` gives each worker its own group to start with, so that they compile
+different kernels at the same time. Each group calls the kernels through the same doors a run
+does, on a small fixed problem, so it compiles exactly the signatures a run needs (a test
+plans after :func:`warm` and sees no compilation). Where the kernels are cached, warming only
+loads them, which the run would do anyway.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Most costly first (compile seconds on 2 cores, two workers at once: IK 10, the world query 7,
+# the line tracker 5, the quintics' peaks 2); worker w of W takes groups w, w + W, ... first.
+GROUPS = ("ik", "world", "timing", "line")
+
+
+def _robot():
+    from planners.robots import get_robot
+
+    return get_robot("puma560")
+
+
+def _ik() -> None:
+    from planners.ik import POSITION_ONLY, solve_ik, solve_ik_batch
+    from planners.kinematics import fkine, jacobian
+
+    robot = _robot()
+    q = robot.home + 0.1
+    target = fkine(robot, q)
+    jacobian(robot, q)
+    solve_ik(robot, target, q0=robot.home, seed=0)
+    solve_ik_batch(robot, target[None], weights=POSITION_ONLY, seed=0)
+
+
+def _world() -> None:
+    from planners.collision import CollisionModel, Margins
+    from planners.geometry import Obstacle
+
+    robot = _robot()
+    obstacles = [
+        Obstacle.make("sphere", [0.5, 0.0, 0.5], [0.05]),
+        Obstacle.make("box", [0.0, 0.5, 0.5], [0.05, 0.05, 0.05]),
+        Obstacle.make("capsule", [-0.5, 0.0, 0.5], [0.03, 0.05]),
+        Obstacle.make("cylinder", [0.0, -0.5, 0.5], [0.03, 0.05]),
+    ]
+    world = CollisionModel.make(robot, obstacles)
+    q = np.tile(robot.home, (3, 1))
+    margins = Margins()
+    world.world(q)
+    world.slack_and_tool(q, margins)
+    world.tool_positions(q)
+    world.capsule_segments(q)
+    world.bounded_violations(
+        q[None], np.arange(3), np.zeros(1), np.full(1, np.inf), (10.0, 1000.0), margins, 0.02
+    )
+
+
+def _line() -> None:
+    from planners.ik import POSITION_ONLY, default_weights
+    from planners.kinematics import fkine
+    from planners.path import ctraj, track_cartesian_line
+
+    robot = _robot()
+    q = robot.home
+    start, end = fkine(robot, q), fkine(robot, q + 0.05)
+    ctraj(start, end, np.linspace(0.0, 1.0, 3))
+    for weights in (default_weights(robot), POSITION_ONLY):
+        track_cartesian_line(robot, q, end, weights=weights)
+
+
+def _timing() -> None:
+    from planners.trajectory import joint_trajectory
+    from planners.transforms import rotation_log
+
+    robot = _robot()
+    nodes = np.stack([robot.home, robot.home + 0.2, robot.home + 0.3])
+    joint_trajectory(nodes, robot.max_velocity, robot.max_acceleration, via="continuous",
+                     dt=0.001, joint_limits=robot.qlim)  # fmt: skip
+    rotation_log(np.eye(3))
+
+
+_RUN = {"ik": _ik, "world": _world, "line": _line, "timing": _timing}
+
+
+def warm(groups=GROUPS, worker: int = 0, workers: int = 1) -> None:
+    """Compile or load the kernels of ``groups`` (of :data:`GROUPS`). Worker ``worker`` of
+    ``workers`` started together takes the groups at positions worker, worker + workers, ...
+    first, then the rest, so that on a first run they compile different kernels at once."""
+    order = [g for g in GROUPS if g in groups]
+    own = order[worker % max(1, workers) :: max(1, workers)]
+    for group in own + [g for g in order if g not in own]:
+        _RUN[group]()
