@@ -253,7 +253,16 @@ def _check_reach(scenario: Scenario) -> None:
             )
 
 
+WAYPOINT_BRANCHES = 32  # IK solutions drawn at once when the warm-started one is not free
+
+
 def solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tuple[IKResult, ...]:
+    """IK at every waypoint in visiting order, each kept free of every margin.
+
+    First from the previous waypoint's solution (the branch the path is on); if that one is
+    not free, WAYPOINT_BRANCHES solutions from random starts in one vectorised call (other IK
+    branches, and for a redundant target, e.g. a position-only one, other points of its
+    solution set), of which the free one closest to the previous solution is taken."""
     robot = scenario.robot
     seed = scenario.planner.seed
     margins = margins_of(scenario)
@@ -263,38 +272,37 @@ def solve_waypoints(scenario: Scenario, order, collision: CollisionModel) -> tup
     for i in order:
         wp = scenario.waypoints[i]
         weights = weights_for(robot, wp.rpy is not None)
-        best, best_slack = None, -np.inf
-        for attempt in range(12):  # other seeds find other IK branches
-            res = solve_ik(
-                robot,
-                wp.pose,
-                q0=q_prev if attempt == 0 else None,
-                weights=weights,
-                seed=seed * 1000 + 17 * i + attempt,
-            )
-            if not res.success:
-                if attempt == 0 or best is None:
-                    best = best or res
-                continue
-            slack = float(collision.slack(res.q[None], margins)[0])
-            if best is None or not best.success or slack > best_slack:
-                best, best_slack = res, slack
-            if slack >= 0.0:
-                break
-        if not best.success:
+        res = solve_ik(robot, wp.pose, q0=q_prev, weights=weights, seed=seed * 1000 + 17 * i)
+        slack = float(collision.slack(res.q[None], margins)[0]) if res.success else -np.inf
+        if slack < 0.0:
+            batch = solve_ik_batch(
+                robot, np.broadcast_to(wp.pose, (WAYPOINT_BRANCHES, 4, 4)), weights=weights,
+                seed=np.random.default_rng([seed, 17, i]),
+            )  # fmt: skip
+            solved = [r for r in batch if r.success]
+            if solved:
+                q = np.stack([r.q for r in solved])
+                slacks = collision.slack(q, margins)
+                distance = np.linalg.norm(q - q_prev, axis=1)
+                k = int(np.argmin(np.where(slacks >= 0.0, distance, np.inf)))
+                if slacks[k] < 0.0:
+                    k = int(np.argmax(slacks))
+                if not res.success or slacks[k] > slack:
+                    res, slack = solved[k], float(slacks[k])
+        if not res.success:
             raise PlanningError(
                 f"{scenario.source}: waypoint {i} at {wp.position.tolist()} is unreachable for "
-                f"{robot.name}: best IK error {_finite(best.position_error)} m, "
-                f"{_finite(best.orientation_error)} rad"
+                f"{robot.name}: best IK error {_finite(res.position_error)} m, "
+                f"{_finite(res.orientation_error)} rad"
             )
-        if best_slack < 0.0:
-            what = collision.world(best.q[None]).describe(0, margins, names)
+        if slack < 0.0:
+            what = collision.world(res.q[None]).describe(0, margins, names)
             raise PlanningError(
                 f"{scenario.source}: waypoint {i} at {wp.position.tolist()} is in collision: the "
                 f"best IK solution found has {what}"
             )
-        results.append(best)
-        q_prev = best.q
+        results.append(res)
+        q_prev = res.q
     return tuple(results)
 
 

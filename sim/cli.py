@@ -97,27 +97,44 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
+    from planners.errors import ScenarioError
     from planners.generate import SuiteOptions, generate_suite, write_suite
 
-    modes = [m.split("/") for m in args.modes.split(",")]
+    modes = tuple(tuple(m.strip().split("/")) for m in args.modes.split(","))
     if any(len(m) != 2 for m in modes):
-        from planners.errors import ScenarioError
-
         raise ScenarioError(f"--modes: expected INTERPOLATION/VIA[,...], got {args.modes!r}")
+    interpolations = tuple(dict.fromkeys(m[0] for m in modes))
+    vias = tuple(dict.fromkeys(m[1] for m in modes))
+    every_pair = set(modes) == {(i, v) for i in interpolations for v in vias}
     options = SuiteOptions(
         robot=args.robot,
         waypoints=args.waypoints,
         obstacles=args.obstacles,
         shapes=tuple(args.shapes.split(",")),
-        interpolations=tuple(dict.fromkeys(m[0] for m in modes)),
-        vias=tuple(dict.fromkeys(m[1] for m in modes)),
+        interpolations=interpolations,
+        vias=vias,
+        # Only the pairs given (drawn as pairs); where they are every combination, drawn as
+        # two independent choices, which gives the same seed's scenes as before.
+        modes=None if every_pair else modes,
         orientation=args.orientation,
         z_range=(args.z_min, args.z_max),
+        family=args.family,
     )
     from planners.robots import load_robot
 
     load_robot(args.robot)  # a clear error for an unknown robot
-    paths = write_suite(generate_suite(options, args.count, seed=args.seed), Path(args.out))
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        raise ScenarioError(
+            f"--out {out}: the folder is not empty; a suite is written into an empty folder "
+            "(pass --force to replace its .toml files)"
+        )
+    if args.force and out.is_dir():
+        for old in out.glob("*.toml"):
+            old.unlink()
+    paths = write_suite(generate_suite(options, args.count, seed=args.seed), out)
     if not args.quiet:
         print(f"wrote {len(paths)} scenarios to {args.out}/")
     return 0
@@ -178,23 +195,34 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument("--seed", type=int, default=0)
     ik.set_defaults(func=_cmd_ik)
 
-    gen = sub.add_parser("generate", help="write a suite of random scenario files")
+    gen = sub.add_parser(
+        "generate",
+        help="write a suite of random scenario files",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     gen.add_argument("--robot", default="vx300", help="built-in robot name")
-    gen.add_argument("--count", type=int, default=100)
-    gen.add_argument("--seed", type=int, default=0)
-    gen.add_argument("--out", required=True, help="output folder")
-    gen.add_argument("--waypoints", type=int, default=5)
-    gen.add_argument("--obstacles", type=int, default=1, help="obstacles per scene")
-    gen.add_argument("--shapes", default="sphere,box,capsule,cylinder")
+    gen.add_argument("--count", type=int, default=100, help="scenarios to write")
+    gen.add_argument("--seed", type=int, default=0, help="the same seed gives the same files")
+    gen.add_argument("--out", required=True, help="output folder (empty, or --force)")
+    gen.add_argument(
+        "--family",
+        choices=("path", "clutter", "wall", "shelf", "pose", "low"),
+        default="path",
+        help="kind of scene (README: generated suites)",
+    )
+    gen.add_argument("--waypoints", type=int, default=5, help="waypoints per scene")
+    gen.add_argument("--obstacles", type=int, default=1, help="obstacles per scene (path, wall, pose, low)")
+    gen.add_argument("--shapes", default="sphere,box,capsule,cylinder", help="obstacle shapes to draw from")
     gen.add_argument(
         "--modes",
         default="cartesian/stop,cartesian/continuous,joint/stop,joint/continuous",
         help="interpolation/via pairs to draw from",
     )
-    gen.add_argument("--orientation", choices=("free", "pose"), default="free")
-    gen.add_argument("--z-min", type=float, default=0.06, help="waypoint height band [m]")
-    gen.add_argument("--z-max", type=float, default=0.6)
-    gen.add_argument("--quiet", action="store_true")
+    gen.add_argument("--orientation", choices=("free", "pose"), default="free", help="waypoint orientation")
+    gen.add_argument("--z-min", type=float, default=0.06, help="waypoint height band, low end [m]")
+    gen.add_argument("--z-max", type=float, default=0.6, help="waypoint height band, high end [m]")
+    gen.add_argument("--force", action="store_true", help="replace the .toml files of a non-empty --out")
+    gen.add_argument("--quiet", action="store_true", help="print nothing on success")
     gen.set_defaults(func=_cmd_generate)
 
     sw = sub.add_parser("sweep", help="run scenarios x seeds x settings on a Dask cluster")

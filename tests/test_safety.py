@@ -78,7 +78,7 @@ def test_continuous_vias_never_leave_the_joint_range():
     assert overshot >= 10
 
 
-# Found by planners.generate (vx300, seed 3, scene 3 of a two-waypoint low suite): the
+# Found by a search over random pairs of low waypoints (seed 5, the first of three): the
 # straight joint line between the two low waypoints sweeps the forearm through the floor.
 FLOOR_DIP = """
 name = "floor_dip"
@@ -86,10 +86,10 @@ robot = "vx300"
 interpolation = "joint"
 
 [[waypoints]]
-position = [-0.478545243137642, -0.015780475309523995, 0.06647046708203866]
+position = [-0.29956371420502115, 0.09795492471958733, 0.0673003061388523]
 
 [[waypoints]]
-position = [0.09698865131157709, -0.20435592905461133, 0.07028711831527584]
+position = [0.20970927260281136, -0.3080290600399871, 0.06881353815099282]
 
 [planner]
 particles = 40
