@@ -126,8 +126,9 @@ for label, sc, qa, qb, k in cases():
     found, ours_t = timed(ours)
     ours_ok = found is not None
     if ours_ok:
-        traj, vias, clear = found
-        ours_len, _ = polyline_length(robot, traj.nodes)
+        traj, vias = found
+        ours_len, dense = polyline_length(robot, traj.nodes)
+        clear = collision.world(dense).obstacle.min()
     else:
         ours_len, clear = np.nan, np.nan
     line = f"{label:<18} {ours_t:8.3f} {ours_len:8.3f} {clear:7.4f} |"

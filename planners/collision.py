@@ -277,6 +277,27 @@ class CollisionModel:
         return p0, p1, self.kernel_world.radius.copy()
 
     @property
+    def lever(self) -> np.ndarray:
+        """(n,) [m/rad, or m/m for a prismatic joint] a bound of how far any capsule point
+        moves per unit of joint i's motion (certified motion, planners.kernels.rrt): joint i
+        turns frames X_{i+1} ... X_n about the z axis of X_i, so a capsule endpoint p fixed in
+        X_f (f > i) lies within sum_{j=i}^{f-1} |t_j| + |p| of that axis (t_j the translation
+        of the fixed transform F_j; for a prismatic joint the largest extension is added). An
+        endpoint in X_i itself is on joint i's axis (the capsule rule) and does not move."""
+        c, robot = self.robot.chain, self.robot
+        t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
+        t = t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
+        frames = self.kernel_world.cap_frame.reshape(-1)
+        radius = np.linalg.norm(self.kernel_world.cap_point.reshape(-1, 3), axis=1)
+        lever = np.zeros(robot.n)
+        for i in range(robot.n):
+            moved = frames > i
+            if moved.any():
+                reach = np.array([t[i:f].sum() for f in frames[moved]]) + radius[moved]
+                lever[i] = 1.0 if c.prismatic[i] else reach.max()
+        return lever
+
+    @property
     def floor_caps(self) -> np.ndarray:
         """(F,) indices of the capsules that collide with the floor."""
         return self.kernel_world.floor_caps

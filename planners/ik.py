@@ -189,8 +189,8 @@ class IKResult:
 LM_MARGIN = 0.01  # LM stops a target once its errors are this fraction of the tolerances
 # Batches from these sizes are split across threads (a suite's or a benchmark's thousand
 # targets); planning's own calls are far smaller and stay on the caller's thread.
-PARALLEL_CONFIGURATIONS = 2048
-PARALLEL_TARGETS = 64
+PARALLEL_CONFIGURATIONS = 8192
+PARALLEL_TARGETS = 512
 
 
 @dataclass(frozen=True)

@@ -120,6 +120,42 @@ def dense_check(
     ee_step: float = DENSE_EE_STEP,
 ) -> DenseCheck:
     """Sample every dt, subdivide where the end effector moves more than ee_step, and measure."""
+    t, q, ee = _dense_samples(collision, traj, dt, ee_step)
+    world = collision.world(q)
+    return DenseCheck(t, q, ee, world, world.slack(margins), _range_violation(robot, q))
+
+
+def _range_violation(robot: Robot, q: np.ndarray) -> np.ndarray:
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    return np.maximum(np.maximum(lo - q, q - hi), 0.0).max(axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class FreeCheck:
+    """:func:`free_check`'s answer: ``free`` (as DenseCheck.free), the smallest slack [m] and
+    the sample it is at (q (n,))."""
+
+    free: bool
+    min_slack: float
+    worst: np.ndarray
+
+
+def free_check(
+    robot: Robot, collision: CollisionModel, traj: Trajectory, margins: Margins
+) -> FreeCheck:
+    """Whether a trajectory is free, on :func:`dense_check`'s samples, from the slack alone (the
+    world query's slack-only pass skips the pairs that cannot lower it): the search's test of a
+    candidate, where the per-kind distances of every sample are not needed."""
+    _, q, _ = _dense_samples(collision, traj, DENSE_DT, DENSE_EE_STEP)
+    slack = collision.slack(q, margins)
+    k = int(np.argmin(slack))
+    free = float(slack[k]) >= 0.0 and float(_range_violation(robot, q).max()) <= JOINT_RANGE_TOL
+    return FreeCheck(free, float(slack[k]), q[k])
+
+
+def _dense_samples(collision: CollisionModel, traj: Trajectory, dt: float, ee_step: float):
+    """Samples (t, q, tool positions) of a trajectory every dt, subdivided where the tool moves
+    more than ee_step."""
     samples = traj.sample(dt)
     t, q = samples.t, samples.q
     ee = collision.tool_positions(q)
@@ -141,10 +177,7 @@ def dense_check(
         t_all[kept], q_all[kept], ee_all[kept] = t, q, ee
         t_all[new], q_all[new], ee_all[new] = t_new, q_new, collision.tool_positions(q_new)
         t, q, ee = t_all, q_all, ee_all
-    world = collision.world(q)
-    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
-    outside = np.maximum(np.maximum(lo - q, q - hi), 0.0).max(axis=1)
-    return DenseCheck(t, q, ee, world, world.slack(margins), outside)
+    return t, q, ee
 
 
 @dataclass(frozen=True, eq=False)
@@ -426,9 +459,9 @@ def avoid_segment(
     q_a: np.ndarray,
     q_b: np.ndarray,
     k: int,
-) -> tuple[Trajectory, np.ndarray, float]:
+) -> tuple[Trajectory, np.ndarray]:
     """A free detour for segment k from q_a to q_b (n,) [rad]: via points by the scenario's
-    planner method (PSO, or RRTConnect) -> (trajectory, via points (V, n), min clearance [m]).
+    planner method (PSO, or RRTConnect) -> (trajectory, via points (V, n)).
 
     ``collision`` is the exact world, ``coarse`` the same with fewer golden-section iterations
     (for the swarm's fitness). Raises PlanningError naming the segment when none is found.
@@ -440,10 +473,9 @@ def avoid_segment(
     n = robot.n
     best = {"slack": -np.inf, "what": "nowhere near free"}
 
-    def timed_free(nodes: np.ndarray) -> tuple[Trajectory, float] | None:
+    def timed_free(nodes: np.ndarray) -> Trajectory | None:
         """The trajectory through nodes (V + 2, n), continuous vias first if asked, then stops:
-        the first one free (every margin at every dense sample, inside the range) with its
-        smallest obstacle clearance [m], or None."""
+        the first one free (every margin at every dense sample, inside the range), or None."""
         for via in dict.fromkeys((scenario.via, "stop")):
             traj = joint_trajectory(
                 nodes,
@@ -454,10 +486,10 @@ def avoid_segment(
                 joint_limits=robot.qlim,
                 timing=scenario.timing,
             )
-            check = dense_check(robot, collision, traj, margins)
+            check = free_check(robot, collision, traj, margins)
             if check.min_slack > best["slack"]:
-                worst = int(np.argmin(check.slack))
-                best.update(slack=check.min_slack, what=check.world.describe(worst, margins, names))
+                what = collision.world(check.worst[None]).describe(0, margins, names)
+                best.update(slack=check.min_slack, what=what)
             if check.free:
                 if via != scenario.via:
                     note = (
@@ -468,7 +500,7 @@ def avoid_segment(
                     traj = assemble(
                         (first, *traj.segments[1:]), traj.nodes, DENSE_DT, "joint", via
                     )
-                return traj, check.min_clearance
+                return traj
         return None
 
     if pl.method == "rrtconnect":
@@ -483,7 +515,7 @@ def avoid_segment(
                 break
             found = timed_free(nodes)
             if found is not None:
-                return found[0], nodes[1:-1], found[1]
+                return found, nodes[1:-1]
         raise PlanningError(
             f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> "
             f"{k + 1}) from RRTConnect: "
@@ -495,6 +527,9 @@ def avoid_segment(
             segment=k,
             endpoints=np.stack([q_a, q_b]),
         )
+    seeded = _rrt_seeded_search(scenario, collision, coarse, q_a, q_b, k, timed_free)
+    if seeded is not None:
+        return seeded
     for n_via in range(1, pl.max_via_points + 1):
         # Warm starts: the straight joint line's evenly spaced points, nudged apart.
         frac = np.arange(1, n_via + 1) / (n_via + 1)
@@ -536,7 +571,7 @@ def avoid_segment(
                 nodes = np.vstack([q_a, vias, q_b])
                 found = timed_free(nodes)
                 if found is not None:
-                    return found[0], vias, found[1]
+                    return found, vias
                 init = np.vstack([res.position, init[1:]])
     raise PlanningError(
         f"{scenario.source}: no collision-free path for segment {k + 1} (waypoint {k} -> {k + 1}) "
@@ -545,6 +580,71 @@ def avoid_segment(
         segment=k,
         endpoints=np.stack([q_a, q_b]),
     )
+
+
+RRT_STEP = 0.2  # [m of motion bound] the RRT's extension
+RRT_NODES = 8000  # per tree
+RRT_ROUNDS = 20_000  # narrow passages (reaching into a shelf) take thousands
+RRT_SHORTCUTS = 200
+# The swarm that shortens the RRT's path: few particles, a box of +-POLISH_BOX [rad] around its
+# via points, POLISH_JITTER [rad] around them at the start, and a short stall rule (6
+# iterations, 1 mm of fitness): it starts from a free path, so it only has to shorten it.
+POLISH = PSOOptions(**constriction(), particles=12, max_iterations=40, stall_iterations=6,
+                    stall_tol=1e-3)  # fmt: skip
+POLISH_BOX = 0.3
+POLISH_JITTER = 0.05
+
+
+def _resample(nodes: np.ndarray, count: int, lever: np.ndarray) -> np.ndarray:
+    """``count`` points (count, n) evenly spaced along the polyline ``nodes`` (lever-weighted
+    length), its ends excluded."""
+    steps = (np.abs(np.diff(nodes, axis=0)) * lever).sum(axis=1)
+    at = np.concatenate([[0.0], np.cumsum(steps)])
+    want = at[-1] * np.arange(1, count + 1) / (count + 1)
+    return np.stack([np.interp(want, at, nodes[:, j]) for j in range(nodes.shape[1])], axis=1)
+
+
+def _rrt_seeded_search(scenario, collision, coarse, q_a, q_b, k, timed_free):
+    """The via-point search's first stage: a certified-free path by the compiled RRT-Connect
+    (planners.kernels.rrt), its via points (resampled to at most max_via_points) seeding the
+    PSO swarm, which shortens the path within a box around them. Returns the first free of
+    (the swarm's answer, the seed, the RRT's own nodes) as avoid_segment does, or None where
+    the RRT found nothing (the swarm then searches alone)."""
+    from planners.kernels import as_input
+    from planners.kernels import rrt as krrt
+
+    robot, pl = scenario.robot, scenario.planner
+    margins = margins_of(scenario)
+    wider = margins.widened(SEARCH_MARGIN)
+    if np.any(coarse.slack(np.stack([q_a, q_b]), wider) < krrt.MIN_SLACK):
+        wider = margins  # the ends themselves must be free
+    lever = coarse.lever
+    nodes, _ = krrt.rrt_connect(
+        robot.chain, coarse.kernel_world, as_input(q_a), as_input(q_b), robot.lower,
+        robot.upper, lever, np.array([wider.obstacle, wider.floor, wider.self]),
+        float(wider.obstacle), RRT_STEP, RRT_NODES, RRT_ROUNDS, RRT_SHORTCUTS,
+        int(np.random.default_rng([pl.seed, k]).integers(2**62)),
+    )  # fmt: skip
+    if len(nodes) == 0:
+        return None
+    rrt_vias = nodes[1:-1] if len(nodes) > 2 else 0.5 * (q_a + q_b)[None]
+    V = min(len(rrt_vias), pl.max_via_points)
+    seed = rrt_vias if len(rrt_vias) == V else _resample(nodes, V, lever)
+    rng = np.random.default_rng([pl.seed, k, 99])
+    x0 = seed.reshape(-1)
+    lower = np.maximum(np.tile(robot.qlim[:, 0], V), x0 - POLISH_BOX)
+    upper = np.minimum(np.tile(robot.qlim[:, 1], V), x0 + POLISH_BOX)
+    init = np.clip(x0 + rng.normal(0.0, POLISH_JITTER, (max(2, pl.particles // 4), x0.size)),
+                   lower, upper)  # fmt: skip
+    init[0] = x0
+    fit = _polyline_fitness(robot, coarse, q_a, q_b, V, margins.widened(SEARCH_MARGIN), 24)
+    swarm = replace(POLISH, max_iterations=min(POLISH.max_iterations, pl.iterations))
+    res = pso(fit, lower, upper, swarm, seed=rng, init=init, bounded=True)
+    for vias in (res.position.reshape(V, robot.n), seed, rrt_vias):
+        found = timed_free(np.vstack([q_a, vias, q_b]))
+        if found is not None:
+            return found, vias
+    return None
 
 
 def _summarise(name, robot, collision, margins, traj: Trajectory, q_wp, vias, wp_index):
@@ -657,7 +757,7 @@ def plan(scenario: Scenario) -> PlanResult:
             joint_limits=robot.qlim,
             timing=scenario.timing,
         )
-        if dense_check(robot, collision, whole, margins).free:
+        if free_check(robot, collision, whole, margins).free:
             avoiding_traj = whole
         else:
             for k in range(K):
@@ -671,7 +771,7 @@ def plan(scenario: Scenario) -> PlanResult:
                     joint_limits=robot.qlim,
                     timing=scenario.timing,
                 )
-                if dense_check(robot, collision, stop, margins).free:
+                if free_check(robot, collision, stop, margins).free:
                     note = (
                         f"segment {k + 1}: a rest-to-rest quintic, so that it meets the detours "
                         "at rest"

@@ -213,7 +213,7 @@ def test_ik_batches_in_threads_or_not_give_the_same_bits():
 
     robot = get_robot("vx300")
     rng = np.random.default_rng(8)
-    B, K = 301, 8  # block boundaries inside the batch, and B K above the threshold
+    B, K = 1201, 8  # block boundaries inside the batch, and B K above the threshold
     q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (B, K, robot.n))
     problem = IKProblem.make(robot, fkine(robot, q[:, 0]), default_weights(robot))
     rows = np.arange(B)

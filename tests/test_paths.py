@@ -95,10 +95,13 @@ def test_unreachable_waypoint_within_the_reach_bound_named():
         plan(sc)
 
 
-def test_search_that_fails_raises_naming_the_segment():
-    # A search starved of particles and iterations does not get round the ball (for this
-    # seed: a 2-particle swarm still finds a detour by luck for some): it must say so (naming
-    # the segment and the best clearance), never hand back a colliding path.
+def test_search_that_fails_raises_naming_the_segment(monkeypatch):
+    # A search starved of RRT rounds, particles and iterations does not get round the ball (for
+    # this seed: a 2-particle swarm still finds a detour by luck for some): it must say so
+    # (naming the segment and the best clearance), never hand back a colliding path.
+    import planners.paths
+
+    monkeypatch.setattr(planners.paths, "RRT_ROUNDS", 0)
     sc = _two_point(
         obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.12]}],
         planner={

@@ -1,0 +1,251 @@
+"""A compiled joint-space RRT-Connect with path shortcutting, whose every edge is certified free
+by conservative advancement (the avoiding path's first stage, planners.search).
+
+Certified motion. Along a straight joint line, any point of the arm moves by at most
+``sum_i lever_i |dq_i|`` (``lever``: for a revolute joint, the sum of the translations of the
+fixed transforms from it to the end of the chain, which bounds the distance of every capsule
+point from its axis; 1 for a prismatic joint). A capsule's distance to an obstacle or the floor
+changes by at most that much, and the distance between two of the arm's capsules by at most
+twice that. So where a configuration's slack (the world query's distance less the margins) is
+s > 0, the line is free for a joint step whose bound is below s / 2: the check walks the line in
+such steps, each computed from the slack where it stands. This certifies the whole line, not
+samples of it, down to steps of MIN_STEP; a slack below MIN_SLACK [m] counts as blocked.
+
+RRT-Connect (Kuffner and LaValle 2000): two trees from the ends; each round a random
+configuration in the box extends one tree by at most ``step`` (in the lever-weighted L1 metric,
+metres of motion bound) and the other tree is grown greedily towards the new node; the trees
+swap roles every round. Shortcutting, as OMPL's ``PathSimplifier`` does: random pairs of points
+along the path joined by a certified line, then nodes removed where their neighbours connect.
+Randomness comes from a xorshift64* stream seeded by ``seed``: the same seed, the same bits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planners.kernels import kernel
+from planners.kernels.world import configuration_query
+
+MIN_SLACK = 0.0  # [m]
+# Near contact the certified step shrinks with the slack; below this step [m of motion bound]
+# the walk samples instead (the search keeps SEARCH_MARGIN more than the margins, and the
+# final path is checked densely).
+MIN_STEP = 0.01
+TRAPPED, ADVANCED, REACHED = 0, 1, 2
+
+
+@kernel
+def _uniform(state):
+    """The next double in [0, 1) of a xorshift64* stream (state: (1,) uint64, in place)."""
+    x = state[0]
+    x ^= x >> np.uint64(12)
+    x ^= x << np.uint64(25)
+    x ^= x >> np.uint64(27)
+    state[0] = x
+    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@kernel
+def _slack(chain, world, q, k, margins, cutoff, frames, T, p0, p1):
+    slack_only = q.shape[0] >= 0  # True, as a variable (configuration_query compiles once)
+    return configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf, frames,
+                               T, p0, p1)[7]  # fmt: skip
+
+
+@kernel
+def certified(chain, world, a, b, lever, margins, cutoff, line, frames, T, p0, p1):
+    """Whether the straight joint line from a to b (n,) is free everywhere (module docstring),
+    stepping at least MIN_STEP [m] of motion bound at a time; line (1, n) is scratch."""
+    n = a.shape[0]
+    bound = 0.0  # the motion bound of the whole line [m]
+    for i in range(n):
+        bound += lever[i] * abs(b[i] - a[i])
+    row = n - n
+    t = 0.0
+    while True:
+        for i in range(n):
+            line[row, i] = a[i] + t * (b[i] - a[i])
+        s = _slack(chain, world, line, row, margins, cutoff, frames, T, p0, p1)
+        if s < MIN_SLACK:
+            return False
+        if t >= 1.0:
+            return True
+        if bound <= 0.0:
+            t = 1.0
+        else:
+            t = min(1.0, t + max(0.5 * s, MIN_STEP) / bound)
+
+
+@kernel
+def _weighted(lever, a, b):
+    d = 0.0
+    for i in range(a.shape[0]):
+        d += lever[i] * abs(a[i] - b[i])
+    return d
+
+
+@kernel
+def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
+            line, frames, T, p0, p1):  # fmt: skip
+    """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
+    target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added)."""
+    n = nodes.shape[1]
+    if count[0] >= nodes.shape[0]:
+        return TRAPPED
+    best, near = np.inf, 0
+    for k in range(count[0]):
+        d = _weighted(lever, nodes[k], target)
+        if d < best:
+            best, near = d, k
+    reached = best <= step
+    f = 1.0 if reached else step / best
+    for i in range(n):
+        q_new[i] = nodes[near, i] + f * (target[i] - nodes[near, i])
+    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, frames, T,
+                     p0, p1):  # fmt: skip
+        return TRAPPED
+    k = count[0]
+    for i in range(n):
+        nodes[k, i] = q_new[i]
+    parent[k] = near
+    count[0] = k + 1
+    return REACHED if reached else ADVANCED
+
+
+@kernel
+def _branch(nodes, parent, last, out, first):
+    """Copy the branch from node ``last`` to the root into out[first:] (root last); returns its
+    length."""
+    k, m = last, 0
+    while True:
+        for i in range(nodes.shape[1]):
+            out[first + m, i] = nodes[k, i]
+        m += 1
+        if k == 0:
+            return m
+        k = parent[k]
+
+
+@kernel(nogil=True)
+def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, step, max_nodes,
+                max_rounds, shortcuts, seed):  # fmt: skip
+    """A certified-free joint path from q_a to q_b (n,) inside [lower, upper]: -> (nodes (k, n),
+    rounds used); nodes is (0, n) when none was found within max_rounds (or max_nodes per
+    tree). ``shortcuts``: shortcut attempts on the path found."""
+    n = q_a.shape[0]
+    C = world.cap_frame.shape[0]
+    frames = np.empty((n + 1, 4, 4))
+    T = np.empty((4, 4))
+    p0 = np.empty((C, 3))
+    p1 = np.empty((C, 3))
+    line = np.empty((1, n))
+    q_new = np.empty(n)
+    q_rand = np.empty(n)
+    state = np.empty(1, dtype=np.uint64)
+    state[0] = np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(1)
+    trees = np.empty((2, max_nodes, n))
+    parents = np.zeros((2, max_nodes), dtype=np.int64)
+    counts = np.ones((2, 1), dtype=np.int64)
+    for i in range(n):
+        trees[0, 0, i] = q_a[i]
+        trees[1, 0, i] = q_b[i]
+    path = np.empty((2 * max_nodes, n))
+    length = 0
+    rounds = 0
+    side = 0
+    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, frames, T, p0, p1):
+        path[0] = q_a
+        path[1] = q_b
+        return path[:2].copy(), rounds
+    for rounds in range(1, max_rounds + 1):  # noqa: B007 (returned)
+        for i in range(n):
+            q_rand[i] = lower[i] + _uniform(state) * (upper[i] - lower[i])
+        A, B = side, 1 - side
+        status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
+                         margins, cutoff, q_new, line, frames, T, p0, p1)  # fmt: skip
+        if status != TRAPPED:
+            target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
+            status = ADVANCED
+            while status == ADVANCED:
+                status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
+                                 lever, margins, cutoff, q_new, line, frames, T, p0, p1)  # fmt: skip
+            if status == REACHED:
+                # The branch in A reversed (q_a first), then the branch in B.
+                # The trees met at their last nodes (the node A added, and B's that reached it).
+                m0 = _branch(trees[0], parents[0], counts[0][0] - 1, path, 0)
+                for r in range(m0 // 2):  # reverse: q_a first
+                    for i in range(n):
+                        x = path[r, i]
+                        path[r, i] = path[m0 - 1 - r, i]
+                        path[m0 - 1 - r, i] = x
+                m1 = _branch(trees[1], parents[1], counts[1][0] - 1, path, m0)
+                # The meeting node appears at the end of one branch and the start of the other.
+                length = m0 + m1
+                for i in range(n):
+                    if path[m0 - 1, i] != path[m0, i]:
+                        break
+                else:
+                    for r in range(m0, length - 1):
+                        for i in range(n):
+                            path[r, i] = path[r + 1, i]
+                    length -= 1
+                break
+        side = 1 - side
+    if length == 0:
+        return np.empty((0, n)), rounds
+    return _shortcut(chain, world, path[:length].copy(), lever, margins, cutoff, shortcuts,
+                     state, line, frames, T, p0, p1), rounds  # fmt: skip
+
+
+@kernel
+def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, frames, T, p0,
+              p1):  # fmt: skip
+    """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
+    line between them is certified, then every node removed whose neighbours connect."""
+    n = path.shape[1]
+    pts = path.copy()
+    m = pts.shape[0]
+    a = np.empty(n)
+    b = np.empty(n)
+    for _ in range(attempts):
+        if m < 3:
+            break
+        # Two points on the path: segment i at fraction u, segment j > i at fraction v.
+        i = int(_uniform(state) * (m - 1))
+        j = int(_uniform(state) * (m - 1))
+        if i == j:
+            continue
+        if i > j:
+            i, j = j, i
+        u, v = _uniform(state), _uniform(state)
+        for d in range(n):
+            a[d] = pts[i, d] + u * (pts[i + 1, d] - pts[i, d])
+            b[d] = pts[j, d] + v * (pts[j + 1, d] - pts[j, d])
+        if not certified(chain, world, a, b, lever, margins, cutoff, line, frames, T, p0, p1):
+            continue
+        # pts[: i + 1], a, b, pts[j + 1:]
+        out = np.empty((i + 1 + 2 + m - j - 1, n))
+        for r in range(out.shape[0]):
+            for d in range(n):
+                if r <= i:
+                    out[r, d] = pts[r, d]
+                elif r == i + 1:
+                    out[r, d] = a[d]
+                elif r == i + 2:
+                    out[r, d] = b[d]
+                else:
+                    out[r, d] = pts[j + 1 + r - (i + 3), d]
+        pts = out
+        m = pts.shape[0]
+    # Drop every node whose neighbours connect directly.
+    keep = np.ones(m, dtype=np.bool_)
+    last = 0
+    k = 1
+    while k < m - 1:
+        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, frames,
+                     T, p0, p1):  # fmt: skip
+            keep[k] = False
+        else:
+            last = k
+        k += 1
+    return pts[keep]
