@@ -25,11 +25,12 @@ import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 
 from planners import PlanningError, fkine, get_robot  # noqa: E402
+from planners.choices import PlannerSettings  # noqa: E402
 from planners.collision import CollisionModel  # noqa: E402
 from planners.geometry import Obstacle  # noqa: E402
 from planners.paths import avoid_segment, margins_of, plan  # noqa: E402
 from planners.rrt import rrtconnect_nodes  # noqa: E402
-from planners.scenario import PlannerSettings, Scenario, demo_scenarios, load_scenario  # noqa: E402
+from planners.scenario import Scenario, demo_scenarios, load_scenario  # noqa: E402
 
 try:
     import ompl as og

@@ -1,32 +1,36 @@
 """armsim planners: pure numpy/scipy robot maths.
 
-Robots as DH tables, forward kinematics, PSO, PSO inverse kinematics,
-quintic and Cartesian trajectories, whole-arm collision distances and the
-shortest / obstacle-avoiding path planner. Nothing here imports MuJoCo.
+Robots as serial chains, forward kinematics, PSO, PSO inverse kinematics, quintic and
+Cartesian trajectories, whole-arm collision distances and the shortest / obstacle-avoiding path
+planner. Nothing here imports MuJoCo.
+
+The names below are loaded on first use (PEP 562): importing a small module of the package
+(``planners.choices``, ``planners.errors``) does not load numba and the kernels.
 """
 
-from planners.errors import (
-    ArmsimError,
-    IKError,
-    PlanningError,
-    RobotFileError,
-    ScenarioError,
-    TrajectoryError,
-)
-from planners.kinematics import fkine, jacobian
-from planners.robots import Robot, get_robot, load_robot, robot_names
+from __future__ import annotations
 
-__all__ = [
-    "ArmsimError",
-    "IKError",
-    "PlanningError",
-    "RobotFileError",
-    "ScenarioError",
-    "TrajectoryError",
-    "Robot",
-    "fkine",
-    "get_robot",
-    "jacobian",
-    "load_robot",
-    "robot_names",
-]
+import importlib
+
+_LAZY = {
+    "ArmsimError": "planners.errors",
+    "IKError": "planners.errors",
+    "PlanningError": "planners.errors",
+    "RobotFileError": "planners.errors",
+    "ScenarioError": "planners.errors",
+    "TrajectoryError": "planners.errors",
+    "Robot": "planners.robots",
+    "get_robot": "planners.robots",
+    "load_robot": "planners.robots",
+    "robot_names": "planners.robots",
+    "fkine": "planners.kinematics",
+    "jacobian": "planners.kinematics",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'planners' has no attribute {name!r}")

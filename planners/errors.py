@@ -1,4 +1,6 @@
-"""The project's exceptions. Every message says what was wrong and what is allowed."""
+"""Every exception armsim raises on purpose, in one place. Every message says what was wrong and
+what is allowed. The CLI prints an :class:`ArmsimError` in one line, without a traceback (exit
+code 2, a user error); anything else is a bug (exit code 1)."""
 
 
 class ArmsimError(Exception):
@@ -6,7 +8,7 @@ class ArmsimError(Exception):
 
 
 class RobotFileError(ArmsimError):
-    """A robot definition (built-in name or TOML file) is unknown or malformed."""
+    """A robot definition (built-in name or robot file) is unknown or malformed."""
 
 
 class ScenarioError(ArmsimError):
@@ -15,6 +17,10 @@ class ScenarioError(ArmsimError):
 
 class IKError(ArmsimError):
     """Inverse kinematics was asked something impossible (bad weights, bad target shape)."""
+
+
+class PSOError(ArmsimError, ValueError):
+    """Invalid PSO arguments."""
 
 
 class TrajectoryError(ArmsimError):
@@ -31,3 +37,15 @@ class PlanningError(ArmsimError):
         super().__init__(message)
         self.segment = segment
         self.endpoints = endpoints
+
+
+class SimulationError(ArmsimError):
+    """The MuJoCo simulation diverged or raised a warning; no result is reported."""
+
+
+class RenderError(ArmsimError):
+    """No off-screen GL backend could be started, or the video could not be written."""
+
+
+class OutputExistsError(ArmsimError):
+    """The output folder exists and --force was not given."""

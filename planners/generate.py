@@ -56,17 +56,16 @@ from pathlib import Path
 
 import numpy as np
 
+from planners.choices import FAMILIES, INTERPOLATIONS, SHAPES, VIAS, PlannerSettings
 from planners.collision import CollisionModel, Margins
 from planners.errors import ScenarioError
-from planners.geometry import SHAPES, Obstacle
+from planners.geometry import Obstacle
 from planners.kinematics import fkine
 from planners.robots import Robot, get_robot
-from planners.scenario import PlannerSettings
 from planners.transforms import matrix_to_rpy
 
 MARGIN_SLACK = 0.01  # [m] extra the generator keeps beyond every margin at the waypoints
 JOINT_MARGIN = PlannerSettings().joint_margin  # [rad]
-FAMILIES = ("path", "clutter", "wall", "shelf", "pose", "low")
 LOW_BAND = (0.05, 0.12)  # [m] the low family's waypoint heights
 
 
@@ -77,18 +76,18 @@ class SuiteOptions:
     robot: str = "vx300"
     waypoints: int = 5
     obstacles: int = 1
-    shapes: tuple[str, ...] = ("sphere", "box", "capsule", "cylinder")
-    interpolations: tuple[str, ...] = ("cartesian", "joint")
-    vias: tuple[str, ...] = ("stop", "continuous")
+    shapes: tuple[str, ...] = SHAPES
+    interpolations: tuple[str, ...] = INTERPOLATIONS
+    vias: tuple[str, ...] = VIAS
     orientation: str = "free"  # or "pose"
     z_range: tuple[float, float] = (0.06, 0.6)  # [m]
     family: str = "path"  # FAMILIES
     modes: tuple[tuple[str, str], ...] | None = None  # (interpolation, via) pairs, or None
     min_radius: float = 0.15  # [m]
     min_step: float = 0.15  # [m]
-    clearance: float = 0.02
-    floor_margin: float = 0.01
-    self_margin: float = 0.01
+    clearance: float = PlannerSettings.clearance
+    floor_margin: float = PlannerSettings.floor_margin
+    self_margin: float = PlannerSettings.self_margin
     particles: int = 40
     iterations: int = 150
 
@@ -96,18 +95,16 @@ class SuiteOptions:
         if self.family not in FAMILIES:
             raise ScenarioError(f"family: expected one of {list(FAMILIES)}, got {self.family!r}")
         for mode in self.modes or ():
-            if len(mode) != 2 or mode[0] not in ("cartesian", "joint") or mode[1] not in (
-                "stop", "continuous"
-            ):
+            if len(mode) != 2 or mode[0] not in INTERPOLATIONS or mode[1] not in VIAS:
                 raise ScenarioError(f"modes: expected (cartesian|joint, stop|continuous), got {mode}")
         bad = sorted(set(self.shapes) - set(SHAPES))
         if bad or not self.shapes:
             raise ScenarioError(f"shapes: {bad or 'none'} not among {sorted(SHAPES)}")
-        if not set(self.interpolations) <= {"cartesian", "joint"} or not self.interpolations:
+        if not set(self.interpolations) <= set(INTERPOLATIONS) or not self.interpolations:
             raise ScenarioError(
                 f"interpolations: expected cartesian/joint, got {self.interpolations}"
             )
-        if not set(self.vias) <= {"stop", "continuous"} or not self.vias:
+        if not set(self.vias) <= set(VIAS) or not self.vias:
             raise ScenarioError(f"vias: expected stop/continuous, got {self.vias}")
         if self.orientation not in ("free", "pose"):
             raise ScenarioError(f"orientation: expected 'free' or 'pose', got {self.orientation!r}")

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.choices import SHAPE_SIZES, SHAPES, SIZE_FORMS
 from planners.errors import ScenarioError
 from planners.robots import Robot
 from planners.transforms import euler_to_matrix
@@ -127,7 +128,6 @@ def floor_capsules(robot: Robot) -> np.ndarray:
     )
 
 
-SHAPES = {"sphere": 1, "box": 3, "capsule": 2, "cylinder": 2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,18 +162,14 @@ class Obstacle:
         return Obstacle(shape, position, size, R, name)
 
 
-SIZE_FORMS = {"sphere": "[r]", "box": "[hx, hy, hz]", "capsule": "[r, half_length]",
-              "cylinder": "[r, half_length]"}  # fmt: skip
-
-
 def obstacle_problem(shape: str, position, size, euler=None) -> tuple[str, str] | None:
     """What is wrong with an obstacle, as (field, message), or None: the one rule for obstacles
     (the scenario reader reports it under the obstacle's key)."""
-    if not isinstance(shape, str) or shape not in SHAPES:
-        return "shape", f"expected one of {sorted(SHAPES)}, got {shape!r}"
+    if not isinstance(shape, str) or shape not in SHAPE_SIZES:
+        return "shape", f"expected one of {list(SHAPES)}, got {shape!r}"
     size = np.asarray(size, dtype=float).reshape(-1)
-    if size.size != SHAPES[shape]:
-        k = SHAPES[shape]
+    if size.size != SHAPE_SIZES[shape]:
+        k = SHAPE_SIZES[shape]
         return "size", f"a {shape} takes {k} value{'s' * (k > 1)} {SIZE_FORMS[shape]}, got {size.size}"
     if not np.all(np.isfinite(size)):
         return "size", f"every value must be finite, got {size.tolist()}"

@@ -46,12 +46,8 @@ from typing import Callable
 
 import numpy as np
 
-from planners.errors import ArmsimError
+from planners.errors import PSOError
 from planners.kernels import swarm as kswarm
-
-
-class PSOError(ArmsimError, ValueError):
-    """Invalid PSO arguments."""
 
 
 @dataclass(frozen=True)

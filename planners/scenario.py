@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planners.choices import INTERPOLATIONS, ORDERS, TIMING_METHODS, VIAS, PlannerSettings
 from planners.errors import ArmsimError, ScenarioError
 from planners.geometry import Obstacle, obstacle_problem
 from planners.robots import Robot, load_robot
@@ -33,27 +34,6 @@ class Waypoint:
     @property
     def pose(self) -> np.ndarray:
         return pose(self.position, self.rpy)
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """``clearance`` [m] every arm capsule keeps from every obstacle, ``floor_margin`` [m] from
-    the floor, ``self_margin`` [m] between link capsules that can collide, ``joint_margin``
-    [rad] from every joint limit (the servos lag their reference by a few mrad, so a plan
-    that rides on a limit would drive the simulated arm into it); PSO ``seed``,
-    ``particles`` and ``iterations`` of the via-point search; ``max_via_points`` per segment;
-    ``method``: ``"pso"`` (the paper's via-point search) or ``"rrtconnect"`` (OMPL's RRTConnect
-    plus path simplification, the field's baseline; needs ``pip install -e '.[ompl]'``)."""
-
-    clearance: float = 0.02
-    floor_margin: float = 0.01
-    self_margin: float = 0.01
-    joint_margin: float = 0.01
-    method: str = "pso"
-    seed: int = 0
-    particles: int = 40
-    iterations: int = 200
-    max_via_points: int = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,11 +68,7 @@ _TOP = {
     "timing",
     "description",
 }
-_CHOICES = {
-    "interpolation": ("cartesian", "joint"),
-    "via": ("stop", "continuous"),
-    "order": ("given", "shortest"),
-}
+_CHOICES = {"interpolation": INTERPOLATIONS, "via": VIAS, "order": ORDERS}
 
 
 def scenario_from_dict(
@@ -190,11 +166,9 @@ def scenario_from_dict(
         method=method,
     )
     tm = ck.keys(data.get("timing", {}), "timing", {"method"})
-    timing = tm.get("method", "quintic")
-    if timing not in ("quintic", "time_optimal"):
-        raise ck.fail(
-            "timing.method", f"expected one of ['quintic', 'time_optimal'], got {timing!r}"
-        )
+    timing = tm.get("method", TIMING_METHODS[0])
+    if timing not in TIMING_METHODS:
+        raise ck.fail("timing.method", f"expected one of {list(TIMING_METHODS)}, got {timing!r}")
     if choices["order"] == "shortest" and len(waypoints) > 10:
         raise ck.fail(
             "order",

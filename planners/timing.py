@@ -34,7 +34,6 @@ from scipy.interpolate import CubicSpline
 
 from planners.errors import TrajectoryError
 
-METHODS = ("quintic", "time_optimal")
 GRID = 401  # toppra grid points per path
 CHECK = 4001  # dense samples of the check (and 8 + 1 in every interval of toppra's grid)
 # Between checked samples a peak can rise by O(spacing^2): measured up to 7e-4 (relative, of an
@@ -141,31 +140,38 @@ def time_optimal_law(
 
 def _toppra():
     """toppra, imported once. Its ``toppra.parametrizer`` imports matplotlib.pyplot at import
-    time, for plotting helpers armsim never calls (0.5 s of a fresh process's first plan): if
-    pyplot is not loaded yet, toppra gets a stand-in that imports the real pyplot on first use,
-    and the stand-in is taken out of ``sys.modules`` again, so that everyone else imports the
-    real one. (The standard library's LazyLoader does not serve: the import statement itself
-    reads the module's ``__spec__``, which loads it.)"""
+    time, for plotting helpers armsim never calls (0.65 s of a fresh process's first plan,
+    matplotlib's own package 0.15 s of it): where they are not loaded yet, toppra gets
+    stand-ins that import the real module on first use, and the stand-ins are taken out of
+    ``sys.modules`` again, so that everyone else imports the real ones. (The standard
+    library's LazyLoader does not serve: the import statement itself reads the module's
+    ``__spec__``, which loads it.)"""
     if "toppra" in sys.modules:
         return sys.modules["toppra"]
-    stand_in = None
-    if "matplotlib.pyplot" not in sys.modules:
-        stand_in = types.ModuleType("matplotlib.pyplot")
+    stand_ins = {}
+    for name in ("matplotlib", "matplotlib.pyplot"):
+        if name not in sys.modules:
+            stand_in = types.ModuleType(name)
 
-        def __getattr__(name):  # the real pyplot, on first use
-            if sys.modules.get("matplotlib.pyplot") is stand_in:
-                del sys.modules["matplotlib.pyplot"]
-            return getattr(importlib.import_module("matplotlib.pyplot"), name)
+            def __getattr__(attr, name=name):  # the real module, on first use
+                for loaded in stand_ins:
+                    if sys.modules.get(loaded) is stand_ins[loaded]:
+                        del sys.modules[loaded]
+                return getattr(importlib.import_module(name), attr)
 
-        stand_in.__getattr__ = __getattr__
-        sys.modules["matplotlib.pyplot"] = stand_in
+            stand_in.__getattr__ = __getattr__
+            stand_in.__path__ = []  # a package, so that its submodule can be imported
+            stand_ins[name] = sys.modules[name] = stand_in
+    if "matplotlib" in stand_ins and "matplotlib.pyplot" in stand_ins:
+        stand_ins["matplotlib"].pyplot = stand_ins["matplotlib.pyplot"]
     try:
         import toppra
         import toppra.algorithm
         import toppra.constraint
     finally:
-        if stand_in is not None and sys.modules.get("matplotlib.pyplot") is stand_in:
-            del sys.modules["matplotlib.pyplot"]
+        for name, stand_in in stand_ins.items():
+            if sys.modules.get(name) is stand_in:
+                del sys.modules[name]
     toppra.setup_logging("WARNING")
     return toppra
 

@@ -153,6 +153,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from planners.choices import FAMILIES, INTERPOLATIONS, SHAPES, VIAS
+
     parser = argparse.ArgumentParser(
         prog="armsim",
         description="Plan (PSO), simulate (MuJoCo) and film robot-arm trajectories around obstacles.",
@@ -206,16 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--out", required=True, help="output folder (empty, or --force)")
     gen.add_argument(
         "--family",
-        choices=("path", "clutter", "wall", "shelf", "pose", "low"),
+        choices=FAMILIES,
         default="path",
         help="kind of scene (README: generated suites)",
     )
     gen.add_argument("--waypoints", type=int, default=5, help="waypoints per scene")
     gen.add_argument("--obstacles", type=int, default=1, help="obstacles per scene (path, wall, pose, low)")
-    gen.add_argument("--shapes", default="sphere,box,capsule,cylinder", help="obstacle shapes to draw from")
+    gen.add_argument("--shapes", default=",".join(SHAPES), help="obstacle shapes to draw from")
     gen.add_argument(
         "--modes",
-        default="cartesian/stop,cartesian/continuous,joint/stop,joint/continuous",
+        default=",".join(f"{i}/{v}" for i in INTERPOLATIONS for v in VIAS),
         help="interpolation/via pairs to draw from",
     )
     gen.add_argument("--orientation", choices=("free", "pose"), default="free", help="waypoint orientation")
@@ -268,7 +270,7 @@ def _import_mujoco() -> None:
         import mujoco  # noqa: F401
         from dm_control import mjcf  # noqa: F401  (dm_control loads its own GL bindings)
     except Exception as exc:
-        from sim.errors import RenderError
+        from planners.errors import RenderError
 
         raise RenderError(
             f"cannot import mujoco / dm_control with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} "

@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from planners.errors import ArmsimError
+from planners.errors import ArmsimError, OutputExistsError
 from planners.paths import PATH_NAMES, PlanResult, plan, pure_pso_study
 from planners.scenario import Scenario, demo_scenarios, load_scenario
 from sim.metrics import scenario_metrics, table
@@ -36,10 +36,6 @@ from sim.simulate import Simulator
 
 PATHS = PATH_NAMES
 EXIT_NOT_CLEAN = 3  # results written, but the avoiding path was not clean in simulation
-
-
-class OutputExistsError(ArmsimError):
-    """The output folder exists and --force was not given."""
 
 
 @dataclass(frozen=True)

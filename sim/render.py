@@ -16,7 +16,7 @@ from typing import Callable, Iterator
 import mujoco
 import numpy as np
 
-from sim.errors import RenderError
+from planners.errors import RenderError
 from sim.scene import SceneGeoms
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 

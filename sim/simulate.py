@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from planners.errors import SimulationError
 from planners.robots import Robot
 from planners.trajectory import Trajectory
-from sim.errors import SimulationError
 from sim.scene import SceneGeoms
 
 ROBOT_OBSTACLE, ROBOT_FLOOR, ROBOT_SELF, OTHER = 0, 1, 2, 3

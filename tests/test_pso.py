@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from planners.pso import PSOError, PSOOptions, pso, swarm_batch
+from planners.errors import PSOError
+from planners.pso import PSOOptions, pso, swarm_batch
 
 
 def sphere(X):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from planners import get_robot
+from planners.errors import RenderError
 from planners.geometry import Obstacle
 from planners.trajectory import joint_trajectory
-from sim.errors import RenderError
 from sim.render import FrameRenderer, RenderOptions, frame_steps, write_video
 from sim.scene import scene_model
 from sim.simulate import Simulator

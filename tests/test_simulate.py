@@ -6,8 +6,8 @@ import pytest
 
 from planners import get_robot
 from planners.collision import CollisionModel
+from planners.errors import SimulationError
 from planners.trajectory import QuinticSegment, assemble, joint_trajectory
-from sim.errors import SimulationError
 from sim.scene import scene_model
 from sim.simulate import CONTACT_KINDS, ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, Simulator
 from sim.verdict import tracking_bound
