@@ -21,6 +21,7 @@ from planners import fkine, get_robot  # noqa: E402
 from planners.ik import POSITION_ONLY, IKOptions, IKProblem, solve_ik, solve_ik_batch  # noqa: E402
 from planners.kinematics import orientation_error, position_error  # noqa: E402
 from planners.pso import ALGORITHM_I, RING_CONSTRICTION  # noqa: E402
+from planners.validity import range_violation  # noqa: E402
 
 N = 200 if "--quick" in sys.argv else 1000
 N_SLOW = 50  # targets for the slow comparisons (pyswarms)
@@ -153,7 +154,7 @@ for name in ("puma560", "vx300"):
             q_rt.append(sol.q)
             ok_rt.append(sol.success)
         pe_r, oe_r = errors(robot, np.array(q_rt), T)
-        within = robot.within_limits(np.array(q_rt), tol=1e-9)
+        within = range_violation(np.array(q_rt), robot.qlim) <= 1e-9
         print(
             f"rtb ikine_LM      success {rate(pe_r, oe_r, 1e-6, 1e-6):6.2f} % at 1e-6 (its own flag: {100 * np.mean(ok_rt):.1f} %, "
             f"within limits {100 * within.mean():.1f} %, its successes' worst error {pe_r[np.array(ok_rt)].max():.1e} m)   "

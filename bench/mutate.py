@@ -86,7 +86,7 @@ MUTANTS = [
     (
         "planned peak velocity from the tracked",
         "sim/metrics.py",
-        '"planned": _list(np.abs(path.trajectory.qd).max(axis=0)),',
+        '"planned": _list(peak_v),',
         '"planned": _list(np.abs(sim.qvel).max(axis=0)),',
         ["tests/test_metrics.py"],
     ),
@@ -166,7 +166,7 @@ MUTANTS = [
     # --- planners
     (
         "quintic velocity constant 5 % off",
-        "planners/timing.py",
+        "planners/quintic.py",
         "V_PEAK = 15.0 / 8.0",
         "V_PEAK = 1.05 * 15.0 / 8.0",
         ["tests/test_trajectory.py", "tests/test_golden.py"],
@@ -187,21 +187,21 @@ MUTANTS = [
     ),
     (
         "floor plane 5 cm low",
-        "planners/collision.py",
-        "return np.minimum(p0[:, k, 2], p1[:, k, 2]) - radii[k] - FLOOR_HEIGHT",
-        "return np.minimum(p0[:, k, 2], p1[:, k, 2]) - radii[k] - FLOOR_HEIGHT + 0.05",
+        "planners/kernels/world.py",
+        "v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height",
+        "v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height + 0.05",
         ["tests/test_sim_distances.py"],
     ),
     (
         "self radii forgotten",
-        "planners/collision.py",
-        "radii[i] + radii[j]",
-        "radii[i]",
+        "planners/kernels/world.py",
+        "r01 = radii[i0] + radii[i1]",
+        "r01 = radii[i0]",
         ["tests/test_sim_distances.py"],
     ),
     (
         "no joint margin",
-        "planners/paths.py",
+        "planners/plan.py",
         "scenario.robot.with_joint_margin(scenario.planner.joint_margin)",
         "scenario.robot.with_joint_margin(0.0)",
         ["tests/test_safety.py", "tests/test_golden.py"],
@@ -216,9 +216,9 @@ MUTANTS = [
     (
         "reach bound 3x",
         "planners/kinematics.py",
-        "return float(np.sum(np.hypot(robot.a, robot.d)) + np.linalg.norm(robot.tool[:3, 3]))",
-        "return 3 * float(np.sum(np.hypot(robot.a, robot.d)) + np.linalg.norm(robot.tool[:3, 3]))",
-        ["tests/test_cli.py", "tests/test_paths.py"],
+        "return float(links + np.linalg.norm(robot.tool[:3, 3]))",
+        "return 3 * float(links + np.linalg.norm(robot.tool[:3, 3]))",
+        ["tests/test_cli.py", "tests/test_plan.py"],
     ),
     (
         "PSO inertia never falls",
@@ -230,8 +230,8 @@ MUTANTS = [
     (
         "IK success tolerance 1e-3",
         "planners/ik.py",
-        "tol_position: float = 1e-6  # [m]",
-        "tol_position: float = 1e-3  # [m]",
+        "    tol_position: float = 1e-6\n    tol_orientation: float = 1e-6\n\n    def with_",
+        "    tol_position: float = 1e-3\n    tol_orientation: float = 1e-6\n\n    def with_",
         ["tests/test_ik.py"],
     ),
 ]

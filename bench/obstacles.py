@@ -25,12 +25,13 @@ import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 
 from planners import PlanningError, fkine, get_robot  # noqa: E402
+from planners.avoid import avoid_segment  # noqa: E402
 from planners.choices import PlannerSettings  # noqa: E402
 from planners.collision import CollisionModel  # noqa: E402
 from planners.geometry import Obstacle  # noqa: E402
-from planners.paths import avoid_segment, margins_of, plan  # noqa: E402
-from planners.rrt import rrtconnect_nodes  # noqa: E402
+from planners.plan import plan, validity_of  # noqa: E402
 from planners.scenario import Scenario, demo_scenarios, load_scenario  # noqa: E402
+from planners.search.ompl import rrtconnect_nodes  # noqa: E402
 
 try:
     import ompl as og
@@ -61,10 +62,11 @@ def timed(fn):
     return first, float(np.median(times))
 
 
-def ompl_plan(sc, collision, q_a, q_b, budget=10.0):
-    """RRTConnect + simplify with the planner's own validity (planners.rrt) -> (nodes, time)."""
+def ompl_plan(validity, q_a, q_b, budget=10.0):
+    """RRTConnect + simplify with the planner's own validity (planners.search.ompl) -> (nodes,
+    time)."""
     t0 = time.perf_counter()
-    nodes = rrtconnect_nodes(sc.robot, collision, margins_of(sc), q_a, q_b, budget=budget)
+    nodes = rrtconnect_nodes(validity, q_a, q_b, budget=budget)
     return nodes, time.perf_counter() - t0
 
 
@@ -110,19 +112,19 @@ rows = []
 warm = True
 for label, sc, qa, qb, k in cases():
     robot = sc.robot
-    collision = CollisionModel.make(robot, sc.obstacles)
-    coarse = CollisionModel.make(robot, sc.obstacles, iterations=20)
+    validity = validity_of(sc)
+    collision, coarse = validity.world, validity.coarse()
 
-    def ours(sc=sc, collision=collision, coarse=coarse, qa=qa, qb=qb, k=k):
+    def ours(sc=sc, validity=validity, coarse=coarse, qa=qa, qb=qb, k=k):
         try:
-            return avoid_segment(sc, collision, coarse, qa, qb, k)
+            return avoid_segment(sc, validity, coarse, qa, qb, k)
         except PlanningError:
             return None
 
     if warm:  # load the kernels and OMPL once, untimed
         ours()
         if og is not None:
-            ompl_plan(sc, collision, qa, qb)
+            ompl_plan(validity, qa, qb)
         warm = False
     found, ours_t = timed(ours)
     ours_ok = found is not None
@@ -134,7 +136,7 @@ for label, sc, qa, qb, k in cases():
         ours_len, clear = np.nan, np.nan
     line = f"{label:<18} {ours_t:8.3f} {ours_len:8.3f} {clear:7.4f} |"
     if og is not None:
-        (nodes, _), ompl_t = timed(partial(ompl_plan, sc, collision, qa, qb))
+        (nodes, _), ompl_t = timed(partial(ompl_plan, validity, qa, qb))
         if nodes is None:
             line += f" {ompl_t:8.3f}   failed         |"
             rows.append((ours_ok, False, ours_t, ompl_t, ours_len, np.nan))

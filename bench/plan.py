@@ -42,7 +42,7 @@ from _util import header  # noqa: E402
 
 from planners.errors import ArmsimError  # noqa: E402
 from planners.generate import FAMILIES, SuiteOptions, generate_suite, to_toml  # noqa: E402
-from planners.paths import plan  # noqa: E402
+from planners.plan import plan  # noqa: E402
 from planners.scenario import scenario_from_dict  # noqa: E402
 
 ROBOTS = ("puma560", "vx300")
@@ -171,8 +171,8 @@ def section_cli(seed: int) -> None:
 
 
 def section_timing(count: int, seed: int) -> None:
+    from planners.segments import CartesianSegment
     from planners.timing import time_optimal_law
-    from planners.trajectory import CartesianSegment
 
     print("## timing: quintic law / time-optimal law on every Cartesian segment")
     ratios, notes = [], 0
@@ -189,10 +189,7 @@ def section_timing(count: int, seed: int) -> None:
                         notes += 1  # a line that became a joint quintic (noted in metrics)
                         continue
                     path = seg.path
-                    law = time_optimal_law(lambda s, p=path: p.spline(s, 1),
-                                           lambda s, p=path: p.spline(s, 2),
-                                           sc.robot.max_velocity, sc.robot.max_acceleration,
-                                           path.spline, knots=path.s_grid)  # fmt: skip
+                    law = time_optimal_law(path, sc.robot.limits, knots=path.knots)
                     ratios.append(seg.duration / law.duration)
     ratios = np.array(ratios)
     print(f"{ratios.size} Cartesian segments ({notes} lines became joint quintics): quintic / "

@@ -26,10 +26,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 
-from planners.collision import CollisionModel  # noqa: E402
 from planners.errors import PlanningError  # noqa: E402
 from planners.generate import SuiteOptions, generate_suite  # noqa: E402
-from planners.paths import margins_of  # noqa: E402
+from planners.plan import margins_of  # noqa: E402
 from planners.scenario import scenario_from_dict  # noqa: E402
 from sim.job import evaluate  # noqa: E402
 
@@ -61,12 +60,13 @@ def run_one(table):
 
 def ompl_segment(table, endpoints, budget=5.0):
     """Whether RRTConnect finds a path on the segment within budget [s] (same validity)."""
-    from planners.rrt import rrtconnect_nodes
+    from planners.search.ompl import rrtconnect_nodes
+    from planners.validity import Validity
 
     sc = scenario_from_dict(table, source=table["name"])
     robot = sc.robot.with_joint_margin(sc.planner.joint_margin)
-    world = CollisionModel.make(robot, sc.obstacles)
-    nodes = rrtconnect_nodes(robot, world, margins_of(sc), *np.asarray(endpoints), budget=budget)
+    validity = Validity.make(robot, sc.obstacles, margins_of(sc))
+    nodes = rrtconnect_nodes(validity, *np.asarray(endpoints), budget=budget)
     return nodes is not None
 
 

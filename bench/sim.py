@@ -20,7 +20,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 from _util import header  # noqa: E402
 
-from planners.paths import plan  # noqa: E402
+from planners.plan import plan  # noqa: E402
 from planners.scenario import demo_scenarios, load_scenario  # noqa: E402
 from sim.render import FrameRenderer, RenderOptions, frame_steps  # noqa: E402
 from sim.scene import scene_xml  # noqa: E402

@@ -19,11 +19,13 @@ import numpy as np  # noqa: E402
 from _util import best_of, header  # noqa: E402
 
 from planners import get_robot  # noqa: E402
+from planners.limits import Limits  # noqa: E402
 from planners.trajectory import joint_trajectory  # noqa: E402
 
 header("trajectory durations vs toppra (time-optimal under the same limits)")
 robot = get_robot("puma560")
 vmax, amax = robot.max_velocity, robot.max_acceleration
+limits = Limits(vmax, amax)
 rng = np.random.default_rng(0)
 cases = []
 for _ in range(10):
@@ -63,8 +65,8 @@ print(
 )
 ratios_stop, ratios_cont, gains = [], [], []
 for k, W in enumerate(cases):
-    stop = joint_trajectory(W, vmax, amax, via="stop")
-    cont = joint_trajectory(W, vmax, amax, via="continuous")
+    stop = joint_trajectory(W, limits, via="stop")
+    cont = joint_trajectory(W, limits, via="continuous")
     row = f"{k:4d} {stop.duration:9.3f}"
     if ta is not None:
         t_stop = sum(toppra_duration(np.linspace(W[i], W[i + 1], 3)) for i in range(len(W) - 1))
@@ -87,7 +89,7 @@ if ratios_stop:
         "The price of a smooth, jerk-bounded profile.)"
     )
 
-traj = joint_trajectory(cases[0], vmax, amax, via="continuous")
+traj = joint_trajectory(cases[0], limits, via="continuous")
 t = np.linspace(0, traj.duration, 100_000)
 dt_at = best_of(lambda: traj.at(t), repeat=5)
 print(
@@ -95,7 +97,7 @@ print(
 )
 t0 = time.perf_counter()
 for _ in range(10):
-    joint_trajectory(cases[0], vmax, amax, via="continuous")
+    joint_trajectory(cases[0], limits, via="continuous")
 print(
     f"building a 4-segment continuous trajectory (exact peaks, bisection): {1e3 * (time.perf_counter() - t0) / 10:.1f} ms"
 )
@@ -107,11 +109,12 @@ print(
 # and the same limits, for both timing methods.
 from dataclasses import replace as _replace  # noqa: E402
 
-from planners.collision import CollisionModel  # noqa: E402
 from planners.generate import SuiteOptions, generate_suite  # noqa: E402
-from planners.paths import shortest_trajectory, solve_waypoints, visiting_order  # noqa: E402
+from planners.plan import validity_of  # noqa: E402
 from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict  # noqa: E402
-from planners.trajectory import CartesianSegment  # noqa: E402
+from planners.segments import CartesianSegment  # noqa: E402
+from planners.shortest import shortest_trajectory, solve_waypoints, visiting_order  # noqa: E402
+from planners.validity import Validity  # noqa: E402
 
 
 def reference_duration(seg, vmax, amax):
@@ -154,16 +157,16 @@ if ta is not None:
     for sc in scenes:
         sc = _replace(sc, robot=sc.robot.with_joint_margin(sc.planner.joint_margin))
         order = visiting_order(sc)
-        world = CollisionModel.make(sc.robot, sc.obstacles)
+        validity = validity_of(sc)
         try:
-            q_wp = np.stack([r.q for r in solve_waypoints(sc, order, world)])
+            q_wp = np.stack([r.q for r in solve_waypoints(sc, order, validity)])
         except Exception as exc:  # noqa: BLE001  (a waypoint the planner rejects: not a timing case)
             print(f"  skipped {sc.name}: {str(exc)[:80]}")
             continue
         for method in ("quintic", "time_optimal"):
             t0 = time.perf_counter()
             tr = shortest_trajectory(
-                _replace(sc, timing=method), order, q_wp, CollisionModel.make(sc.robot, ())
+                _replace(sc, timing=method), order, q_wp, Validity.make(sc.robot)
             )
             build[method].append(time.perf_counter() - t0)
             for seg in tr.segments:

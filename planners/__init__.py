@@ -25,6 +25,9 @@ _LAZY = {
     "robot_names": "planners.robots",
     "fkine": "planners.kinematics",
     "jacobian": "planners.kinematics",
+    "Limits": "planners.limits",
+    "load_scenario": "planners.scenario",
+    "demo_scenarios": "planners.scenario",
 }
 
 __all__ = sorted(_LAZY)

@@ -50,6 +50,12 @@ def fkine(robot: Robot, q: np.ndarray, all_frames: bool = False) -> np.ndarray:
     return out[0] if single else out
 
 
+def tool_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """The tool positions (m, 3) [m] of configurations q (m, n) (compiled, no full poses)."""
+    q2, _ = _as_batch(robot, q)
+    return kchain.tool_positions(robot.chain, q2)
+
+
 def jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Geometric Jacobian of the tool frame in the world frame.
 

@@ -1,7 +1,11 @@
 """Geometric paths: which configurations, in order, before any timing (a time law, in
 :mod:`planners.timing`, says when; a :class:`planners.trajectory.Trajectory` composes the two).
 
-A joint line is its two ends. A Cartesian straight line is a :class:`CartesianPath`: the tool's
+Every path is a :class:`GeometricPath` (toppra's ``AbstractGeometricPath``): ``path(s, order)``
+gives Q(s), Q'(s) or Q''(s) (N, n) at path fractions s (N,) in [0, 1], and ``knots`` the path
+fractions where it is defined from data (None for a closed form).
+
+A joint line is its two ends (:class:`JointLine`). A Cartesian straight line is a :class:`CartesianPath`: the tool's
 poses along the line (position linear, orientation slerp: :func:`ctraj`), tracked to joints by
 IK at an adaptive grid of path fractions (:func:`track_cartesian_line`), with a cubic spline
 Q(s) through the grid for its derivatives and, at any s, the IK polish of Q(s) onto the exact
@@ -12,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -28,6 +33,32 @@ FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of 
 # track_cartesian_line), and how many rounds of midpoints may be added to get there.
 SPLINE_TOL = 1e-6
 SPLINE_ROUNDS = 12
+
+
+class GeometricPath(Protocol):
+    """Q(s) on s in [0, 1] (module docstring)."""
+
+    knots: np.ndarray | None
+
+    def __call__(self, s: np.ndarray, order: int = 0) -> np.ndarray: ...
+
+
+@dataclass(frozen=True, eq=False)
+class JointLine:
+    """The straight joint line from q0 to q1 (n,): Q(s) = q0 + s (q1 - q0)."""
+
+    q0: np.ndarray
+    q1: np.ndarray
+    knots = None
+
+    def __call__(self, s: np.ndarray, order: int = 0) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s, float))
+        dq = self.q1 - self.q0
+        if order == 0:
+            return self.q0 + s[:, None] * dq
+        if order == 1:
+            return np.broadcast_to(dq, (len(s), len(dq)))
+        return np.zeros((len(s), len(dq)))
 
 
 def line_quaternions(T0: np.ndarray, T1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -68,6 +99,16 @@ class CartesianPath:
     weights: np.ndarray
     label: str = "segment"
 
+    @property
+    def knots(self) -> np.ndarray:
+        """The IK grid's path fractions (the spline's knots)."""
+        return self.s_grid
+
+    def __call__(self, s: np.ndarray, order: int = 0) -> np.ndarray:
+        """The spline's Q(s), Q'(s) or Q''(s) (:class:`GeometricPath`; the time laws use its
+        derivatives, :meth:`at` the exact-line configurations)."""
+        return self.spline(np.atleast_1d(np.asarray(s, float)), order)
+
     def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The path at fractions s (N,): q (N, n), IK on the exact line from Q(s); and the
         spline's Q'(s), Q''(s) (N, n) (the polish moves q by far less than the spline's own
@@ -91,10 +132,6 @@ class CartesianPath:
                 f"{oe[k]:.2e} rad)"
             )
         return q
-
-    def poses(self, s: np.ndarray) -> np.ndarray:
-        """Tool poses (N, 4, 4) at path fractions s (N,)."""
-        return ctraj(self.start, self.end, s)
 
 
 def track_cartesian_line(

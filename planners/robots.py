@@ -20,6 +20,7 @@ import numpy as np
 
 from planners.errors import RobotFileError
 from planners.kernels.chain import Chain
+from planners.limits import Limits
 from planners.tables import TableChecker
 from planners.toml_io import read_toml
 from planners.transforms import pose
@@ -100,6 +101,11 @@ class Robot:
         return self.configurations["home"]
 
     @property
+    def limits(self) -> Limits:
+        """The joint velocity and acceleration limits (:class:`planners.limits.Limits`)."""
+        return Limits(self.max_velocity, self.max_acceleration)
+
+    @property
     def lower(self) -> np.ndarray:
         """(n,) lower joint limits [rad], a contiguous copy (as the kernels take them)."""
         return np.array(self.qlim[:, 0])
@@ -138,11 +144,6 @@ class Robot:
     @property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(f"joint{i + 1}" for i in range(self.n))
-
-    def within_limits(self, q: np.ndarray, tol: float = 0.0) -> np.ndarray:
-        """(..., n) -> (...,) bool: every joint inside ``qlim`` (widened by tol [rad])."""
-        q = np.asarray(q, dtype=float)
-        return np.all((q >= self.qlim[:, 0] - tol) & (q <= self.qlim[:, 1] + tol), axis=-1)
 
     def with_limits(self, max_velocity=None, max_acceleration=None) -> Robot:
         """A copy with other velocity / acceleration limits (per joint)."""

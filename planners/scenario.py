@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planners import search
 from planners.choices import INTERPOLATIONS, ORDERS, TIMING_METHODS, VIAS, PlannerSettings
 from planners.errors import ArmsimError, ScenarioError
 from planners.geometry import Obstacle, obstacle_problem
@@ -133,17 +134,12 @@ def scenario_from_dict(
     robot = robot.with_limits(**lim)
 
     pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
-    method = pl.get("method", "pso")
-    if method not in ("pso", "rrtconnect"):
-        raise ck.fail("planner.method", f"expected one of ['pso', 'rrtconnect'], got {method!r}")
-    if method == "rrtconnect":
-        import importlib.util
-
-        if importlib.util.find_spec("ompl") is None:
-            raise ck.fail(
-                "planner.method",
-                "'rrtconnect' needs OMPL, which is not installed: pip install -e '.[ompl]'",
-            )
+    method = pl.get("method", PlannerSettings.method)
+    if method not in search.METHODS:
+        raise ck.fail("planner.method", f"expected one of {search.method_names()}, got {method!r}")
+    why_not = search.METHODS[method].available()
+    if why_not is not None:
+        raise ck.fail("planner.method", why_not)
     planner = PlannerSettings(
         clearance=float(ck.number(pl.get("clearance", 0.02), "planner.clearance", 0.0, 1.0)),
         floor_margin=float(

@@ -1,7 +1,10 @@
 """Time laws: when a geometric path's configurations are reached.
 
-A geometric path is ``Q(s)`` for s in [0, 1] with derivatives ``Q'(s)``, ``Q''(s)`` (a joint
-line, or a Cartesian line's IK-tracked joint path). A time law says s(t). Two methods
+A geometric path (:class:`planners.path.GeometricPath`, toppra's ``AbstractGeometricPath``) is
+``Q(s)`` for s in [0, 1], evaluated with its derivatives as ``path(s, order)`` (a joint line, or
+a Cartesian line's IK-tracked joint path). A time law (:class:`TimeLaw`) says s(t): its
+``duration`` and ``law(tau) -> (s, s_dot, s_ddot)``; every law is checked against the joint
+limits by their one limit-ratio rule (:meth:`planners.limits.Limits.ratio`). Two methods
 (``[timing] method`` of a scenario):
 
 * ``quintic`` (the paper's, the default): a rest-to-rest quintic in a path coordinate (see
@@ -23,16 +26,26 @@ line, or a Cartesian line's IK-tracked joint path). A time law says s(t). Two me
 
 from __future__ import annotations
 
-import importlib
-import math
-import sys
-import types
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from planners._toppra import toppra as _toppra
 from planners.errors import TrajectoryError
+from planners.limits import Limits
+from planners.quintic import quintic_scaling, round_up
+
+
+class TimeLaw(Protocol):
+    """s(t) along a geometric path: ``duration`` [s] and ``law(tau) -> (s, s_dot, s_ddot)`` at
+    local times tau (N,) [s]."""
+
+    @property
+    def duration(self) -> float: ...
+
+    def __call__(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 GRID = 401  # toppra grid points per path
 CHECK = 4001  # dense samples of the check (and 8 + 1 in every interval of toppra's grid)
@@ -73,20 +86,12 @@ class OptimalTimeLaw:
         return np.clip(s, 0.0, 1.0), (self.sd[i] + sdd * h) / k, sdd / (k * k)
 
 
-def time_optimal_law(
-    dQ,
-    ddQ,
-    max_velocity: np.ndarray,
-    max_acceleration: np.ndarray,
-    spline=None,
-    knots=None,
-    margin: float = BETWEEN_CHECKS,
-) -> OptimalTimeLaw:
-    """The time-optimal law along a path given by ``spline`` (a scipy CubicSpline Q(s), or any
-    callable ``Q(s, nu)``), rest to rest, within the limits (checked densely).
+def time_optimal_law(path, limits: Limits, knots=None, margin: float = BETWEEN_CHECKS
+                     ) -> OptimalTimeLaw:  # fmt: skip
+    """The time-optimal law along ``path`` (a :class:`planners.path.GeometricPath`), rest to
+    rest, within ``limits`` (checked densely).
 
     Args:
-        dQ, ddQ: callables s (N,) -> (N, n) of the path's first and second derivatives.
         knots: optional path fractions (a spline's knots) added to the uniform grid, so the
             grid is dense where the path is (an IK-tracked line near a singularity).
         margin: the extra slow-down beyond the check (BETWEEN_CHECKS); 0 for a straight joint
@@ -94,21 +99,17 @@ def time_optimal_law(
             points, so its checked samples hold its peaks exactly.
     """
     ta = _toppra()
-    algo, constraint = ta.algorithm, ta.constraint
-
+    algo = ta.algorithm
     grid = np.linspace(0.0, 1.0, GRID)
     if knots is not None:
         grid = np.unique(np.concatenate([grid, np.clip(np.asarray(knots, float), 0.0, 1.0)]))
         grid = grid[np.concatenate([[True], np.diff(grid) > 1e-9])]
-    vlim = np.stack([-max_velocity, max_velocity], axis=1)
-    alim = np.stack([-max_acceleration, max_acceleration], axis=1)
-    path = _Path(dQ, ddQ, spline)
-    constraints = [
-        constraint.JointVelocityConstraint(vlim),
-        constraint.JointAccelerationConstraint(alim),
-    ]
+    toppra_path = _ToppraPath(path)
+    constraints = [limit.toppra() for limit in limits.constraints()]
     for _ in range(REFINE_ROUNDS + 1):
-        _, sd, _ = algo.TOPPRA(constraints, path, gridpoints=grid).compute_parameterization(0, 0)
+        _, sd, _ = algo.TOPPRA(constraints, toppra_path, gridpoints=grid).compute_parameterization(
+            0, 0
+        )
         if sd is None or not np.all(np.isfinite(sd)):
             raise TrajectoryError("time-optimal parameterisation failed (toppra found none)")
         sd = np.maximum(sd, 0.0)
@@ -116,12 +117,7 @@ def time_optimal_law(
         law = OptimalTimeLaw(grid, sd, np.concatenate([[0.0], np.cumsum(dt)]))
         # Dense check: the limits hold at toppra's grid points; between them a peak may
         # overshoot (a sharp spot of the path narrower than the grid's spacing).
-        tau = _check_times(law)
-        s, s1, s2 = law(tau)
-        d1, d2 = dQ(s), ddQ(s)
-        v = (np.abs(d1 * s1[:, None]) / max_velocity).max(axis=1)
-        a = (np.abs(d2 * (s1 * s1)[:, None] + d1 * s2[:, None]) / max_acceleration).max(axis=1)
-        ratio = np.maximum(v, np.sqrt(a))
+        s, ratio = law_ratio(law, path, limits, _check_times(law))
         over = ratio > 1.0 + REFINED
         if not np.any(over):
             break
@@ -138,42 +134,12 @@ def time_optimal_law(
     return OptimalTimeLaw(grid, sd, law.t, stretch * (1.0 + margin))
 
 
-def _toppra():
-    """toppra, imported once. Its ``toppra.parametrizer`` imports matplotlib.pyplot at import
-    time, for plotting helpers armsim never calls (0.65 s of a fresh process's first plan,
-    matplotlib's own package 0.15 s of it): where they are not loaded yet, toppra gets
-    stand-ins that import the real module on first use, and the stand-ins are taken out of
-    ``sys.modules`` again, so that everyone else imports the real ones. (The standard
-    library's LazyLoader does not serve: the import statement itself reads the module's
-    ``__spec__``, which loads it.)"""
-    if "toppra" in sys.modules:
-        return sys.modules["toppra"]
-    stand_ins = {}
-    for name in ("matplotlib", "matplotlib.pyplot"):
-        if name not in sys.modules:
-            stand_in = types.ModuleType(name)
-
-            def __getattr__(attr, name=name):  # the real module, on first use
-                for loaded in stand_ins:
-                    if sys.modules.get(loaded) is stand_ins[loaded]:
-                        del sys.modules[loaded]
-                return getattr(importlib.import_module(name), attr)
-
-            stand_in.__getattr__ = __getattr__
-            stand_in.__path__ = []  # a package, so that its submodule can be imported
-            stand_ins[name] = sys.modules[name] = stand_in
-    if "matplotlib" in stand_ins and "matplotlib.pyplot" in stand_ins:
-        stand_ins["matplotlib"].pyplot = stand_ins["matplotlib.pyplot"]
-    try:
-        import toppra
-        import toppra.algorithm
-        import toppra.constraint
-    finally:
-        for name, stand_in in stand_ins.items():
-            if sys.modules.get(name) is stand_in:
-                del sys.modules[name]
-    toppra.setup_logging("WARNING")
-    return toppra
+def law_ratio(law, path, limits: Limits, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The limit ratio of a time law along a path at local times tau (N,): qd = Q'(s) s_dot,
+    qdd = Q''(s) s_dot^2 + Q'(s) s_ddot (the chain rule) -> (s (N,), ratio (N,))."""
+    s, s1, s2 = law(tau)
+    d1, d2 = path(s, 1), path(s, 2)
+    return s, limits.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None])
 
 
 def _check_times(law: OptimalTimeLaw, per_interval: int = 8) -> np.ndarray:
@@ -186,22 +152,17 @@ def _check_times(law: OptimalTimeLaw, per_interval: int = 8) -> np.ndarray:
     return np.union1d(np.linspace(0.0, law.duration, CHECK), np.append(inner, law.duration))
 
 
-class _Path:
-    """The minimal toppra path interface over our derivative callables."""
+class _ToppraPath:
+    """toppra's path interface (``path(s, order)``, ``dof``, ``path_interval``) over ours."""
 
-    def __init__(self, dQ, ddQ, spline):
-        self.dQ, self.ddQ, self.spline = dQ, ddQ, spline
-        self.dof = dQ(np.zeros(1)).shape[1]
+    def __init__(self, path):
+        self.path = path
+        self.dof = path(np.zeros(1), 1).shape[1]
         self.path_interval = np.array([0.0, 1.0])
         self.duration = 1.0
 
     def __call__(self, s, order=0):
-        s = np.atleast_1d(np.asarray(s, float))
-        if order == 1:
-            return self.dQ(s)
-        if order == 2:
-            return self.ddQ(s)
-        return self.spline(s)
+        return self.path(np.atleast_1d(np.asarray(s, float)), order)
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,54 +188,15 @@ class QuinticOptimalLaw:
         return s, sd * rate, sdd * rate * rate + sd * T_opt * dd5 / (T * T)
 
 
-def quintic_optimal_law(
-    optimal: OptimalTimeLaw, dQ, ddQ, max_velocity: np.ndarray, max_acceleration: np.ndarray
-) -> QuinticOptimalLaw:
+def quintic_optimal_law(optimal: OptimalTimeLaw, path, limits: Limits) -> QuinticOptimalLaw:
     """The shortest :class:`QuinticOptimalLaw` over ``optimal`` within the limits, checked on
     CHECK x 5 values of u plus :func:`_check_times` of the optimal law."""
     u = np.linspace(0.0, 1.0, 5 * CHECK)
     q5 = quintic_scaling(u)[0]
     u = np.union1d(u, np.interp(_check_times(optimal) / optimal.duration, q5, u))
     probe = QuinticOptimalLaw(optimal, optimal.duration)  # T = T*: the scale factor c = 1
-    s, s1, s2 = probe(u * optimal.duration)
-    d1, d2 = dQ(s), ddQ(s)
-    v = float((np.abs(d1 * s1[:, None]) / max_velocity).max())
-    a = float((np.abs(d2 * (s1 * s1)[:, None] + d1 * s2[:, None]) / max_acceleration).max())
-    return QuinticOptimalLaw(optimal, optimal.duration * max(v, np.sqrt(a)) * (1.0 + BETWEEN_CHECKS))
-
-
-# --- the paper's quintic ----------------------------------------------------------------------
-
-V_PEAK = 15.0 / 8.0  # peak |qd| of a rest-to-rest quintic, times T / |dq|
-A_PEAK = 10.0 / math.sqrt(3.0)  # peak |qdd|, times T^2 / |dq|
-
-
-def quintic_scaling(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """s(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1] and its first two derivatives in u."""
-    u = np.asarray(u, float)
-    s = u**3 * (10 - 15 * u + 6 * u * u)
-    ds = 30 * u**2 * (1 - u) ** 2
-    dds = 60 * u * (1 - u) * (1 - 2 * u)
-    return s, ds, dds
-
-
-def rest_to_rest_duration(dq: np.ndarray, max_velocity: np.ndarray, max_acceleration: np.ndarray):
-    """Shortest T [s] of a rest-to-rest quintic moving by dq (..., n) [rad] within the limits:
-    max over joints of max(V_PEAK |dq| / v, sqrt(A_PEAK |dq| / a)) -> a float for dq (n,),
-    else an array (...)."""
-    dq = np.abs(np.asarray(dq, float))
-    t_v = V_PEAK * dq / max_velocity
-    t_a = np.sqrt(A_PEAK * dq / max_acceleration)
-    T = np.max(np.maximum(t_v, t_a), axis=-1)
-    return float(T) if T.ndim == 0 else T
-
-
-def round_up(T: float, step: float | None) -> float:
-    """T [s] rounded up to a multiple of ``step`` (the control step; None: unchanged)."""
-    if not step:
-        return T
-    return math.ceil(T / step - 1e-9) * step
-
+    ratio = float(law_ratio(probe, path, limits, u * optimal.duration)[1].max())
+    return QuinticOptimalLaw(optimal, optimal.duration * ratio * (1.0 + BETWEEN_CHECKS))
 
 
 # --- quintics in a path coordinate (a Cartesian line's joint path) ---------------------------
@@ -290,42 +212,38 @@ def path_scaling(reparam, u: np.ndarray, T: float):
     return np.clip(s, 0.0, 1.0), s1 * dsig / T, (s2 * dsig * dsig + s1 * ddsig) / T**2
 
 
-def path_duration(spline, reparam, max_velocity, max_acceleration, samples: int = 8001) -> float:
-    """Shortest T [s] of the quintic time law in ``reparam``'s coordinate (None: in s) along the
-    joint path ``spline`` Q(s) within the limits: qd = Q'(s) s_dot and qdd = Q'' s_dot^2 +
-    Q' s_ddot, maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2) that
-    also holds the times of the spline's knots and of the midpoints between them (a sharp turn
-    of the joint path lies between knots closer than any uniform grid)."""
+def path_duration(path, reparam, limits: Limits, samples: int = 8001) -> float:
+    """Shortest T [s] of the quintic time law in ``reparam``'s coordinate (None: in s) along
+    the geometric path within the limits: qd = Q'(s) s_dot and qdd = Q'' s_dot^2 + Q' s_ddot,
+    maximised on a fine grid of u (at T = 1; qd scales as 1/T, qdd as 1/T^2) that also holds
+    the times of the path's knots and of the midpoints between them (a sharp turn of the joint
+    path lies between knots closer than any uniform grid)."""
     u = np.linspace(0.0, 1.0, samples)
-    knots = np.asarray(spline.x, float)
+    knots = np.asarray(path.knots, float)
     at = np.concatenate([knots, 0.5 * (knots[1:] + knots[:-1])])
     s_u = path_scaling(reparam, u, 1.0)[0]
     u = np.union1d(u, np.interp(at, s_u, u))
     s, ds, dds = path_scaling(reparam, u, 1.0)
-    dQ, ddQ = spline(s, 1), spline(s, 2)
-    vel = np.abs(dQ * ds[:, None]).max(axis=0)
-    acc = np.abs(ddQ * (ds * ds)[:, None] + dQ * dds[:, None]).max(axis=0)
-    return float(max(np.max(vel / max_velocity), np.sqrt(np.max(acc / max_acceleration)), 1e-3))
+    dQ, ddQ = path(s, 1), path(s, 2)
+    ratio = limits.ratio(dQ * ds[:, None], ddQ * (ds * ds)[:, None] + dQ * dds[:, None])
+    return float(max(ratio.max(), 1e-3))
 
 
-def demand_reparametrisation(
-    spline: CubicSpline, max_velocity: np.ndarray, max_acceleration: np.ndarray, samples=2001
-) -> CubicSpline:
+def demand_reparametrisation(path, limits: Limits, samples=2001) -> CubicSpline:
     """The path coordinate sigma(s) in which the joint path's demand is even, as s(sigma).
 
-    The demand of the path at s is the time per unit s at the limits,
-    ``r(s) = max_j max(|Q'_j| / v_j, sqrt(|Q''_j| / a_j))`` (the inverse of the fastest s_dot
-    that the velocity limits and the path's curvature allow). sigma is its running integral,
-    normalised to [0, 1], after a running maximum and a smoothing over ~5 % of the path (so the
-    slow-down starts ahead of a sharp spot and s(sigma) is smooth). A quintic in sigma then
-    spends its time where the path needs it: one sharp spot slows the arm there, not along the
-    whole line. A quintic in s is the special case of an even demand.
+    The demand of the path at s is the time per unit s at the limits: the limit ratio of
+    (Q'(s), Q''(s)), ``r(s) = max(max_j |Q'_j| / v_j, sqrt(max_j |Q''_j| / a_j))`` (the inverse
+    of the fastest s_dot that the velocity limits and the path's curvature allow). sigma is
+    its running integral, normalised to [0, 1], after a running maximum and a smoothing over
+    ~5 % of the path (so the slow-down starts ahead of a sharp spot and s(sigma) is smooth). A
+    quintic in sigma then spends its time where the path needs it: one sharp spot slows the
+    arm there, not along the whole line. A quintic in s is the special case of an even demand.
     """
     from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
     s = np.linspace(0.0, 1.0, samples)
-    d1, d2 = np.abs(spline(s, 1)), np.abs(spline(s, 2))
-    rate = np.maximum(d1 / max_velocity, np.sqrt(d2 / max_acceleration)).max(axis=1)
+    rate = limits.ratio(np.abs(path(s, 1)), np.abs(path(s, 2)))
     width = max(3, samples // 20)
     rate = gaussian_filter1d(
         maximum_filter1d(rate, width, mode="nearest"), width / 2, mode="nearest"
@@ -338,14 +256,12 @@ def demand_reparametrisation(
 QUINTIC_GATE = 1.9  # the quintic in optimal time is built when T > this x velocity_bound
 
 
-def velocity_bound(spline, max_velocity: np.ndarray, samples: int = 8001) -> float:
-    """A lower bound [s] of any time law along the joint path Q(s) = ``spline``: the time at
-    the velocity limits alone, integral of max_j |Q'_j(s)| / v_j ds (trapezoid rule)."""
+def velocity_bound(path, limits: Limits, samples: int = 8001) -> float:
+    """A lower bound [s] of any time law along the path: the time at the velocity limits
+    alone, integral of max_j |Q'_j(s)| / v_j ds (trapezoid rule)."""
     s = np.linspace(0.0, 1.0, samples)
-    rate = (np.abs(spline(s, 1)) / max_velocity).max(axis=1)
+    rate = (np.abs(path(s, 1)) / limits.velocity).max(axis=1)
     return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
-
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -362,9 +278,8 @@ class QuinticPathLaw:
         return path_scaling(self.reparam, u, self.duration)
 
 
-def path_time_law(spline, knots, max_velocity, max_acceleration, method: str = "quintic",
-                  step: float | None = None):  # fmt: skip
-    """The time law of ``method`` along the joint path Q(s) = ``spline`` (knots: its s grid).
+def path_time_law(path, limits: Limits, method: str = "quintic", step: float | None = None):
+    """The time law of ``method`` along a geometric path (with ``knots``: its s grid).
 
     ``time_optimal``: :func:`time_optimal_law`. ``quintic``: the fastest of a quintic in s, a
     quintic in the demand coordinate (:func:`demand_reparametrisation`) and, where those may
@@ -372,22 +287,21 @@ def path_time_law(spline, knots, max_velocity, max_acceleration, method: str = "
     the quintic in the time-optimal law's own time (:class:`QuinticOptimalLaw`); its duration
     rounded up to ``step`` [s].
     """
-    d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
 
     def optimal():
-        return time_optimal_law(d1, d2, max_velocity, max_acceleration, spline, knots=knots)
+        return time_optimal_law(path, limits, knots=path.knots)
 
     if method == "time_optimal":
         return optimal()
-    reparam = demand_reparametrisation(spline, max_velocity, max_acceleration)
-    T, T_plain = (path_duration(spline, r, max_velocity, max_acceleration) for r in (reparam, None))
+    reparam = demand_reparametrisation(path, limits)
+    T, T_plain = (path_duration(path, r, limits) for r in (reparam, None))
     if T_plain <= T:  # of the two, the faster
         reparam, T = None, T_plain
     best = None
-    if T > QUINTIC_GATE * velocity_bound(spline, max_velocity):
+    if T > QUINTIC_GATE * velocity_bound(path, limits):
         # Possibly more than twice the time-optimal duration (a sharp spot the demand
         # coordinate smooths away): the quintic in the time-optimal law's own time.
-        q_law = quintic_optimal_law(optimal(), d1, d2, max_velocity, max_acceleration)
+        q_law = quintic_optimal_law(optimal(), path, limits)
         if q_law.duration < T:
             best, T = q_law, q_law.duration
     T = round_up(T * (1 + 1e-6), step)  # a longer T only lowers every peak

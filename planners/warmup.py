@@ -80,8 +80,7 @@ def _timing() -> None:
 
     robot = _robot()
     nodes = np.stack([robot.home, robot.home + 0.2, robot.home + 0.3])
-    joint_trajectory(nodes, robot.max_velocity, robot.max_acceleration, via="continuous",
-                     dt=0.001, joint_limits=robot.qlim)  # fmt: skip
+    joint_trajectory(nodes, robot.limits, via="continuous", dt=0.001, joint_limits=robot.qlim)
     rotation_log(np.eye(3))
 
 

@@ -20,7 +20,8 @@ import mujoco
 import numpy as np
 
 from planners.errors import ArmsimError, OutputExistsError
-from planners.paths import PATH_NAMES, PlanResult, plan, pure_pso_study
+from planners.kinematics import tool_positions
+from planners.plan import PATH_NAMES, PlanResult, plan, pure_pso_study
 from planners.scenario import Scenario, demo_scenarios, load_scenario
 from sim.metrics import scenario_metrics, table
 from sim.pool import Workers
@@ -116,9 +117,10 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
                 sim_ctrl=sim.ctrl,
                 sim_actuator_force=sim.actuator_force,
                 sim_ee=sim.ee,
-                ee=traj.ee_path(scenario.robot),
-                waypoint_times=traj.waypoint_times,
-                waypoint_q=traj.nodes,
+                ee=tool_positions(scenario.robot, traj.q),
+                node_times=traj.node_times,
+                node_q=traj.nodes,
+                waypoint_index=planned.waypoint_index,
             )
         plans = {name: result.path(name) for name in PATHS}
         if options.plots:

@@ -8,13 +8,13 @@ from typing import Any
 import numpy as np
 
 from planners.ik import IKResult
-from planners.paths import PATH_NAMES, PlannedPath, PlanResult
+from planners.plan import PATH_NAMES, PlannedPath, PlanResult
 from planners.trajectory import path_length
 from sim.mjcf import SERVO_HZ
 from sim.simulate import ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, SimResult
 from sim.verdict import Verdict, judge, tracking_bound
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 
 def _list(x) -> Any:
@@ -24,7 +24,7 @@ def _list(x) -> Any:
 def segment_path_curvature(path: PlannedPath) -> list[float | None]:
     """Per waypoint segment: the worst |Q''(s)| [rad per unit path fraction squared] of its
     Cartesian lines' IK-tracked joint paths (None for joint segments), at the spline's knots."""
-    from planners.trajectory import CartesianSegment
+    from planners.segments import CartesianSegment
 
     out, i = [], 0
     for vias in path.via_points:
@@ -44,6 +44,7 @@ def path_metrics(
 ) -> dict:
     moving = sim.t <= sim.duration + 1e-12
     err = sim.q_ref - sim.qpos
+    peak_v, peak_a = path.trajectory.peaks()
     waypoints = path.q_waypoints
     nodes = path.trajectory.nodes
     return {
@@ -71,12 +72,12 @@ def path_metrics(
             "bound": _list(tracking_bound(robot, sim)),
         },
         "peak_velocity_rad_s": {
-            "planned": _list(np.abs(path.trajectory.qd).max(axis=0)),
+            "planned": _list(peak_v),
             "tracked": _list(np.abs(sim.qvel).max(axis=0)),
             "limit": _list(robot.max_velocity),
         },
         "peak_acceleration_rad_s2": {
-            "planned": _list(np.abs(path.trajectory.qdd).max(axis=0)),
+            "planned": _list(peak_a),
             "tracked": _list(np.abs(sim.qdd).max(axis=0)),
             "mujoco_qacc": _list(np.abs(sim.qacc).max(axis=0)),
             "limit": _list(robot.max_acceleration),

@@ -24,6 +24,7 @@ import numpy as np
 from planners.errors import SimulationError
 from planners.robots import Robot
 from planners.trajectory import Trajectory
+from planners.validity import range_violation
 from sim.scene import SceneGeoms
 
 ROBOT_OBSTACLE, ROBOT_FLOOR, ROBOT_SELF, OTHER = 0, 1, 2, 3
@@ -218,8 +219,7 @@ class Simulator:
             if d.warning[i].number
         }
         finite = bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
-        lo, hi = m.jnt_range.T
-        past = float(np.max(np.maximum(lo - d.qpos, d.qpos - hi))) if finite else math.inf
+        past = float(range_violation(d.qpos, m.jnt_range)) if finite else math.inf
         speed = float(np.max(np.abs(d.qvel))) if finite else math.inf
         if warned or not finite or past > math.radians(20) or speed > 50.0:
             raise SimulationError(

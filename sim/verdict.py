@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planners.paths import JOINT_RANGE_TOL
 from planners.robots import Robot
 from planners.trajectory import Trajectory
+from planners.validity import JOINT_RANGE_TOL, range_excess
 from sim.mjcf import SERVO_HZ
 from sim.simulate import CONTACT_KINDS, ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, SimResult
 
@@ -135,8 +135,7 @@ def judge(
                 },
             )
         )
-    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
-    past = np.maximum(lo - sim.qpos, sim.qpos - hi)  # > 0 beyond the range
+    past = range_excess(sim.qpos, robot.qlim)  # > 0 beyond the range
     if path_name == "shortest":  # the range too is judged until its first obstacle contact
         past[sim.t > until + 1e-12] = 0.0
     if np.any(past > 0):
@@ -154,7 +153,7 @@ def judge(
                 },
             )
         )
-    planned_past = np.maximum(lo - planned.q, planned.q - hi)
+    planned_past = range_excess(planned.q, robot.qlim)
     if np.any(planned_past > JOINT_RANGE_TOL):
         k, j = np.unravel_index(np.argmax(planned_past), planned_past.shape)
         faults.append(

@@ -16,7 +16,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 def plan_demos() -> dict:
     """Both demo scenarios planned: name -> (scenario, PlanResult). A plain function, so the
     golden-update script uses exactly what the fixtures use."""
-    from planners.paths import plan
+    from planners.plan import plan
     from planners.scenario import demo_scenarios, load_scenario
 
     out = {}
@@ -30,7 +30,7 @@ def simulate_demos(plans: dict) -> dict:
     """Both paths of both demos simulated: name -> (scenario, PlanResult, model, sims)."""
     import mujoco
 
-    from planners.paths import PATH_NAMES
+    from planners.plan import PATH_NAMES
     from sim.scene import scene_xml
     from sim.simulate import Simulator
 

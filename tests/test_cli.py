@@ -88,12 +88,14 @@ def test_output_layout(tiny_run):
         "sim_qd",
         "sim_qdd",
         "ee",
-        "waypoint_times",
+        "node_times",
+        "node_q",
+        "waypoint_index",
     ]:
         assert key in data.files, key
     assert data["q"].shape[1] == 5 and data["ee"].shape == (len(data["t"]), 3)
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["schema_version"] == 2
+    assert metrics["schema_version"] == 3
     assert metrics["clean"] is True and metrics["paths"]["avoiding"]["verdict"]["clean"] is True
     assert metrics["paths"]["avoiding"]["contacts"]["robot_obstacle"]["count"] == 0
     assert metrics["paths"]["shortest"]["min_planned_clearance_m"] < 0
@@ -156,9 +158,9 @@ def test_bad_scenario_one_line_no_traceback(tmp_path):
 @pytest.mark.parametrize(
     "position, message",
     [
-        ("[2.0, 0.0, 0.2]", "waypoint 1 at [2.0, 0.0, 0.2] is out of reach for vx300"),
-        ("[1e300, 0.0, 0.0]", "waypoint 1 at [1e+300, 0.0, 0.0] is out of reach for vx300"),
-        ("[0.0, 0.0, 0.95]", "waypoint 1 at [0.0, 0.0, 0.95] is out of reach"),
+        ("[2.0, 0.0, 0.2]", "waypoint 2 at [2.0, 0.0, 0.2] is out of reach for vx300"),
+        ("[1e300, 0.0, 0.0]", "waypoint 2 at [1e+300, 0.0, 0.0] is out of reach for vx300"),
+        ("[0.0, 0.0, 0.95]", "waypoint 2 at [0.0, 0.0, 0.95] is out of reach"),
     ],
 )
 def test_unreachable_waypoint_message(tmp_path, position, message):
@@ -233,7 +235,7 @@ def test_a_failing_scenario_stops_the_workers_in_one_line(tmp_path):
     res = _cli("run", str(a), str(b), "--out", str(tmp_path / "o"), "--jobs", "2", *SMALL)
     assert res.returncode == 2, res.stderr
     assert res.stderr.strip().count("\n") == 0 and "Traceback" not in res.stderr
-    assert "waypoint 1 at [2.0, 0.0, 0.2] is out of reach for vx300" in res.stderr
+    assert "waypoint 2 at [2.0, 0.0, 0.2] is out of reach for vx300" in res.stderr
     assert not (tmp_path / "o" / "tiny_b").exists()
     assert not [p for p in (tmp_path / "o").iterdir() if p.name.startswith(".")]
     bad = _cli("run", str(a), "--jobs", "0")

@@ -6,7 +6,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from planners.collision import CollisionModel
 from planners.generate import (
     FAMILIES,
     LOW_BAND,
@@ -15,8 +14,9 @@ from planners.generate import (
     generate_suite,
     to_toml,
 )
-from planners.paths import margins_of, solve_waypoints
+from planners.plan import validity_of
 from planners.scenario import scenario_from_dict
+from planners.shortest import solve_waypoints
 
 
 @pytest.mark.parametrize("family", FAMILIES)
@@ -30,10 +30,9 @@ def test_every_family_is_deterministic_and_its_waypoints_are_reachable_and_clear
         # The planner's waypoint IK finds a solution of every waypoint that keeps every margin
         # (the generator drew each waypoint from such a configuration).
         narrowed = replace(sc, robot=sc.robot.with_joint_margin(sc.planner.joint_margin))
-        world = CollisionModel.make(narrowed.robot, sc.obstacles)
-        ik = solve_waypoints(narrowed, range(len(sc.waypoints)), world)
-        slack = world.slack(np.stack([r.q for r in ik]), margins_of(sc))
-        assert np.all(slack >= 0) and all(r.success for r in ik)
+        validity = validity_of(narrowed)
+        ik = solve_waypoints(narrowed, range(len(sc.waypoints)), validity)
+        assert np.all(validity.valid(np.stack([r.q for r in ik]))) and all(r.success for r in ik)
         if family == "pose":
             assert all(wp.rpy is not None for wp in sc.waypoints)
 

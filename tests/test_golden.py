@@ -132,7 +132,7 @@ def test_demo_invariants(demo_sims, name):
     # The demos' straight lines are smooth joint paths (issue 10's crawling lines had 1.9e4).
     curv = m["paths"]["shortest"]["segment_max_path_curvature"]
     assert all(c is not None and 0 < c < 1e3 for c in curv), curv
-    from planners.trajectory import CartesianSegment
+    from planners.segments import CartesianSegment
 
     seg = result.shortest.trajectory.segments[0]
     assert isinstance(seg, CartesianSegment)

@@ -17,6 +17,11 @@ def _targets(robot, m, seed):
     return q, fkine(robot, q)
 
 
+
+def _in_range(robot, q) -> bool:
+    """q (n,) inside the joint range, compared directly (no tolerance)."""
+    return bool(np.all((q >= robot.qlim[:, 0]) & (q <= robot.qlim[:, 1])))
+
 @pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: r.name)
 def test_round_trip_full_pose(robot):
     _, T = _targets(robot, 40, seed=5)
@@ -26,7 +31,7 @@ def test_round_trip_full_pose(robot):
         T_q = fkine(robot, res.q)  # checked by forward kinematics, not by the solver's cost
         assert position_error(T_q, T[k]) <= 1e-6
         assert orientation_error(T_q, T[k]) <= 1e-6
-        assert robot.within_limits(res.q)
+        assert _in_range(robot, res.q)
 
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: r.name)
@@ -103,7 +108,7 @@ def test_limits_never_violated(robot):
     for k in range(10):
         T = pose(rng.uniform(-0.8, 0.8, 3) + [0, 0, 0.5], rng.uniform(-3, 3, 3))
         res = solve_ik(robot, T, seed=k)
-        assert robot.within_limits(res.q)
+        assert _in_range(robot, res.q)
 
 
 def test_unreachable_target_fails_quickly():

@@ -239,7 +239,7 @@ def test_quintic_peaks_and_tight_duration_against_dense_sampling():
     three extremes in [0, 1]) are the true maxima: never below a 200,001-sample maximum and
     within 1e-9 of it; and the tight duration is the boundary of feasibility (feasible at T,
     infeasible 1e-9 below it) on random segments."""
-    from planners.trajectory import QuinticSegment
+    from planners.segments import QuinticSegment
 
     rng = np.random.default_rng(11)
     vmax, amax = np.full(6, 1.5), np.full(6, 3.0)
@@ -285,7 +285,7 @@ def test_a_process_forked_after_planning_runs_kernels_and_no_threading_layer_is_
 
     from numba.np.ufunc import parallel
 
-    from planners.paths import plan
+    from planners.plan import plan
     from planners.scenario import demo_scenarios, load_scenario
 
     plan(load_scenario(demo_scenarios()[1]))
@@ -303,9 +303,9 @@ def test_a_process_forked_after_planning_runs_kernels_and_no_threading_layer_is_
 
 
 def _dispatchers():
-    from planners.kernels import distance, line, rotation, swarm, world
+    from planners.kernels import distance, line, rotation, rrt, swarm, world
 
-    for module in (kchain, distance, kik, line, kquintic, rotation, swarm, world):
+    for module in (kchain, distance, kik, line, kquintic, rotation, rrt, swarm, world):
         for name, obj in inspect.getmembers(module):
             if hasattr(obj, "signatures") and hasattr(obj, "py_func"):
                 yield f"{module.__name__}.{name}", obj
@@ -314,7 +314,7 @@ def _dispatchers():
 _COMPILE_ONCE = """
 from dataclasses import replace
 from numba.core import event
-from planners.paths import plan, pure_pso_study
+from planners.plan import plan, pure_pso_study
 from planners.scenario import demo_scenarios, load_scenario
 from planners.warmup import warm
 import test_kernels

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from planners import fkine, get_robot
-from planners.paths import PATH_NAMES
+from planners.plan import PATH_NAMES
 from planners.scenario import load_scenario
 from sim.cli import main
 from sim.simulate import ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, ContactLog, SimResult
@@ -70,7 +70,8 @@ def test_trajectory_fields_recomputed_from_the_arrays(run_dir, name):
     robot = scenario.robot
     m, z = metrics["paths"][name], arrays[name]
     t, q, qd, qdd = z["t"], z["q"], z["qd"], z["qdd"]
-    wp_times = z["waypoint_times"][_waypoint_index(m)]
+    np.testing.assert_array_equal(z["waypoint_index"], _waypoint_index(m))
+    wp_times = z["node_times"][_waypoint_index(m)]
     np.testing.assert_allclose(m["segment_durations_s"], np.diff(wp_times), atol=1e-11)
     assert m["total_time_s"] == pytest.approx(t[-1], abs=1e-12)
     # Planned quantities: the npz holds the trajectory every 1 ms.
@@ -86,8 +87,8 @@ def test_trajectory_fields_recomputed_from_the_arrays(run_dir, name):
     # The paper's angular displacement, between waypoints and between every node.
     # The nodes written are the trajectory's (within a sample's motion of the 1 ms samples),
     # and reach the scenario's waypoints by forward kinematics.
-    q_nodes = z["waypoint_q"]
-    near = np.stack([np.interp(z["waypoint_times"], t, q[:, j]) for j in range(robot.n)], 1)
+    q_nodes = z["node_q"]
+    near = np.stack([np.interp(z["node_times"], t, q[:, j]) for j in range(robot.n)], 1)
     np.testing.assert_allclose(q_nodes, near, atol=1e-3 * np.abs(qd).max())
     q_wp = q_nodes[_waypoint_index(m)]
     reached = fkine(robot, q_wp)[:, :3, 3]
@@ -304,6 +305,10 @@ def test_contact_summaries_are_per_kind():
             nodes = np.stack([robot.home, robot.home])
             notes = ()
             segments = ()
+
+            @staticmethod
+            def peaks():
+                return np.abs(sim.qvel).max(axis=0), np.abs(sim.qvel).max(axis=0)
 
     m = path_metrics(Planned, sim, robot, ["obstacle_0", "obstacle_1"])["contacts"]
     assert (m["robot_floor"]["count"], m["robot_floor"]["steps"]) == (3, 2)

@@ -59,7 +59,7 @@ def test_the_path_derivative_is_that_of_its_configurations_where_a_joint_takes_i
     own derivative (10 % for a millisecond). With the grid refined until the spline follows
     the exact line within SPLINE_TOL, the two agree at the simulation's 1 ms (0.0018 rad/s)."""
     from planners.generate import SuiteOptions, generate_suite
-    from planners.paths import plan
+    from planners.plan import plan
     from planners.scenario import scenario_from_dict
 
     table = generate_suite(SuiteOptions(robot="vx300"), 2, seed=402)[1]

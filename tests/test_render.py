@@ -8,6 +8,7 @@ import pytest
 from planners import get_robot
 from planners.errors import RenderError
 from planners.geometry import Obstacle
+from planners.limits import Limits
 from planners.trajectory import joint_trajectory
 from sim.render import FrameRenderer, RenderOptions, frame_steps, write_video
 from sim.scene import scene_model
@@ -28,7 +29,7 @@ def run():
     robot = get_robot("vx300")
     model, _ = scene_model(robot, [Obstacle.make("sphere", [0.3, 0.2, 0.3], [0.05])])
     W = np.array([robot.home, robot.home + [0.6, 0.2, -0.2, 0.3, 0.5]])
-    traj = joint_trajectory(W, [3.0] * 5, [10.0] * 5)
+    traj = joint_trajectory(W, Limits([3.0] * 5, [10.0] * 5))
     return model, Simulator(model, robot).run(traj, settle=0.0)
 
 
@@ -99,7 +100,7 @@ def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
 
     model, long = run
     robot = get_robot("vx300")
-    move = joint_trajectory(np.array([robot.home, robot.home + 0.2]), [3.0] * 5, [10.0] * 5)
+    move = joint_trajectory(np.array([robot.home, robot.home + 0.2]), Limits([3.0] * 5, [10.0] * 5))
     short = Simulator(model, robot).run(move, settle=0.0)
     options = RenderOptions(width=96, height=64, fps=10)
     renderer = _renderer(model, options)

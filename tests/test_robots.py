@@ -32,9 +32,9 @@ def test_vx300_zero_pose_matches_urdf_geometry():
 def test_home_within_limits():
     for name in robot_names():
         r = get_robot(name)
-        assert r.within_limits(r.home)
-        for q in r.configurations.values():
-            assert r.within_limits(q)
+        lo, hi = r.qlim.T
+        for q in [r.home, *r.configurations.values()]:
+            assert np.all((q >= lo) & (q <= hi))
 
 
 def test_robot_arrays_are_read_only():

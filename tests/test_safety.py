@@ -14,9 +14,9 @@ import pytest
 from planners import get_robot
 from planners.errors import PlanningError
 from planners.generate import SuiteOptions, generate_suite
-from planners.paths import JOINT_RANGE_TOL
 from planners.scenario import scenario_from_dict
 from planners.trajectory import joint_trajectory
+from planners.validity import JOINT_RANGE_TOL
 from sim.job import evaluate
 
 # Low waypoints (down to 6 cm above the floor) and two obstacles across the straight path, so
@@ -65,16 +65,16 @@ def test_continuous_vias_never_leave_the_joint_range():
         W = rng.uniform(lim[:, 0], lim[:, 1], (4, 6))
         W[1] = lim[:, 1] - rng.uniform(0.0, 0.2, 6)
         W[2] = lim[:, 1] - rng.uniform(0.0, 0.05, 6)
-        free = joint_trajectory(W, robot.max_velocity, robot.max_acceleration, via="continuous")
+        free = joint_trajectory(W, robot.limits, via="continuous")
         overshot += bool(np.any(free.q > lim[:, 1] + 1e-9))
         tr = joint_trajectory(
-            W, robot.max_velocity, robot.max_acceleration, via="continuous", joint_limits=lim
+            W, robot.limits, via="continuous", joint_limits=lim
         )
         assert np.all(tr.q <= lim[:, 1] + 1e-9) and np.all(tr.q >= lim[:, 0] - 1e-9)
         for seg in tr.segments:  # and exactly, not only at the samples
             lo, hi = seg.position_range()
             assert np.all(hi <= lim[:, 1] + 1e-12) and np.all(lo >= lim[:, 0] - 1e-12)
-        assert tr.limits_report(robot.max_velocity, robot.max_acceleration).ok
+        assert robot.limits.within(*tr.peaks(), rel=1e-9)
     assert overshot >= 10
 
 

@@ -7,7 +7,9 @@ import pytest
 from planners import get_robot
 from planners.collision import CollisionModel
 from planners.errors import SimulationError
-from planners.trajectory import QuinticSegment, assemble, joint_trajectory
+from planners.limits import Limits
+from planners.segments import QuinticSegment
+from planners.trajectory import assemble, joint_trajectory
 from sim.scene import scene_model
 from sim.simulate import CONTACT_KINDS, ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, Simulator
 from sim.verdict import tracking_bound
@@ -34,7 +36,7 @@ def test_shortest_path_hits_and_says_where(demo_sims, name):
     assert summary["first_obstacle"].startswith("obstacle_")
     assert summary["max_penetration"] > 0
     # The planner predicted it: the first contact falls in a segment it flagged.
-    k = int(np.searchsorted(result.shortest.trajectory.waypoint_times, summary["first_time"]) - 1)
+    k = int(np.searchsorted(result.shortest.trajectory.node_times, summary["first_time"]) - 1)
     assert result.shortest.segment_clearance[k] < 0
 
 
@@ -88,7 +90,7 @@ def test_no_feedforward_lags_more():
     robot = get_robot("vx300")
     model, _ = scene_model(robot)
     W = np.array([robot.home, robot.home + [0.5, -0.3, 0.4, 0.3, 0.2]])
-    traj = joint_trajectory(W, robot.max_velocity, robot.max_acceleration)
+    traj = joint_trajectory(W, Limits(robot.max_velocity, robot.max_acceleration))
     sim = Simulator(model, robot)
     with_ff = sim.run(traj)
     without = sim.run(traj, feedforward=False)
@@ -103,7 +105,7 @@ def test_divergence_is_an_error():
     model.opt.timestep = 0.5  # far beyond the servos' stability limit
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     W = np.array([robot.home, robot.home + 0.8])
-    traj = joint_trajectory(W, robot.max_velocity, robot.max_acceleration)
+    traj = joint_trajectory(W, Limits(robot.max_velocity, robot.max_acceleration))
     with pytest.raises(SimulationError, match="diverged"):
         Simulator(model, robot).run(traj)
 
@@ -122,7 +124,7 @@ def _drive_to(robot, kind: str, seed: int = 0):
             wl = world.world(line)
             if np.all((wl.self if kind == "floor" else wl.floor) > 0.005):
                 return joint_trajectory(
-                    np.stack([robot.home, q[k]]), robot.max_velocity, robot.max_acceleration
+                    np.stack([robot.home, q[k]]), Limits(robot.max_velocity, robot.max_acceleration)
                 )
     raise AssertionError(f"no configuration touching only the {kind} found")
 
@@ -165,7 +167,7 @@ def test_single_joint_move_matches_the_servo_model():
     robot = get_robot("puma560")
     model, _ = scene_model(robot)
     W = np.array([robot.home, robot.home + np.array([0.5, 0, 0, 0, 0, 0])])
-    traj = joint_trajectory(W, robot.max_velocity, robot.max_acceleration)
+    traj = joint_trajectory(W, Limits(robot.max_velocity, robot.max_acceleration))
     simulator = Simulator(model, robot)
     res = simulator.run(traj)
     data = mujoco.MjData(model)

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planners.collision import CollisionModel
 from planners.generate import SuiteOptions, generate_suite, to_toml, write_suite
-from planners.paths import margins_of, solve_waypoints, visiting_order
+from planners.plan import validity_of
 from planners.scenario import load_scenario, scenario_from_dict
+from planners.shortest import solve_waypoints, visiting_order
 from sim.report import write_report
 from sim.sweep import COLUMNS, ResultsDB, parse_seeds, parse_settings, plan_sweep, run_sweep
 
@@ -48,10 +48,9 @@ def test_generator_is_deterministic_and_every_waypoint_feasible():
         from dataclasses import replace
 
         sc = replace(sc, robot=planning)
-        collision = CollisionModel.make(planning, sc.obstacles)
-        ik = solve_waypoints(sc, visiting_order(sc), collision)  # raises if infeasible
-        q = np.stack([r.q for r in ik])
-        assert np.all(collision.slack(q, margins_of(sc)) >= 0)
+        validity = validity_of(sc)
+        ik = solve_waypoints(sc, visiting_order(sc), validity)  # raises if infeasible
+        assert np.all(validity.valid(np.stack([r.q for r in ik])))
     assert len(shapes) >= 3
 
 

@@ -6,13 +6,10 @@ import numpy as np
 import pytest
 
 from planners import get_robot
+from planners.limits import Limits
 from planners.scenario import demo_scenarios, load_scenario
-from planners.trajectory import (
-    CartesianSegment,
-    TimedLineSegment,
-    cartesian_segment,
-    joint_trajectory,
-)
+from planners.segments import CartesianSegment, TimedLineSegment, cartesian_segment
+from planners.trajectory import joint_trajectory
 from planners.transforms import pose
 
 
@@ -26,7 +23,7 @@ from planners.transforms import pose
 )
 def test_time_optimal_line_is_the_closed_form(dq, v, a):
     dq, v, a = np.array(dq), np.array(v), np.array(a)
-    seg = TimedLineSegment.make(np.zeros_like(dq), dq, v, a)
+    seg = TimedLineSegment.make(np.zeros_like(dq), dq, Limits(v, a))
     # The slowest joint sets the path's limits: s_dot <= min v/|dq|, s_ddot <= min a/|dq|.
     sd, sdd = np.min(v / np.abs(dq)), np.min(a / np.abs(dq))
     expected = 1 / sd + sd / sdd if sd * sd / sdd < 1 else 2 * np.sqrt(1 / sdd)
@@ -50,9 +47,7 @@ def test_time_optimal_cartesian_line_beats_the_quintic_within_the_limits():
     T0 = fkine(robot, q0)
     T1 = pose(T0[:3, 3] + [0.0, 0.25, -0.1])
     T1[:3, :3] = T0[:3, :3]
-    kw = dict(
-        weights=np.ones(6), max_velocity=robot.max_velocity, max_acceleration=robot.max_acceleration
-    )
+    kw = dict(weights=np.ones(6), limits=robot.limits)
     quintic = cartesian_segment(robot, q0, T1, **kw)
     optimal = cartesian_segment(robot, q0, T1, timing="time_optimal", **kw)
     assert isinstance(optimal, CartesianSegment) and optimal.law is not None
@@ -89,8 +84,7 @@ def test_time_optimal_demo_is_clean_and_faster(demo_plans):
         )
     stop = joint_trajectory(
         np.array([sc.robot.home, sc.robot.home + 0.3]),
-        sc.robot.max_velocity,
-        sc.robot.max_acceleration,
+        Limits(sc.robot.max_velocity, sc.robot.max_acceleration),
         timing="time_optimal",
         via="continuous",
     )
@@ -98,12 +92,24 @@ def test_time_optimal_demo_is_clean_and_faster(demo_plans):
 
 
 
-def _assert_within_limits(law, d1, d2, v, a):
+class SplinePath:
+    """A joint path Q(s) as a cubic spline through samples: a GeometricPath with knots."""
+
+    def __init__(self, s, Q):
+        from scipy.interpolate import CubicSpline
+
+        self.spline, self.knots = CubicSpline(s, Q, axis=0), s
+
+    def __call__(self, s, order=0):
+        return self.spline(s, order)
+
+
+def _assert_within_limits(law, path, v, a):
     """A time law's joint velocities and accelerations on 200,001 samples are within the
     limits v, a (1e-9 relative); returns s, s_dot, s_ddot there."""
     x, xd, xdd = law(np.linspace(0.0, law.duration, 200_001))
-    qd = d1(x) * xd[:, None]
-    qdd = d2(x) * (xd * xd)[:, None] + d1(x) * xdd[:, None]
+    qd = path(x, 1) * xd[:, None]
+    qdd = path(x, 2) * (xd * xd)[:, None] + path(x, 1) * xdd[:, None]
     assert np.all(np.abs(qd).max(axis=0) <= v * (1 + 1e-9))
     assert np.all(np.abs(qdd).max(axis=0) <= a * (1 + 1e-9))
     return x, xd, xdd
@@ -113,8 +119,6 @@ def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
     quintic in the demand coordinate is held hostage by it (> 2x the time-optimal duration);
     the quintic in the time-optimal law's own time is within 2x, rests smoothly at both ends and
     keeps the limits on a dense check (1e-9 relative)."""
-    from scipy.interpolate import CubicSpline
-
     from planners.timing import (
         QuinticOptimalLaw,
         demand_reparametrisation,
@@ -126,16 +130,16 @@ def test_quintic_in_optimal_time_follows_a_sharp_spot_within_twice_optimal():
 
     s = np.linspace(0.0, 1.0, 801)
     Q = np.stack([s, 0.4 * np.tanh((s - 0.5) / 0.004)], axis=1)
-    spline = CubicSpline(s, Q, axis=0)
+    path = SplinePath(s, Q)
     v, a = np.array([1.0, 1.0]), np.array([2.0, 2.0])
-    d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
-    optimal = time_optimal_law(d1, d2, v, a, spline, knots=s)
-    demand = path_duration(spline, demand_reparametrisation(spline, v, a), v, a)
+    limits = Limits(v, a)
+    optimal = time_optimal_law(path, limits, knots=s)
+    demand = path_duration(path, demand_reparametrisation(path, limits), limits)
     assert demand > 2.0 * optimal.duration  # the case this law exists for
-    law = quintic_optimal_law(optimal, d1, d2, v, a)
+    law = quintic_optimal_law(optimal, path, limits)
     assert optimal.duration <= law.duration <= 2.0 * optimal.duration
-    assert law.duration > 1.5 * velocity_bound(spline, v)
-    x, xd, xdd = _assert_within_limits(law, d1, d2, v, a)
+    assert law.duration > 1.5 * velocity_bound(path, limits)
+    x, xd, xdd = _assert_within_limits(law, path, v, a)
     assert x[0] == 0.0 and x[-1] == pytest.approx(1.0, abs=1e-12)
     np.testing.assert_allclose([xd[0], xd[-1], xdd[0], xdd[-1]], 0.0, atol=1e-9)
     # At a fixed fraction of the run, doubling T halves the path velocity and quarters the
@@ -154,21 +158,42 @@ def test_time_optimal_refines_its_grid_where_a_limit_breaks_between_grid_points(
     broken and solves again: within 1 % of toppra on a grid 25x as dense (itself slowed to keep
     the limits on the same check), within the limits on a 200,001-sample check, and far faster
     than the law without refinement."""
-    from scipy.interpolate import CubicSpline
-
     import planners.timing as timing
 
     s = np.linspace(0.0, 1.0, 4001)
     Q = np.stack([s, 0.3 * np.tanh((s - 0.4123) / 0.001)], axis=1)
-    spline = CubicSpline(s, Q, axis=0)
+    path = SplinePath(s, Q)
     v, a = np.array([1.0, 1.5]), np.array([2.0, 3.0])
-    d1, d2 = (lambda x: spline(x, 1)), (lambda x: spline(x, 2))
-    law = timing.time_optimal_law(d1, d2, v, a, spline)
-    x, xd, xdd = _assert_within_limits(law, d1, d2, v, a)
+    limits = Limits(v, a)
+    law = timing.time_optimal_law(path, limits)
+    _assert_within_limits(law, path, v, a)
     monkeypatch.setattr(timing, "GRID", 25 * (timing.GRID - 1) + 1)
     monkeypatch.setattr(timing, "REFINE_ROUNDS", 0)
-    dense = timing.time_optimal_law(d1, d2, v, a, spline, margin=0.0)
+    dense = timing.time_optimal_law(path, limits, margin=0.0)
     assert law.duration <= 1.01 * dense.duration
     monkeypatch.setattr(timing, "GRID", 401)
-    coarse = timing.time_optimal_law(d1, d2, v, a, spline)
+    coarse = timing.time_optimal_law(path, limits)
     assert coarse.duration > 1.2 * law.duration
+
+
+def test_demand_reparametrisation_slows_only_at_the_sharp_spot():
+    """A joint path with one sharp turn: a quintic in s is held hostage by it for the whole
+    line; a quintic in the demand coordinate slows down there only, within the limits."""
+    from planners.timing import demand_reparametrisation, path_duration, path_scaling
+
+    s = np.linspace(0, 1, 801)
+    Q = np.stack([2.0 * s, 0.3 * np.tanh((s - 0.5) / 0.01)], axis=1)
+    path = SplinePath(s, Q)
+    vmax, amax = np.array([1.0, 1.0]), np.array([2.0, 2.0])
+    limits = Limits(vmax, amax)
+    plain = path_duration(path, None, limits)
+    reparam = demand_reparametrisation(path, limits)
+    fast = path_duration(path, reparam, limits)
+    assert fast < 0.5 * plain
+    u = np.linspace(0, 1, 20001)  # denser than the duration's own grid
+    ss, sd, sdd = path_scaling(reparam, u, fast)
+    qd = path(ss, 1) * sd[:, None]
+    qdd = path(ss, 2) * (sd * sd)[:, None] + path(ss, 1) * sdd[:, None]
+    assert np.all(np.abs(qd).max(0) <= vmax * (1 + 1e-3))
+    assert np.all(np.abs(qdd).max(0) <= amax * (1 + 1e-3))
+    assert np.all(np.diff(ss) >= 0) and ss[0] == 0 and ss[-1] == pytest.approx(1)

@@ -4,16 +4,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import TrajectoryError, fkine, get_robot
+from planners.kinematics import tool_positions
+from planners.limits import Limits
 from planners.path import ctraj
-from planners.timing import A_PEAK, V_PEAK, quintic_scaling, rest_to_rest_duration
-from planners.trajectory import (
-    QuinticSegment,
-    cartesian_trajectory,
-    joint_trajectory,
-    jtraj,
-    path_length,
+from planners.quintic import (
+    A_PEAK,
+    V_PEAK,
     quintic_coefficients,
+    quintic_scaling,
+    rest_to_rest_duration,
 )
+from planners.segments import QuinticSegment
+from planners.trajectory import cartesian_trajectory, joint_trajectory, jtraj, path_length
 from planners.transforms import matrix_to_quat, quat_to_matrix, slerp
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
@@ -85,7 +87,7 @@ limits = st.lists(st.floats(0.2, 5.0), min_size=3, max_size=3)
 @given(waypoints, limits, limits)
 def test_stop_mode_tight_and_within_limits(W, vmax, amax):
     W, vmax, amax = np.array(W), np.array(vmax), np.array(amax)
-    tr = joint_trajectory(W, vmax, amax, via="stop", dt=0.001)
+    tr = joint_trajectory(W, Limits(vmax, amax), via="stop", dt=0.001)
     for k, seg in enumerate(tr.segments):
         t = np.linspace(0.0, seg.duration, 2001)
         _, qd, qdd = seg.evaluate(t)
@@ -94,35 +96,35 @@ def test_stop_mode_tight_and_within_limits(W, vmax, amax):
         if np.max(np.abs(W[k + 1] - W[k])) > 1e-6:
             ratio = np.maximum(pv / vmax, pa / amax)
             assert ratio.max() >= 0.99  # the time is tight, not padded
-    assert tr.limits_report(vmax, amax).ok
+    assert Limits(vmax, amax).within(*tr.peaks(), rel=1e-9)
 
 
 @settings(max_examples=30, deadline=None)
 @given(waypoints, limits, limits)
 def test_continuous_mode_within_limits(W, vmax, amax):
     W, vmax, amax = np.array(W), np.array(vmax), np.array(amax)
-    tr = joint_trajectory(W, vmax, amax, via="continuous", dt=0.001)
-    report = tr.limits_report(vmax, amax)
-    assert report.ok, (report.peak_velocity / vmax, report.peak_acceleration / amax)
-    q, _, _ = tr.at(tr.waypoint_times)
+    tr = joint_trajectory(W, Limits(vmax, amax), via="continuous", dt=0.001)
+    pv, pa = tr.peaks()
+    assert Limits(vmax, amax).within(pv, pa, rel=1e-9), (pv / vmax, pa / amax)
+    q, _, _ = tr.at(tr.node_times)
     np.testing.assert_allclose(q, W, atol=1e-9)
 
 
 def test_continuous_is_faster_through_monotone_vias():
     W = np.array([[0.0, 0.0], [0.5, 0.3], [1.0, 0.6], [1.5, 0.9]])
-    stop = joint_trajectory(W, [1.0, 1.0], [2.0, 2.0], via="stop")
-    cont = joint_trajectory(W, [1.0, 1.0], [2.0, 2.0], via="continuous")
+    stop = joint_trajectory(W, Limits([1.0, 1.0], [2.0, 2.0]), via="stop")
+    cont = joint_trajectory(W, Limits([1.0, 1.0], [2.0, 2.0]), via="continuous")
     assert cont.duration < 0.9 * stop.duration
-    assert np.abs(cont.qd[np.searchsorted(cont.t, cont.waypoint_times[1])]).max() > 0.1
+    assert np.abs(cont.qd[np.searchsorted(cont.t, cont.node_times[1])]).max() > 0.1
 
 
 def test_trajectory_fields_and_sampling():
     r = get_robot("puma560")
     W = np.array([r.home, r.home + 0.3, r.home - 0.2])
-    tr = joint_trajectory(W, r.max_velocity, r.max_acceleration)
+    tr = joint_trajectory(W, r.limits)
     assert tr.segment_durations.shape == (2,)
     np.testing.assert_allclose(
-        tr.waypoint_times, [0, tr.segment_durations[0], tr.segment_durations.sum()]
+        tr.node_times, [0, tr.segment_durations[0], tr.segment_durations.sum()]
     )
     np.testing.assert_allclose(tr.angular_displacement(), [[0.3] * 6, [-0.5] * 6])
     assert tr.t[0] == 0.0 and tr.t[-1] == pytest.approx(tr.duration)
@@ -131,31 +133,31 @@ def test_trajectory_fields_and_sampling():
     np.testing.assert_allclose(np.diff(s.t)[:-1], 0.01, atol=1e-12)
     assert s.t[-1] == pytest.approx(tr.duration, abs=1e-12) and np.diff(s.t)[-1] <= 0.01 + 1e-12
     np.testing.assert_allclose(s.q[-1], W[-1], atol=1e-12)
-    np.testing.assert_allclose(tr.at(tr.waypoint_times)[0], W, atol=1e-12)
+    np.testing.assert_allclose(tr.at(tr.node_times)[0], W, atol=1e-12)
     # Each segment's duration is the rest-to-rest formula.
     assert tr.segment_durations[0] == pytest.approx(
-        rest_to_rest_duration(W[1] - W[0], r.max_velocity, r.max_acceleration)
+        rest_to_rest_duration(W[1] - W[0], r.limits)
     )
-    ee = tr.ee_path(r)
+    ee = tool_positions(r, tr.q)
     assert ee.shape == (len(tr.t), 3) and path_length(ee) > 0
 
 
 def test_round_to_control_step():
-    tr = joint_trajectory([[0.0], [1.0]], [1.0], [1.0], round_to=0.01)
+    tr = joint_trajectory([[0.0], [1.0]], Limits([1.0], [1.0]), round_to=0.01)
     assert abs(tr.duration / 0.01 - round(tr.duration / 0.01)) < 1e-9
 
 
 @pytest.mark.parametrize(
     "W, via, match",
     [
-        ([[0.0, 0.0]], "stop", "waypoints"),
+        ([[0.0, 0.0]], "stop", r"nodes: expected \(K\+1 >= 2, n\)"),
         ([[0.0, np.nan], [1.0, 1.0]], "stop", "finite"),
         ([[0.0, 0.0], [1.0, 1.0]], "smooth", "via"),
     ],
 )
 def test_bad_inputs(W, via, match):
     with pytest.raises(TrajectoryError, match=match):
-        joint_trajectory(W, [1.0, 1.0], [1.0, 1.0], via=via)
+        joint_trajectory(W, Limits([1.0, 1.0], [1.0, 1.0]), via=via)
 
 
 def _line_distance(p, a, b):
@@ -171,7 +173,7 @@ def test_cartesian_straight_line_6dof_with_slerp_orientation():
     T1[:3, 3] += [-0.05, 0.25, 0.1]
     Rz = quat_to_matrix(np.array([np.cos(0.3), 0, 0, np.sin(0.3)]))
     T1[:3, :3] = Rz @ T0[:3, :3]
-    tr = cartesian_trajectory(r, r.home, [T1], r.max_velocity, r.max_acceleration)
+    tr = cartesian_trajectory(r, r.home, [T1], r.limits)
     T = fkine(r, tr.q)
     assert _line_distance(T[:, :3, 3], T0[:3, 3], T1[:3, 3]).max() < 1e-6
     # Orientation follows the slerp of the path fraction reached.
@@ -180,7 +182,7 @@ def test_cartesian_straight_line_6dof_with_slerp_orientation():
     R_err = np.swapaxes(expect, 1, 2) @ T[:, :3, :3]
     angle = np.arccos(np.clip((np.trace(R_err, axis1=1, axis2=2) - 1) / 2, -1, 1))
     assert angle.max() < 1e-6
-    assert tr.limits_report(r.max_velocity, r.max_acceleration).ok
+    assert r.limits.within(*tr.peaks(), rel=1e-9)
     np.testing.assert_allclose(T[-1], T1, atol=1e-6)
 
 
@@ -198,12 +200,12 @@ def test_cartesian_straight_line_5dof_free_about_approach():
     T0 = fkine(r, q_start)
     T1 = ctraj(T0, T0, [1.0])[0]
     T1[:3, 3] += [0.08, 0.12, -0.05]
-    tr = cartesian_trajectory(r, q_start, [T1], r.max_velocity, r.max_acceleration)
+    tr = cartesian_trajectory(r, q_start, [T1], r.limits)
     T = fkine(r, tr.q)
     assert _line_distance(T[:, :3, 3], T0[:3, 3], T1[:3, 3]).max() < 1e-6
     cos = np.clip(T[:, :3, 2] @ T0[:3, 2], -1, 1)
     assert np.arccos(cos).max() < 1e-6
-    assert tr.limits_report(r.max_velocity, r.max_acceleration).ok
+    assert r.limits.within(*tr.peaks(), rel=1e-9)
 
 
 def test_cartesian_unreachable_line_is_an_error():
@@ -212,19 +214,25 @@ def test_cartesian_unreachable_line_is_an_error():
     T1 = T0.copy()
     T1[:3, 3] = [1.5, 0.0, 0.4]
     with pytest.raises(TrajectoryError, match="segment 1"):
-        cartesian_trajectory(r, r.home, [T1], r.max_velocity, r.max_acceleration)
+        cartesian_trajectory(r, r.home, [T1], r.limits)
 
 
 def test_cartesian_ee_velocity_eq7():
+    """Eq. (7): on a line the tool velocity is dp/ds s_dot, along the line; through the
+    Jacobian, J(q) qd, it matches finite differences of the tool positions."""
+    from planners.kinematics import jacobian
+
     r = get_robot("puma560")
     T0 = fkine(r, r.home)
     T1 = T0.copy()
     T1[:3, 3] += [0.0, 0.2, 0.0]
-    tr = cartesian_trajectory(r, r.home, [T1], r.max_velocity, r.max_acceleration)
+    tr = cartesian_trajectory(r, r.home, [T1], r.limits)
     seg = tr.segments[0]
     tau = tr.t
-    v, a = seg.ee_velocity_acceleration(tau)
-    ee = fkine(r, tr.q)[:, :3, 3]
+    _, sd, _ = seg.law(tau)
+    v = np.einsum("nij,nj->ni", jacobian(r, tr.q)[:, :3], tr.qd)
+    np.testing.assert_allclose(v, sd[:, None] * (T1[:3, 3] - T0[:3, 3]), atol=1e-6)
+    ee = tool_positions(r, tr.q)
     fd = np.gradient(ee, tau, axis=0)
     np.testing.assert_allclose(fd[2:-2], v[2:-2], atol=2e-5)
 
@@ -232,45 +240,21 @@ def test_cartesian_ee_velocity_eq7():
 def test_continuous_falls_back_towards_stop_where_no_duration_fits(monkeypatch):
     import planners.trajectory as tr
 
-    real = tr._tight_duration
+    real = tr.tight_duration
     calls = []
 
-    def picky(q0, q1, v0, v1, vmax, amax, step):
+    def picky(q0, q1, v0, v1, limits, step):
         calls.append((np.abs(v0).max(), np.abs(v1).max()))
         if max(np.abs(v0).max(), np.abs(v1).max()) > 0.15:  # pretend: no duration fits these
             raise TrajectoryError("no duration keeps this segment within the limits")
-        return real(q0, q1, v0, v1, vmax, amax, step)
+        return real(q0, q1, v0, v1, limits, step)
 
-    monkeypatch.setattr(tr, "_tight_duration", picky)
+    monkeypatch.setattr(tr, "tight_duration", picky)
     W = np.array([[0.0, 0.0], [0.5, 0.3], [1.0, 0.6], [1.5, 0.9]])
-    traj = joint_trajectory(W, [1.0, 1.0], [2.0, 2.0], via="continuous")
-    _, qd, _ = traj.at(traj.waypoint_times)
+    traj = joint_trajectory(W, Limits([1.0, 1.0], [2.0, 2.0]), via="continuous")
+    _, qd, _ = traj.at(traj.node_times)
     assert np.abs(qd).max() <= 0.15  # the via velocities were halved until they fitted
     assert np.abs(qd[1:-1]).max() > 0  # but not all the way to a stop
-    assert traj.limits_report([1.0, 1.0], [2.0, 2.0]).ok
-    q, _, _ = traj.at(traj.waypoint_times)
+    assert Limits([1.0, 1.0], [2.0, 2.0]).within(*traj.peaks(), rel=1e-9)
+    q, _, _ = traj.at(traj.node_times)
     np.testing.assert_allclose(q, W, atol=1e-12)
-
-
-def test_demand_reparametrisation_slows_only_at_the_sharp_spot():
-    """A joint path with one sharp turn: a quintic in s is held hostage by it for the whole
-    line; a quintic in the demand coordinate slows down there only, within the limits."""
-    from scipy.interpolate import CubicSpline
-
-    from planners.timing import demand_reparametrisation, path_duration, path_scaling
-
-    s = np.linspace(0, 1, 801)
-    Q = np.stack([2.0 * s, 0.3 * np.tanh((s - 0.5) / 0.01)], axis=1)
-    spline = CubicSpline(s, Q, axis=0)
-    vmax, amax = np.array([1.0, 1.0]), np.array([2.0, 2.0])
-    plain = path_duration(spline, None, vmax, amax)
-    reparam = demand_reparametrisation(spline, vmax, amax)
-    fast = path_duration(spline, reparam, vmax, amax)
-    assert fast < 0.5 * plain
-    u = np.linspace(0, 1, 20001)  # denser than the duration's own grid
-    ss, sd, sdd = path_scaling(reparam, u, fast)
-    qd = spline(ss, 1) * sd[:, None]
-    qdd = spline(ss, 2) * (sd * sd)[:, None] + spline(ss, 1) * sdd[:, None]
-    assert np.all(np.abs(qd).max(0) <= vmax * (1 + 1e-3))
-    assert np.all(np.abs(qdd).max(0) <= amax * (1 + 1e-3))
-    assert np.all(np.diff(ss) >= 0) and ss[0] == 0 and ss[-1] == pytest.approx(1)

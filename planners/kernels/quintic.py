@@ -100,22 +100,24 @@ def quintic_peaks(b, T, peak_v, peak_a):
 
 
 @kernel
-def _quintic_into(q0, q1, T, v0, v1, b):
-    """quintic_normalised with zero boundary accelerations, into b (6, n)."""
+def quintic_coefficients(q0, q1, T, v0, v1, a0, a1, b):
+    """The quintic's rule (the one place it is written): coefficients b (6, n) of q = sum_k
+    b_k u^k in normalised time u = t / T with q(0) = q0, q(T) = q1, qd = v0, v1 and qdd = a0,
+    a1 at the ends (each (n,))."""
     for j in range(q0.shape[0]):
-        dq = q1[j] - q0[j]
-        V0, V1 = v0[j] * T, v1[j] * T
-        b[0, j], b[1, j], b[2, j] = q0[j], V0, 0.0
-        b[3, j] = 10 * dq - 6 * V0 - 4 * V1
-        b[4, j] = -15 * dq + 8 * V0 + 7 * V1
-        b[5, j] = 6 * dq - 3 * V0 - 3 * V1
+        d = q1[j] - q0[j]
+        V0, V1, A0, A1 = v0[j] * T, v1[j] * T, a0[j] * T * T, a1[j] * T * T
+        b[0, j], b[1, j], b[2, j] = q0[j], V0, 0.5 * A0
+        b[3, j] = 10 * d - 6 * V0 - 4 * V1 - 1.5 * A0 + 0.5 * A1
+        b[4, j] = -15 * d + 8 * V0 + 7 * V1 + 1.5 * A0 - A1
+        b[5, j] = 6 * d - 3 * V0 - 3 * V1 - 0.5 * A0 + 0.5 * A1
 
 
 @kernel
-def _quintic_within(q0, q1, T, v0, v1, vmax, amax, b, vel, acc):
-    """Whether that quintic keeps every joint within vmax, amax (1e-12 relative); stops at the
-    first joint that does not."""
-    _quintic_into(q0, q1, T, v0, v1, b)
+def _quintic_within(q0, q1, T, v0, v1, zero, vmax, amax, b, vel, acc):
+    """Whether the quintic with boundary velocities v0, v1 and zero accelerations keeps every
+    joint within vmax, amax (1e-12 relative); stops at the first joint that does not."""
+    quintic_coefficients(q0, q1, T, v0, v1, zero, zero, b)
     deg_v = vel.shape[0] - 1
     for j in range(q0.shape[0]):
         vel[0], vel[1], vel[2], vel[3], vel[4] = b[1, j], 2 * b[2, j], 3 * b[3, j], 4 * b[4, j], 5 * b[5, j]
@@ -133,12 +135,13 @@ def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
     which the quintic q0 -> q1 with boundary velocities v0, v1 (zero accelerations) is within
     the limits; -1.0 if growing 60 times never got there."""
     b = np.empty((6, q0.shape[0]))
+    zero = np.zeros(q0.shape[0])
     pv = np.empty(5)
     pa = np.empty(5)
     T_hi = T_start
     ok = False
     for _ in range(60):
-        if _quintic_within(q0, q1, T_hi, v0, v1, vmax, amax, b, pv, pa):
+        if _quintic_within(q0, q1, T_hi, v0, v1, zero, vmax, amax, b, pv, pa):
             ok = True
             break
         T_hi *= 1.25
@@ -147,7 +150,7 @@ def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
     T_lo = 0.25 * T_hi
     for _ in range(50):
         mid = 0.5 * (T_lo + T_hi)
-        if _quintic_within(q0, q1, mid, v0, v1, vmax, amax, b, pv, pa):
+        if _quintic_within(q0, q1, mid, v0, v1, zero, vmax, amax, b, pv, pa):
             T_hi = mid
         else:
             T_lo = mid

@@ -4,8 +4,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planners import PlanningError, fkine, get_robot
-from planners.paths import plan, visiting_order
+from planners.limits import Limits
+from planners.plan import plan
 from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
+from planners.shortest import visiting_order
 
 
 @pytest.fixture(params=["puma_shelf", "vx300_table"])
@@ -35,7 +37,7 @@ def test_demo_shortest_collides_obstacle_path_clears(demo):
 def test_demo_waypoints_reached(demo):
     scenario, result = demo
     for path in (result.shortest, result.avoiding):
-        q_at, _, _ = path.trajectory.at(path.trajectory.waypoint_times)
+        q_at, _, _ = path.trajectory.at(path.trajectory.node_times[path.waypoint_index])
         ee = fkine(scenario.robot, q_at)[:, :3, 3]
         for wp in scenario.waypoints:
             assert np.min(np.linalg.norm(ee - wp.position, axis=1)) < 1e-6
@@ -71,14 +73,14 @@ def _two_point(robot="vx300", **extra):
 def test_waypoint_in_collision_reported_before_search():
     sc = _two_point(obstacles=[{"shape": "sphere", "position": [0.35, 0.2, 0.2], "size": [0.05]}])
     with pytest.raises(
-        PlanningError, match=r"waypoint 1 at \[0.35, 0.2, 0.2\] is in collision.*obstacle_0"
+        PlanningError, match=r"waypoint 2 at \[0.35, 0.2, 0.2\] is in collision.*obstacle_0"
     ):
         plan(sc)
 
 
 def test_waypoint_beyond_reach_rejected_before_ik():
     sc = _two_point(waypoints=[{"position": [0.35, -0.2, 0.2]}, {"position": [2.0, 0.0, 0.2]}])
-    with pytest.raises(PlanningError, match=r"waypoint 1 .* out of reach .* beyond 0.9\d* m"):
+    with pytest.raises(PlanningError, match=r"waypoint 2 .* out of reach .* beyond 0.9\d* m"):
         plan(sc)
 
 
@@ -91,7 +93,7 @@ def test_unreachable_waypoint_within_the_reach_bound_named():
             {"position": [0.35, 0.2, 0.2], "rpy": [1.2, 0.3, 0.0]},
         ]
     )
-    with pytest.raises(PlanningError, match=r"waypoint 1 .* is unreachable .* best IK error \d"):
+    with pytest.raises(PlanningError, match=r"waypoint 2 .* is unreachable .* best IK error \d"):
         plan(sc)
 
 
@@ -99,9 +101,9 @@ def test_search_that_fails_raises_naming_the_segment(monkeypatch):
     # A search starved of RRT rounds, particles and iterations does not get round the ball (for
     # this seed: a 2-particle swarm still finds a detour by luck for some): it must say so
     # (naming the segment and the best clearance), never hand back a colliding path.
-    import planners.paths
+    import planners.search.rrt
 
-    monkeypatch.setattr(planners.paths, "RRT_ROUNDS", 0)
+    monkeypatch.setattr(planners.search.rrt, "ROUNDS", 0)
     sc = _two_point(
         obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.12]}],
         planner={
@@ -110,7 +112,7 @@ def test_search_that_fails_raises_naming_the_segment(monkeypatch):
     )
     with pytest.raises(
         PlanningError,
-        match=r"segment 1 \(waypoint 0 -> 1\).*best one found has link\d -?\d.* from obstacle_0",
+        match=r"segment 1 \(waypoint 1 -> 2\).*best one found has link\d -?\d.* from obstacle_0",
     ):
         plan(sc)
 
@@ -148,7 +150,8 @@ def test_property_clear_path_or_planning_error(frac, radius, seed):
         assert radius >= 0.045
         return
     assert np.all(result.avoiding.dense.clearance >= 0.01)
-    assert robot.within_limits(result.avoiding.dense.q).all()
+    lo, hi = robot.qlim.T
+    assert np.all((result.avoiding.dense.q >= lo - 1e-9) & (result.avoiding.dense.q <= hi + 1e-9))
 
 
 def test_obstacle_path_robust_to_the_seed(demo_plans):
@@ -179,7 +182,7 @@ def test_cartesian_fallback_is_reported():
     far[:3, 3] = [0.9, 0.0, 0.3]  # beyond reach along the line
     q_end = robot.home + 0.3
     traj = cartesian_trajectory(
-        robot, robot.home, [far], robot.max_velocity, robot.max_acceleration, fallback_q=[q_end]
+        robot, robot.home, [far], Limits(robot.max_velocity, robot.max_acceleration), fallback_q=[q_end]
     )
     assert traj.kind == "mixed" and "joint interpolation used for segment 1" in traj.notes[0]
     np.testing.assert_allclose(traj.q[-1], q_end, atol=1e-12)

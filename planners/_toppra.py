@@ -1,0 +1,46 @@
+"""toppra (Pham & Pham 2018's TOPP-RA), imported once and without matplotlib.pyplot: the time
+laws (:mod:`planners.timing`) and the limits' constraints (:mod:`planners.limits`) use it."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import types
+
+
+def toppra():
+    """toppra, imported once. Its ``toppra.parametrizer`` imports matplotlib.pyplot at import
+    time, for plotting helpers armsim never calls (0.65 s of a fresh process's first plan,
+    matplotlib's own package 0.15 s of it): where they are not loaded yet, toppra gets
+    stand-ins that import the real module on first use, and the stand-ins are taken out of
+    ``sys.modules`` again, so that everyone else imports the real ones. (The standard
+    library's LazyLoader does not serve: the import statement itself reads the module's
+    ``__spec__``, which loads it.)"""
+    if "toppra" in sys.modules:
+        return sys.modules["toppra"]
+    stand_ins = {}
+    for name in ("matplotlib", "matplotlib.pyplot"):
+        if name not in sys.modules:
+            stand_in = types.ModuleType(name)
+
+            def __getattr__(attr, name=name):  # the real module, on first use
+                for loaded in stand_ins:
+                    if sys.modules.get(loaded) is stand_ins[loaded]:
+                        del sys.modules[loaded]
+                return getattr(importlib.import_module(name), attr)
+
+            stand_in.__getattr__ = __getattr__
+            stand_in.__path__ = []  # a package, so that its submodule can be imported
+            stand_ins[name] = sys.modules[name] = stand_in
+    if "matplotlib" in stand_ins and "matplotlib.pyplot" in stand_ins:
+        stand_ins["matplotlib"].pyplot = stand_ins["matplotlib.pyplot"]
+    try:
+        import toppra
+        import toppra.algorithm
+        import toppra.constraint
+    finally:
+        for name, stand_in in stand_ins.items():
+            if sys.modules.get(name) is stand_in:
+                del sys.modules[name]
+    toppra.setup_logging("WARNING")
+    return toppra

@@ -1,0 +1,218 @@
+"""``pso``: the paper's obstacle avoidance by PSO, over joint-space via points.
+
+Joint space, because a rest-to-rest quintic is a straight line in joint space whatever its
+timing, so a candidate's whole-arm geometry is a joint polyline that is evaluated for every
+particle at once with one forward-kinematics pass and one distance pass (a Cartesian candidate
+would need sequential IK per sample per particle). Fitness (:func:`polyline_fitness`) = tool
+path length [m] + TIME_WEIGHT x the polyline's stop-mode duration [s] + 10 x (mean margin
+violation [m]) + 1000 x (worst violation [m]); a candidate is accepted only if its final,
+densely sampled trajectory keeps every margin everywhere and no sample leaves the joint range.
+
+The swarm starts from a free path: the certified RRT-Connect's (:mod:`planners.search.rrt`),
+whose via points (resampled to at most ``max_via_points``) seed a small constriction swarm
+(POLISH) that shortens the path under the fitness within +-POLISH_BOX of them. The first free
+of (the swarm's answer, its seed, the RRT's own nodes) is taken. Where the RRT finds nothing,
+the swarm searches alone, as the paper's method does: 1, then 2 ... ``max_via_points`` via
+points, first in a box around the straight joint line, then in the whole joint range, each
+by a fast swarm (SEARCH_SWARM) and, where its answer is not free, a patient one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from planners.pso import PSOOptions, constriction, pso
+from planners.quintic import rest_to_rest_duration
+from planners.search.base import SEARCH_MARGIN, SegmentSearch, register
+from planners.search.rrt import rrt_nodes
+from planners.validity import Validity
+
+LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first swarm-only search
+TIME_WEIGHT = 0.25  # [m/s]: one second of motion costs as much as 25 cm of end-effector path
+PENALTY = (10.0, 1000.0)  # [1]: x the mean and x the largest clearance shortfall [m] sampled
+# The via-point swarm: Clerc-Kennedy constriction (w = 0.7298, c1 = c2 = 1.496: it converges,
+# where the paper's inertia 0.9 -> 0.4 keeps exploring until its last iterations); it stops
+# when its best improved by less than stall_tol (fitness: metres of tool path, so 1 mm) in
+# stall_iterations iterations. Measured against the paper's inertia with stall 40 / 1e-6 on 30
+# random scenes per arm (bench/README.md): search median 0.134 -> 0.095 s (Puma), 0.235 ->
+# 0.106 s (vx300), path length the same (mean ratio 0.9996 / 1.0000), both demos shorter.
+SEARCH_SWARM = PSOOptions(**constriction(), stall_iterations=20, stall_tol=1e-3)
+# Where its answer is not free, the same box is searched again from it by a patient swarm (the
+# paper's inertia, stall 40 iterations / 1 um) before more room or via points are tried: a
+# swarm that stops early can stop on a detour that grazes an obstacle.
+SEARCH_PATIENT = PSOOptions(stall_iterations=40, stall_tol=1e-6)
+SEARCH_SWARMS = (SEARCH_SWARM, SEARCH_PATIENT)
+# The swarm that shortens the RRT's path: few particles, a box of +-POLISH_BOX [rad] around its
+# via points, POLISH_JITTER [rad] around them at the start, and a short stall rule (6
+# iterations, 1 mm of fitness): it starts from a free path, so it only has to shorten it.
+POLISH = PSOOptions(**constriction(), particles=12, max_iterations=40, stall_iterations=6,
+                    stall_tol=1e-3)  # fmt: skip
+POLISH_BOX = 0.3
+POLISH_JITTER = 0.05
+
+
+def polyline_fitness(robot, coarse: Validity, q_a, q_b, n_via: int, samples: int):
+    """PSO fitness over flattened via points X (P, n_via * n) -> (P,): tool path length [m] +
+    TIME_WEIGHT x the stop-mode duration + penalties on the shortfall of ``coarse``'s margins at
+    the samples. ``fitness(X, bound)``: a particle whose lower bound (its tool chord through
+    the nodes, then its sampled length, each with the time) reaches its bound (P,) (its
+    personal best) cannot win, so the rest is not computed and that lower bound is returned
+    (the bounded protocol of :func:`planners.pso.swarm_batch`)."""
+    n = robot.n
+    world, margins = coarse.world, coarse.margins
+    s = np.linspace(0.0, 1.0, samples, endpoint=False)
+    limits = robot.limits
+    # The samples of the V + 1 segments (then q_b), in the order the penalty takes them.
+    k = np.arange((n_via + 1) * samples + 1)
+    order = np.argsort(np.abs(k % samples - samples / 2) + (k == k[-1]) * samples, kind="stable")
+
+    def fitness(X: np.ndarray, bound: np.ndarray) -> np.ndarray:
+        P = X.shape[0]
+        nodes = np.concatenate(
+            [
+                np.broadcast_to(q_a, (P, 1, n)),
+                X.reshape(P, n_via, n),
+                np.broadcast_to(q_b, (P, 1, n)),
+            ],
+            axis=1,
+        )  # (P, V+2, n)
+        a, b = nodes[:, :-1], nodes[:, 1:]
+        # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
+        time_cost = TIME_WEIGHT * rest_to_rest_duration(b - a, limits).sum(axis=1)
+        # Coarse to fine, each stage a lower bound of the next: the tool's chord through the
+        # nodes (the sampled tool path passes through them), the sampled tool path, then the
+        # clearance penalties. A particle leaves once its bound reaches its personal best.
+        tips = world.tool_positions(nodes.reshape(-1, n)).reshape(P, -1, 3)
+        chord = np.linalg.norm(np.diff(tips, axis=1), axis=-1).sum(axis=1) + time_cost
+        value = chord
+        live = np.flatnonzero(chord * (1.0 - 1e-12) < bound)  # rounding cannot reorder these
+        if live.size == 0:
+            return value
+        L = live.size
+        a, b = a[live], b[live]
+        q = a[:, :, None, :] + s[None, None, :, None] * (b - a)[:, :, None, :]  # (L, V+1, S, n)
+        q = np.concatenate([q.reshape(L, -1, n), np.broadcast_to(q_b, (L, 1, n))], axis=1)
+        ee = world.tool_positions(q.reshape(-1, n)).reshape(L, -1, 3)
+        value[live] = np.linalg.norm(np.diff(ee, axis=1), axis=-1).sum(axis=1) + time_cost[live]
+        todo = np.flatnonzero(value[live] < bound[live])
+        if todo.size:
+            # The clearance penalties, each particle's samples middles first (where detours
+            # graze), stopping once its penalty lower bound reaches its personal best; a
+            # particle that takes every sample gets the same bits as from all at once.
+            i = live[todo]
+            violation, done, lower = world.bounded_violations(
+                q[todo], order, value[i], bound[i], PENALTY, margins, cutoff=margins.obstacle
+            )
+            full, j = violation[done], i[done]
+            value[j] = value[j] + PENALTY[0] * full.mean(axis=1) + PENALTY[1] * full.max(axis=1)
+            value[i[~done]] = lower[~done]
+        return value
+
+    return fitness
+
+
+def _resample(nodes: np.ndarray, count: int, lever: np.ndarray) -> np.ndarray:
+    """``count`` points (count, n) evenly spaced along the polyline ``nodes`` (lever-weighted
+    length), its ends excluded."""
+    steps = (np.abs(np.diff(nodes, axis=0)) * lever).sum(axis=1)
+    at = np.concatenate([[0.0], np.cumsum(steps)])
+    want = at[-1] * np.arange(1, count + 1) / (count + 1)
+    return np.stack([np.interp(want, at, nodes[:, j]) for j in range(nodes.shape[1])], axis=1)
+
+
+def seeded(problem: SegmentSearch):
+    """The RRT-seeded swarm (module docstring) -> (trajectory, vias), or None where the RRT
+    found nothing or nothing it led to is free."""
+    robot, pl = problem.robot, problem.scenario.planner
+    q_a, q_b = problem.q_a, problem.q_b
+    nodes = rrt_nodes(problem)
+    if nodes is None:
+        return None
+    lever = problem.coarse.world.lever
+    rrt_vias = nodes[1:-1] if len(nodes) > 2 else 0.5 * (q_a + q_b)[None]
+    V = min(len(rrt_vias), pl.max_via_points)
+    seed = rrt_vias if len(rrt_vias) == V else _resample(nodes, V, lever)
+    rng = np.random.default_rng([pl.seed, problem.k, 99])
+    x0 = seed.reshape(-1)
+    lower = np.maximum(np.tile(robot.qlim[:, 0], V), x0 - POLISH_BOX)
+    upper = np.minimum(np.tile(robot.qlim[:, 1], V), x0 + POLISH_BOX)
+    init = np.clip(x0 + rng.normal(0.0, POLISH_JITTER, (max(2, pl.particles // 4), x0.size)),
+                   lower, upper)  # fmt: skip
+    init[0] = x0
+    fit = polyline_fitness(robot, problem.coarse.widened(SEARCH_MARGIN), q_a, q_b, V, 24)
+    swarm = replace(POLISH, max_iterations=min(POLISH.max_iterations, pl.iterations))
+    res = pso(fit, lower, upper, swarm, seed=rng, init=init, bounded=True)
+    for vias in (res.position.reshape(V, robot.n), seed, rrt_vias):
+        found = problem.timed(np.vstack([q_a, vias, q_b]))
+        if found is not None:
+            return found, vias
+    return None
+
+
+def swarm_alone(problem: SegmentSearch):
+    """The paper's search without a seed (module docstring) -> (trajectory, vias) or None."""
+    robot, pl = problem.robot, problem.scenario.planner
+    q_a, q_b, n = problem.q_a, problem.q_b, problem.robot.n
+    wider = problem.coarse.widened(SEARCH_MARGIN)
+    for n_via in range(1, pl.max_via_points + 1):
+        # Warm starts: the straight joint line's evenly spaced points, nudged apart.
+        frac = np.arange(1, n_via + 1) / (n_via + 1)
+        line = (q_a + frac[:, None] * (q_b - q_a)).reshape(-1)
+        rng = np.random.default_rng([pl.seed, problem.k, n_via])
+        full_lo = np.tile(robot.qlim[:, 0], n_via)
+        full_hi = np.tile(robot.qlim[:, 1], n_via)
+        init = np.clip(
+            line + rng.normal(0.0, 0.3, (max(2, pl.particles // 4), line.size)), full_lo, full_hi
+        )
+        init[0] = line
+        # First a box around the straight joint line (a detour rarely needs joints far outside
+        # the range the segment already spans: a smaller box converges far more consistently),
+        # sampled coarsely; then the whole joint range, sampled densely.
+        lo_local = np.tile(np.minimum(q_a, q_b) - LOCAL_MARGIN, n_via)
+        hi_local = np.tile(np.maximum(q_a, q_b) + LOCAL_MARGIN, n_via)
+        boxes = [
+            (np.maximum(full_lo, lo_local), np.minimum(full_hi, hi_local), 24),
+            (full_lo, full_hi, 64),
+        ]
+        for lower, upper, samples in boxes:
+            # The search keeps a little extra clearance: its samples are coarser than the final
+            # dense check, and an optimum that grazes the limit at the samples dips below it
+            # between them.
+            fit = polyline_fitness(robot, wider, q_a, q_b, n_via, samples)
+            for swarm in SEARCH_SWARMS:
+                res = pso(
+                    fit,
+                    lower,
+                    upper,
+                    replace(swarm, particles=pl.particles, max_iterations=pl.iterations),
+                    seed=rng,
+                    init=np.clip(init, lower, upper),
+                    bounded=True,
+                )
+                vias = res.position.reshape(n_via, n)
+                found = problem.timed(np.vstack([q_a, vias, q_b]))
+                if found is not None:
+                    return found, vias
+                init = np.vstack([res.position, init[1:]])
+    return None
+
+
+@register
+class PSO:
+    """The RRT-seeded swarm, then the swarm alone (module docstring)."""
+
+    name = "pso"
+
+    def available(self) -> str | None:
+        return None
+
+    def search(self, problem: SegmentSearch):
+        found = seeded(problem) or swarm_alone(problem)
+        if found is None:
+            raise problem.failure(
+                f"with up to {problem.scenario.planner.max_via_points} via points (try more "
+                "planner.particles / planner.iterations, or move an obstacle)"
+            )
+        return found

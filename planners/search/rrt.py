@@ -1,0 +1,54 @@
+"""``rrt``: a certified-free joint path by the compiled RRT-Connect with shortcutting
+(:mod:`planners.kernels.rrt`), its nodes the via points. Also the first stage of ``pso``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planners.kernels import as_input
+from planners.kernels import rrt as krrt
+from planners.search.base import SEARCH_MARGIN, SegmentSearch, register
+
+STEP = 0.2  # [m of motion bound] the RRT's extension
+NODES = 8000  # per tree
+ROUNDS = 20_000  # narrow passages (reaching into a shelf) take thousands
+SHORTCUTS = 200
+
+
+def rrt_nodes(problem: SegmentSearch, rounds: int | None = None) -> np.ndarray | None:
+    """Nodes (k, n) from q_a to q_b of a path certified free with SEARCH_MARGIN more than the
+    margins (or the margins themselves where the ends have less), or None where none was found
+    in ``rounds`` (default ROUNDS)."""
+    robot, coarse = problem.robot, problem.coarse
+    wider = coarse.widened(SEARCH_MARGIN)
+    ends = np.stack([problem.q_a, problem.q_b])
+    if np.any(wider.slack(ends) < krrt.MIN_SLACK):
+        wider = coarse  # the ends themselves must be free
+    seed = int(np.random.default_rng([problem.scenario.planner.seed, problem.k]).integers(2**62))
+    nodes, _ = krrt.rrt_connect(
+        robot.chain, coarse.world.kernel_world, as_input(problem.q_a), as_input(problem.q_b),
+        robot.lower, robot.upper, coarse.world.lever, wider.margin_array,
+        float(wider.margins.obstacle), STEP, NODES, ROUNDS if rounds is None else rounds,
+        SHORTCUTS, seed,
+    )  # fmt: skip
+    return nodes if len(nodes) else None
+
+
+@register
+class RRT:
+    """The compiled RRT-Connect's shortcut path, timed (module docstring)."""
+
+    name = "rrt"
+
+    def available(self) -> str | None:
+        return None
+
+    def search(self, problem: SegmentSearch):
+        nodes = rrt_nodes(problem)
+        if nodes is not None:
+            if len(nodes) == 2:  # the straight line is free: time it through its midpoint
+                nodes = np.stack([nodes[0], 0.5 * (nodes[0] + nodes[1]), nodes[1]])
+            traj = problem.timed(nodes)
+            if traj is not None:
+                return traj, nodes[1:-1]
+        raise problem.failure(f"from the RRT-Connect ({ROUNDS} rounds)")

@@ -1,0 +1,196 @@
+"""The one definition of "free" (OMPL's StateValidityChecker): a configuration is valid when it
+lies in the joint range (within JOINT_RANGE_TOL) and keeps every margin (the clearance from
+every obstacle, the floor margin, the self margin between link capsules that MuJoCo
+collides); a trajectory is free when every dense sample is.
+
+:class:`Validity` answers it for one world; the waypoint IK, every via-point search
+(:mod:`planners.search`), the generator and the simulator's verdict (the ``planned-range``
+fault) ask it, and the MuJoCo distance test checks the distances it is made of.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+
+from planners.collision import CollisionModel, Margins, WorldDistances
+from planners.geometry import Obstacle
+from planners.robots import Robot
+
+JOINT_RANGE_TOL = 1e-9  # [rad] a planned sample may lie this far outside the joint range
+DENSE_DT = 0.001  # [s] a trajectory is checked at least every millisecond ...
+DENSE_EE_STEP = 0.005  # [m] ... and wherever the tool moves more than this between samples
+
+
+def range_excess(q: np.ndarray, qlim: np.ndarray) -> np.ndarray:
+    """How far each joint of q (..., n) lies beyond the joint range qlim (n, 2) [rad]: > 0
+    outside, <= 0 inside -> (..., n). The one rule the planner, the verdict and the simulator's
+    divergence check use."""
+    q = np.asarray(q, dtype=float)
+    return np.maximum(qlim[:, 0] - q, q - qlim[:, 1])
+
+
+def range_violation(q: np.ndarray, qlim: np.ndarray) -> np.ndarray:
+    """How far each configuration q (..., n) lies outside the joint range, its worst joint, 0
+    inside [rad] -> (...,)."""
+    return np.maximum(range_excess(q, qlim), 0.0).max(axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class DenseCheck:
+    """Dense samples of a trajectory with their distances: ``t`` (N,), ``q`` (N, n), ``ee``
+    (N, 3); ``world`` the smallest obstacle / floor / self distance per sample [m];
+    ``slack`` (N,) min over kinds of distance - margin [m] (>= 0 free); ``range_violation``
+    (N,) how far the sample lies outside the joint range [rad] (0 inside)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    ee: np.ndarray
+    world: WorldDistances
+    slack: np.ndarray
+    range_violation: np.ndarray
+
+    @property
+    def clearance(self) -> np.ndarray:
+        """(N,) smallest obstacle distance per sample [m]."""
+        return self.world.obstacle
+
+    @property
+    def min_clearance(self) -> float:
+        return float(self.clearance.min()) if self.clearance.size else float("inf")
+
+    @property
+    def min_slack(self) -> float:
+        return float(self.slack.min()) if self.slack.size else float("inf")
+
+    @property
+    def free(self) -> bool:
+        """Every sample keeps every margin and lies in the joint range."""
+        return self.min_slack >= 0.0 and float(self.range_violation.max()) <= JOINT_RANGE_TOL
+
+
+@dataclass(frozen=True, eq=False)
+class FreeCheck:
+    """:meth:`Validity.free`'s answer: ``free`` (as DenseCheck.free), the smallest slack [m]
+    and the sample it is at (q (n,))."""
+
+    free: bool
+    min_slack: float
+    worst: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Validity:
+    """Validity in one world: ``robot`` (whose joint range is the valid range, narrowed by a
+    planner's joint margin where it plans), its ``world`` (the distances) and the ``margins``.
+
+    Build with :meth:`make`; :meth:`coarse` is the same checker with fewer golden-section
+    iterations for boxes and cylinders (a search's fitness), :meth:`widened` keeps more."""
+
+    robot: Robot
+    world: CollisionModel
+    margins: Margins = field(default_factory=Margins)
+
+    @staticmethod
+    def make(robot: Robot, obstacles: Sequence[Obstacle] = (), margins: Margins | None = None,
+             iterations: int = 60, floor: bool = True) -> Validity:  # fmt: skip
+        world = CollisionModel.make(robot, obstacles, iterations, floor)
+        return Validity(robot, world, Margins() if margins is None else margins)
+
+    def coarse(self, iterations: int = 20) -> Validity:
+        w = self.world
+        return replace(self, world=CollisionModel.make(w.robot, w.obstacles, iterations, w.floor))
+
+    def widened(self, extra: float) -> Validity:
+        """The same world, every margin ``extra`` [m] larger."""
+        return replace(self, margins=self.margins.widened(extra))
+
+    @property
+    def margin_array(self) -> np.ndarray:
+        """(3,) [m] the obstacle, floor and self margins, as the kernels take them."""
+        m = self.margins
+        return np.array([m.obstacle, m.floor, m.self], dtype=float)
+
+    # --- configurations -------------------------------------------------------------------
+
+    def slack(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
+        """(m,) min over every kind of distance - margin [m] for q (m, n): >= 0 keeps every
+        margin (the joint range aside)."""
+        return self.world.slack(q, self.margins, cutoff)
+
+    def range_violation(self, q: np.ndarray) -> np.ndarray:
+        """(m,) how far q (m, n) lies outside the joint range [rad] (0 inside)."""
+        return range_violation(q, self.robot.qlim)
+
+    def valid(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
+        """(m,) bool: q (m, n) keeps every margin and lies in the joint range."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        return (self.slack(q, cutoff) >= 0.0) & (self.range_violation(q) <= JOINT_RANGE_TOL)
+
+    def distances(self, q: np.ndarray, cutoff: float | None = None) -> WorldDistances:
+        """The smallest distance of every kind, and where it is, for q (m, n)."""
+        return self.world.world(q, cutoff)
+
+    def describe(self, q: np.ndarray) -> str:
+        """What the configuration q (n,) is too close to (or outside of), in words."""
+        q = np.asarray(q, dtype=float)
+        names = [o.name for o in self.world.obstacles]
+        parts = []
+        what = self.world.world(q[None]).describe(0, self.margins, names)
+        if what != "nothing":
+            parts.append(what)
+        excess = range_excess(q, self.robot.qlim)
+        j = int(np.argmax(excess))
+        if excess[j] > JOINT_RANGE_TOL:
+            parts.append(f"{self.robot.joint_names[j]} {excess[j]:.3g} rad outside its range")
+        return "; ".join(parts) or "nothing"
+
+    # --- trajectories ---------------------------------------------------------------------
+
+    def dense(self, traj, dt: float = DENSE_DT, ee_step: float = DENSE_EE_STEP) -> DenseCheck:
+        """Sample every dt, subdivide where the end effector moves more than ee_step, and
+        measure every kind of distance at every sample."""
+        t, q, ee = self._samples(traj, dt, ee_step)
+        world = self.world.world(q)
+        return DenseCheck(t, q, ee, world, world.slack(self.margins), self.range_violation(q))
+
+    def free(self, traj) -> FreeCheck:
+        """Whether a trajectory is free on :meth:`dense`'s samples, from the slack alone (the
+        world query's slack-only pass skips the pairs that cannot lower it): a search's test
+        of a candidate, where the per-kind distances of every sample are not needed."""
+        _, q, _ = self._samples(traj, DENSE_DT, DENSE_EE_STEP)
+        slack = self.slack(q)
+        k = int(np.argmin(slack))
+        free = float(slack[k]) >= 0.0 and float(self.range_violation(q).max()) <= JOINT_RANGE_TOL
+        return FreeCheck(free, float(slack[k]), q[k])
+
+    def _samples(self, traj, dt: float, ee_step: float):
+        """Samples (t, q, tool positions) of a trajectory every dt, subdivided where the tool
+        moves more than ee_step."""
+        samples = traj.sample(dt)
+        t, q = samples.t, samples.q
+        ee = self.world.tool_positions(q)
+        steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
+        splits = np.maximum(np.ceil(steps / ee_step).astype(int), 1)
+        split = np.flatnonzero(splits > 1)
+        if split.size:
+            # Only the inserted times are evaluated (at() is pointwise: the samples kept are
+            # the same bits), merged in order: interval i holds t[i] then its splits[i] - 1.
+            start = np.concatenate([[0], np.cumsum(splits)])
+            kept = np.append(start[:-1], start[-1])  # where t[0..N-1] land
+            new = np.ones(start[-1] + 1, dtype=bool)
+            new[kept] = False
+            t_new = np.concatenate(
+                [np.linspace(t[i], t[i + 1], splits[i] + 1)[1:-1] for i in split]
+            )
+            q_new = traj.at(t_new)[0]
+            t_all = np.empty(new.size)
+            q_all = np.empty((new.size, q.shape[1]))
+            ee_all = np.empty((new.size, 3))
+            t_all[kept], q_all[kept], ee_all[kept] = t, q, ee
+            t_all[new], q_all[new] = t_new, q_new
+            ee_all[new] = self.world.tool_positions(q_new)
+            t, q, ee = t_all, q_all, ee_all
+        return t, q, ee
