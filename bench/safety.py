@@ -30,7 +30,7 @@ from planners.errors import PlanningError  # noqa: E402
 from planners.generate import SuiteOptions, generate_suite  # noqa: E402
 from planners.plan import margins_of  # noqa: E402
 from planners.scenario import scenario_from_dict  # noqa: E402
-from sim.job import evaluate  # noqa: E402
+from sim.evaluate import evaluate  # noqa: E402
 
 
 def run_one(table):

@@ -22,7 +22,7 @@ from _util import header  # noqa: E402
 
 from planners.plan import plan  # noqa: E402
 from planners.scenario import demo_scenarios, load_scenario  # noqa: E402
-from sim.render import FrameRenderer, RenderOptions, frame_steps  # noqa: E402
+from sim.app.render import FrameRenderer, RenderOptions, frame_steps  # noqa: E402
 from sim.scene import scene_xml  # noqa: E402
 from sim.simulate import Simulator  # noqa: E402
 

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 
 from planners.generate import SuiteOptions, generate_suite, write_suite  # noqa: E402
-from sim.sweep import ResultsDB, plan_sweep, run_sweep  # noqa: E402
+from sim.app.sweep import ResultsDB, plan_sweep, run_sweep  # noqa: E402
 
 
 def timed_sweep(suite, out, settings, workers, plots=True):

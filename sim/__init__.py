@@ -1,4 +1,11 @@
-"""armsim simulation: everything that touches MuJoCo (models, scenes, simulation, renders, CLI)."""
+"""armsim simulation: everything that touches MuJoCo.
+
+The run's core: the robot's MJCF (:mod:`sim.mjcf`), the scene with its obstacles
+(:mod:`sim.scene`), the simulation under position control with its contact log
+(:mod:`sim.simulate`), the verdict on a simulated path (:mod:`sim.verdict`), the metrics
+(:mod:`sim.metrics`) and one scenario planned and simulated (:mod:`sim.evaluate`). The
+application (command line, runs, sweeps, output folders, plots, renders) is :mod:`sim.app`.
+"""
 
 import os
 

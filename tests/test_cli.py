@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.cli import main
+from sim.app.cli import main
 
 TINY = """
 name = "tiny"
@@ -328,7 +328,7 @@ def test_a_worker_that_dies_ends_the_run_instead_of_hanging(tmp_path):
 
 
 def test_a_bad_file_among_several_stops_the_early_workers(tmp_path, capsys):
-    """The workers start before the files are read (sim.pool): a bad second file still ends
+    """The workers start before the files are read (sim.app.pool): a bad second file still ends
     the run in one line naming it, writes nothing, and leaves no worker behind."""
     import multiprocessing
 
@@ -342,16 +342,16 @@ def test_a_bad_file_among_several_stops_the_early_workers(tmp_path, capsys):
 
 
 def test_the_pool_starts_without_importing_the_project():
-    """sim.cli and sim.pool import only the standard library, so the workers start before the
+    """sim.app.cli and sim.app.pool import only the standard library, so the workers start before the
     parent pays for numba, SciPy and MuJoCo; the pool's demo folder is planners.scenario's."""
     code = (
-        "import sys, sim.cli, sim.pool; "
-        "print(sim.pool.scenario_count([]), sorted(m for m in ('planners', 'numpy', 'mujoco') "
+        "import sys, sim.app.cli, sim.app.pool; "
+        "print(sim.app.pool.scenario_count([]), sorted(m for m in ('planners', 'numpy', 'mujoco') "
         "if m in sys.modules))"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     from planners.scenario import DEMO_DIR, demo_scenarios
-    from sim.pool import DEMO_DIR as POOL_DEMO_DIR
+    from sim.app.pool import DEMO_DIR as POOL_DEMO_DIR
 
     assert res.stdout.split(" ", 1) == [str(len(demo_scenarios())), "[]\n"], res.stderr
     assert POOL_DEMO_DIR == DEMO_DIR

@@ -11,7 +11,7 @@ import pytest
 from planners import fkine, get_robot
 from planners.plan import PATH_NAMES
 from planners.scenario import load_scenario
-from sim.cli import main
+from sim.app.cli import main
 from sim.simulate import ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, ContactLog, SimResult
 from sim.verdict import judge, tracking_bound
 

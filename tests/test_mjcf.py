@@ -155,7 +155,7 @@ tool = {position = [0.0, 0.02, 0.1], rpy = [0.3, 0.0, -0.4]}
 
 def test_user_robot_with_base_and_tool_agrees_with_fkine(tmp_path):
     from planners import load_robot
-    from sim.cli import main
+    from sim.app.cli import main
 
     path = tmp_path / "arm.toml"
     path.write_text(ARM_TOML)

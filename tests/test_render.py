@@ -10,7 +10,7 @@ from planners.errors import RenderError
 from planners.geometry import Obstacle
 from planners.limits import Limits
 from planners.trajectory import joint_trajectory
-from sim.render import FrameRenderer, RenderOptions, frame_steps, write_video
+from sim.app.render import FrameRenderer, RenderOptions, frame_steps, write_video
 from sim.scene import scene_model
 from sim.simulate import Simulator
 
@@ -78,7 +78,7 @@ def test_the_renderer_leaves_the_simulators_model_alone():
     model the simulator steps keeps its colours and settings."""
     from planners.geometry import Obstacle
     from planners.robots import get_robot
-    from sim.render import FrameRenderer, RenderOptions
+    from sim.app.render import FrameRenderer, RenderOptions
     from sim.scene import SceneGeoms, scene_model
 
     model, _ = scene_model(get_robot("vx300"), [Obstacle.make("sphere", [0.3, 0.2, 0.3], [0.05])])
@@ -96,7 +96,7 @@ def test_the_renderer_leaves_the_simulators_model_alone():
 def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
     """Interleaved on one renderer, each run's video has the frames it has alone; the
     comparison puts them side by side, holds the shorter's last frame and carries the titles."""
-    from sim.render import label_patch, write_run_videos
+    from sim.app.render import label_patch, write_run_videos
 
     model, long = run
     robot = get_robot("vx300")
@@ -136,7 +136,7 @@ def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
 
 
 def test_encoder_errors_name_the_file(tmp_path):
-    from sim.render import VideoEncoder
+    from sim.app.render import VideoEncoder
 
     bad = tmp_path / "missing" / "v.mp4"
     with pytest.raises(RenderError, match=r"could not write .*missing/v\.mp4: ffmpeg exited"):

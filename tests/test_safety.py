@@ -17,7 +17,7 @@ from planners.generate import SuiteOptions, generate_suite
 from planners.scenario import scenario_from_dict
 from planners.trajectory import joint_trajectory
 from planners.validity import JOINT_RANGE_TOL
-from sim.job import evaluate
+from sim.evaluate import evaluate
 
 # Low waypoints (down to 6 cm above the floor) and two obstacles across the straight path, so
 # detours go down and around.
@@ -98,7 +98,7 @@ iterations = 150
 
 
 def test_shortest_path_into_the_floor_is_reported_and_avoided(tmp_path):
-    from sim.cli import main
+    from sim.app.cli import main
 
     path = tmp_path / "floor_dip.toml"
     path.write_text(FLOOR_DIP)

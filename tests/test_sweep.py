@@ -17,8 +17,8 @@ from planners.generate import SuiteOptions, generate_suite, to_toml, write_suite
 from planners.plan import validity_of
 from planners.scenario import load_scenario, scenario_from_dict
 from planners.shortest import solve_waypoints, visiting_order
-from sim.report import write_report
-from sim.sweep import COLUMNS, ResultsDB, parse_seeds, parse_settings, plan_sweep, run_sweep
+from sim.app.report import write_report
+from sim.app.sweep import COLUMNS, ResultsDB, parse_seeds, parse_settings, plan_sweep, run_sweep
 
 SMALL = SuiteOptions(robot="vx300", waypoints=3, particles=20, iterations=60)
 
@@ -195,8 +195,8 @@ def test_report_on_a_small_database(tmp_path):
 def test_rrtconnect_baseline(tmp_path):
     pytest.importorskip("ompl")
     from planners.scenario import demo_scenarios
-    from sim.job import evaluate
-    from sim.sweep import load_with
+    from sim.app.sweep import load_with
+    from sim.evaluate import evaluate
 
     path = next(p for p in demo_scenarios() if p.stem == "vx300_table")
     sc = load_with(str(path), 0, (("planner.method", "rrtconnect"),))

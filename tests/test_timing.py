@@ -63,7 +63,7 @@ def test_time_optimal_cartesian_line_beats_the_quintic_within_the_limits():
 
 
 def test_time_optimal_demo_is_clean_and_faster(demo_plans):
-    from sim.job import evaluate
+    from sim.evaluate import evaluate
 
     path = next(p for p in demo_scenarios() if p.stem == "vx300_table")
     sc = replace(load_scenario(path), timing="time_optimal")

@@ -14,13 +14,12 @@ unlike ``multiprocessing.Pool``, notices a worker that dies instead of waiting f
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 from pathlib import Path
 
 # The built-in demos' folder, as planners.scenario.DEMO_DIR (a test checks they agree): read
 # here without importing planners, whose first import costs ~0.4 s.
-DEMO_DIR = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
+DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 
 
 def default_jobs(n_scenarios: int) -> int:
@@ -50,7 +49,7 @@ def kernel_groups(paths: list[str]) -> tuple[str, ...]:
 
 
 class Workers:
-    """Spawned worker processes that run :func:`sim.job.run_scenario` for tasks (scenario,
+    """Spawned worker processes that run :func:`sim.app.job.run_scenario` for tasks (scenario,
     out, options) handed to :meth:`submit`."""
 
     def __init__(self, executor, size: int):
@@ -65,7 +64,7 @@ class Workers:
         """``jobs`` workers (default :func:`default_jobs`) for ``n_scenarios``, started now
         (each imports the project and warms the kernel ``groups`` while the caller goes on);
         None to run in this process: one job, one scenario, or a ``jobs`` below 1 (which
-        :func:`sim.job.run_cli` reports).
+        :func:`sim.app.run.run_cli` reports).
         Side by side, scenarios finish sooner than one after the other: rendering and plotting
         leave a core half idle (measured on 2 cores: the two demos 22.4 s -> 17.0 s)."""
         jobs = default_jobs(n_scenarios) if jobs is None else jobs
@@ -119,12 +118,11 @@ class Workers:
 
     def _remove_leftovers(self) -> None:
         """A worker killed outright could not remove its temporary folder: this process does,
-        for every scenario whose folder is not in place (see run_scenario's names)."""
+        for every scenario whose folder is not in place (:func:`sim.app.output.staging`)."""
+        from sim.app.output import remove_leftovers
+
         for out in self.outs:
-            out = Path(out)
-            for tmp in out.parent.glob(f".{out.name}.*"):
-                if tmp.is_dir():
-                    shutil.rmtree(tmp, ignore_errors=True)
+            remove_leftovers(out)
 
 
 def _died(when: str) -> str:
@@ -154,8 +152,8 @@ def _worker_init(counter, size: int, groups) -> None:
 
     # One thread per worker for the kernels' large batches: the workers already fill the cores.
     set_threads(1)
-    import sim.job  # noqa: F401  (everything a task needs, imported before the task comes)
-    import sim.plots  # noqa: F401
+    import sim.app.job  # noqa: F401  (everything a task needs, imported before the task comes)
+    import sim.app.plots  # noqa: F401
     from planners.warmup import warm
 
     # The kernels the scenarios need, while the parent reads their files: on a first run each
@@ -186,10 +184,10 @@ def _leave(signum, frame) -> None:
 
 def _starred_run(task):
     global _busy
-    from sim.job import _timed_run
+    from sim.app.job import timed_run
 
     _busy = True
     try:
-        return _timed_run(*task)
+        return timed_run(*task)
     finally:
         _busy = False

@@ -171,7 +171,7 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
     if kernel_threads is not None:
         numba.set_num_threads(max(1, min(kernel_threads, numba.config.NUMBA_NUM_THREADS)))
 
-    from sim.job import JobOptions, run_scenario
+    from sim.app.job import JobOptions, run_scenario
 
     row = {c: None for c in COLUMNS}
     row.update(
@@ -369,7 +369,7 @@ def run_sweep(
 
 
 def run_cli(args) -> int:
-    """``armsim sweep``: see :func:`sim.cli.build_parser`."""
+    """``armsim sweep``: see :func:`sim.app.cli.build_parser`."""
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected >= 1, got {args.workers}")
     seeds, settings = parse_seeds(args.seeds), parse_settings(args.set or [])

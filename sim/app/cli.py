@@ -76,15 +76,15 @@ def _cmd_ik(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.pool import Workers, kernel_groups, scenario_count
+    from sim.app.pool import Workers, kernel_groups, scenario_count
 
-    # The workers first: they import the project while this process does (sim.pool).
+    # The workers first: they import the project while this process does (sim.app.pool).
     workers = Workers.start(
         scenario_count(args.scenarios), getattr(args, "jobs", None), kernel_groups(args.scenarios)
     )
     try:
         _import_mujoco()
-        from sim.job import run_cli
+        from sim.app.run import run_cli
 
         return run_cli(args, workers)
     finally:
@@ -141,13 +141,13 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from sim.sweep import run_cli
+    from sim.app.sweep import run_cli
 
     return run_cli(args)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from sim.report import run_cli
+    from sim.app.report import run_cli
 
     return run_cli(args)
 
@@ -281,7 +281,7 @@ def _import_mujoco() -> None:
 def _user_error() -> type:
     """planners.errors.ArmsimError, imported only once an exception is being matched: this
     module imports nothing of the project at the top, so ``armsim run`` starts its workers
-    before paying for the project's imports (sim.pool)."""
+    before paying for the project's imports (sim.app.pool)."""
     from planners.errors import ArmsimError
 
     return ArmsimError

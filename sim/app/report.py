@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from planners.errors import ArmsimError
-from sim.sweep import COLUMNS, ResultsDB
+from sim.app.sweep import COLUMNS, ResultsDB
 
 PAPER_LENGTH_OVERHEAD = {"puma560": 1.36, "vx300": 1.07}  # Robot 1, Robot 2 (Tables 2, 3)
 
