@@ -155,6 +155,27 @@ MUTANTS = [
         "qdd[:-1] = qacc[:-1]",
         ["tests/test_metrics.py", "tests/test_simulate.py"],
     ),
+    (
+        "IK position error written 0.5 m high",
+        "sim/metrics.py",
+        '"position_error_m": float(res.position_error),',
+        '"position_error_m": float(res.position_error) + 0.5,',
+        ["tests/test_metrics.py"],
+    ),
+    (
+        "self contacts written as none",
+        "sim/metrics.py",
+        '"robot_self": sim.contacts.summary(ROBOT_SELF),',
+        '"robot_self": {**sim.contacts.summary(ROBOT_SELF), "count": 0},',
+        ["tests/test_metrics.py"],
+    ),
+    (
+        "sphere distance with the radius 0.1 % small",
+        "planners/kernels/distance.py",
+        "        return point_segment(cx, cy, cz, ax, ay, az, bx, by, bz) - radius - s0",
+        "        return point_segment(cx, cy, cz, ax, ay, az, bx, by, bz) - radius - 0.999 * s0",
+        ["tests/test_sim_distances.py"],
+    ),
     # --- the job
     (
         "npz planned q is the tracked q",

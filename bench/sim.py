@@ -53,7 +53,7 @@ for path in demo_scenarios():
     opts = RenderOptions()
     fr = FrameRenderer(model, opts)
     t0 = time.perf_counter()
-    frames = fr.frames(res, "avoiding")
+    frames = list(fr.iter_frames(res, "avoiding"))
     ours = time.perf_counter() - t0
     fr.close()
     renderer = mujoco.Renderer(model, opts.height, opts.width)

@@ -105,6 +105,7 @@ def ik_metrics(order, ik: tuple[IKResult, ...], study: list[IKResult] | None) ->
         if study is not None:
             s = study[rank]
             entry["pure_pso"] = {
+                "q_rad": _list(s.q),
                 "iterations": int(s.iterations),
                 "position_error_m": float(s.position_error),
                 "orientation_error_rad": float(s.orientation_error),

@@ -183,13 +183,11 @@ def _classify(model, g1, g2):
     return "other", None
 
 
-@pytest.mark.parametrize("name", PATH_NAMES)
-def test_contacts_and_verdict_replayed_in_mujoco(run_dir, name):
-    """Replay the written controls in the written scene.xml: the same contacts, by kind."""
-    scenario, out, metrics, arrays = run_dir
+def _replay_contacts(out, z):
+    """Replay the written controls z["sim_ctrl"] in the written scene.xml: the contacts by
+    this test's classification, {kind: [(step, link, penetration)]}."""
     model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
     data = mujoco.MjData(model)
-    z = arrays[name]
     data.qpos[:] = z["sim_q"][0]
     data.ctrl[:] = z["sim_ctrl"][0]
     mujoco.mj_forward(model, data)
@@ -201,9 +199,35 @@ def test_contacts_and_verdict_replayed_in_mujoco(run_dir, name):
             kind, link = _classify(model, *data.contact.geom[i])
             if kind in seen:
                 seen[kind].append((k, link, -data.contact.dist[i]))
-    np.testing.assert_allclose(data.qpos, z["sim_q"][-1] + z["sim_qd"][-1] * 0, atol=1e-3)
+    np.testing.assert_allclose(data.qpos, z["sim_q"][-1], atol=1e-3)
+    return seen
+
+
+def _expected_faults(name, seen, z, m, model, qlim):
+    """The faults of a path from the arrays and the replayed contacts alone (README: verdict)."""
+    faults = {k.replace("_", "-") for k, rows in seen.items() if rows}
+    until = z["t"][-1]
+    if name == "shortest":
+        faults.discard("robot-obstacle")  # expected there: the paper's contrast
+        if seen["robot_obstacle"]:
+            until = min(until, seen["robot_obstacle"][0][0] * 0.001)
+    judged = z["sim_t"] <= until + 1e-12
+    err = np.abs(z["sim_q_ref"] - z["sim_q"])[judged].max(axis=0)
+    if np.any(err > np.asarray(m["tracking_error_rad"]["bound"])):
+        faults.add("tracking")
+    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+    if np.any((z["sim_q"][judged] < lo) | (z["sim_q"][judged] > hi)):
+        faults.add("joint-limit")
+    if np.any((z["q"] < qlim[:, 0] - 1e-9) | (z["q"] > qlim[:, 1] + 1e-9)):
+        faults.add("planned-range")
+    return faults
+
+
+def _check_contacts_and_verdict(out, metrics, name, z, qlim):
+    seen = _replay_contacts(out, z)
+    m = metrics["paths"][name]
     for kind, rows in seen.items():
-        c = metrics["paths"][name]["contacts"][kind]
+        c = m["contacts"][kind]
         assert c["count"] == len(rows), kind
         assert c["steps"] == len({r[0] for r in rows}), kind
         if rows:
@@ -212,43 +236,170 @@ def test_contacts_and_verdict_replayed_in_mujoco(run_dir, name):
             assert c["max_penetration"] == pytest.approx(max(r[2] for r in rows), abs=1e-12)
         else:
             assert c["first_time"] is None and c["max_penetration"] == 0.0
+    model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    expected = _expected_faults(name, seen, z, m, model, qlim)
+    assert {f["kind"] for f in m["verdict"]["faults"]} == expected
+    assert m["verdict"]["clean"] == (not expected)
+    return seen, expected
+
+
+@pytest.mark.parametrize("name", PATH_NAMES)
+def test_contacts_and_verdict_replayed_in_mujoco(run_dir, name):
+    """Replay the written controls in the written scene.xml: the same contacts, by kind, and
+    the same faults as the arrays and those contacts give."""
+    scenario, out, metrics, arrays = run_dir
+    seen, expected = _check_contacts_and_verdict(out, metrics, name, arrays[name],
+                                                 scenario.robot.qlim)  # fmt: skip
     if name == "shortest":
         assert seen["robot_obstacle"], "the probe's shortest path runs through the ball"
-    verdict = metrics["paths"][name]["verdict"]
-    faulty = {k.replace("_", "-") for k, rows in seen.items() if rows}
-    if name == "shortest":
-        faulty.discard("robot-obstacle")  # expected there: the paper's contrast
-    assert {f["kind"] for f in verdict["faults"]} >= faulty
-    assert verdict["clean"] == (not verdict["faults"])
-    assert metrics["clean"] == metrics["paths"]["avoiding"]["verdict"]["clean"]
+    else:
+        assert metrics["clean"] == (not expected)
 
 
-def test_clearances_recomputed_with_mj_geomdistance(run_dir):
+def test_self_contacts_and_their_fault_reach_metrics_json(tmp_path, monkeypatch):
+    """A run whose paths fold the arm into itself (the plan replaced by a joint line into a
+    self-touching configuration, as no planned path does): metrics.json counts the self
+    contacts MuJoCo makes when its controls are replayed, names the fault, and the run exits 3
+    with its results written."""
+    from dataclasses import replace
+
+    import sim.evaluate
+    from planners.collision import CollisionModel
+    from planners.plan import plan, summarise, validity_of
+    from planners.trajectory import joint_trajectory
+
+    robot = get_robot("vx300")
+    world = CollisionModel.make(robot, ())
+    rng = np.random.default_rng(0)
+    q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (4096, robot.n))
+    w = world.world(q)
+    line = np.linspace(0.0, 1.0, 200)[:, None]
+    folded = next(
+        qk for qk in q[(w.self < -0.02) & (w.floor > 0.05)]
+        if world.world(robot.home + line * (qk - robot.home)).floor.min() > 0.01
+    )  # fmt: skip
+    traj = joint_trajectory(np.stack([robot.home, folded]), robot.limits)
+    real_plan = plan
+
+    def folding_plan(scenario):
+        result = real_plan(scenario)
+        validity, none = validity_of(scenario), [np.empty((0, robot.n))]
+        nodes = traj.nodes
+        return replace(
+            result,
+            shortest=summarise("shortest", validity, traj, nodes, none),
+            avoiding=summarise("avoiding", validity, traj, nodes, none),
+        )
+
+    monkeypatch.setattr(sim.evaluate, "plan", folding_plan)
+    ends = fkine(robot, np.stack([robot.home, folded]))[:, :3, 3]
+    scene = tmp_path / "fold.toml"
+    scene.write_text(
+        'name = "fold"\nrobot = "vx300"\ninterpolation = "joint"\n'
+        + "".join(f"[[waypoints]]\nposition = {p.round(4).tolist()}\n" for p in ends)
+    )
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out), "--no-render", "--no-plots", "--quiet",
+                 "--jobs", "1"]) == 3  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    for name in PATH_NAMES:
+        z = dict(np.load(out / name / "trajectory.npz"))
+        seen, expected = _check_contacts_and_verdict(out, metrics, name, z, robot.qlim)
+        assert seen["robot_self"] and metrics["paths"][name]["contacts"]["robot_self"]["count"]
+        assert "robot-self" in expected
+    assert metrics["clean"] is False
+
+
+def test_ik_errors_recomputed_by_forward_kinematics(run_dir):
+    """Each waypoint's IK entry, and the pure-PSO study's, against forward kinematics of the
+    configuration it reports; the refined ones are the waypoint nodes of both paths."""
+    scenario, _, metrics, arrays = run_dir
+    robot = scenario.robot
+    assert [e["waypoint"] for e in metrics["ik"]] == metrics["scenario"]["order"]
+    for rank, entry in enumerate(metrics["ik"]):
+        wp = scenario.waypoints[entry["waypoint"]]
+        for record in (entry, entry["pure_pso"]):
+            T = fkine(robot, np.array(record["q_rad"]))
+            assert record["position_error_m"] == pytest.approx(
+                np.linalg.norm(T[:3, 3] - wp.position), abs=1e-12
+            )
+        assert entry["success"] == (entry["position_error_m"] <= 1e-6)
+        assert entry["pure_pso"]["position_error_m"] > entry["position_error_m"]
+        for name in PATH_NAMES:
+            z = arrays[name]
+            q_node = z["node_q"][z["waypoint_index"][rank]]
+            np.testing.assert_allclose(q_node, entry["q_rad"], atol=1e-12)
+
+
+def _mujoco_distances(model, q):
+    """Per sample q (N, n): the smallest distance [m] from a robot collision geom to an obstacle,
+    to the floor and between two robot geoms, over the pairs MuJoCo itself would collide
+    (contype / conaffinity, parent-child and <exclude> filtering), by mj_geomDistance."""
+    data = mujoco.MjData(model)
+    robot = [g for g in range(model.ngeom) if model.geom(g).name.endswith("_collision")]
+    obstacles = [g for g in range(model.ngeom) if model.geom(g).name.startswith("obstacle_")]
+    floor = model.geom("floor").id
+    excluded = {(int(e) >> 16, int(e) & 0xFFFF) for e in model.exclude_signature}
+
+    def collides(g1, g2):
+        b1, b2 = int(model.geom_bodyid[g1]), int(model.geom_bodyid[g2])
+        if b1 == b2 or (min(b1, b2), max(b1, b2)) in excluded:
+            return False
+        if b1 and b2 and (model.body_parentid[b1] == b2 or model.body_parentid[b2] == b1):
+            return False
+        return bool(model.geom_contype[g1] & model.geom_conaffinity[g2]
+                    or model.geom_contype[g2] & model.geom_conaffinity[g1])  # fmt: skip
+
+    pairs = {
+        "obstacle": [(g, o) for g in robot for o in obstacles if collides(g, o)],
+        "floor": [(g, floor) for g in robot if collides(g, floor)],
+        "self": [(a, b) for i, a in enumerate(robot) for b in robot[i + 1 :] if collides(a, b)],
+    }
+    out = {kind: np.full(len(q), np.inf) for kind in pairs}
+    for k, qk in enumerate(q):
+        data.qpos[:] = qk
+        mujoco.mj_kinematics(model, data)
+        for kind, kind_pairs in pairs.items():
+            for a, b in kind_pairs:
+                out[kind][k] = min(out[kind][k], mujoco.mj_geomDistance(model, data, a, b, 1.0, None))
+    return out, {kind: len(p) for kind, p in pairs.items()}
+
+
+def test_planned_distances_recomputed_with_mj_geomdistance(run_dir):
+    """The planned minima (obstacle, floor, self, per segment) against MuJoCo's distances at
+    every written 1 ms sample. The planner measures on those samples and more (subdivided
+    where the tool moves faster than 5 mm per sample), so its minimum is at most MuJoCo's,
+    and below it by no more than what moving between two samples allows."""
     scenario, out, metrics, arrays = run_dir
     model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
     model.opt.ccd_tolerance = 1e-12
-    data = mujoco.MjData(model)
-    robot_geoms = [g for g in range(model.ngeom) if model.geom(g).name.endswith("_collision")]
-    obstacle = model.geom("obstacle_0").id
-    floor = model.geom("floor").id
     for name in PATH_NAMES:
-        q = arrays[name]["q"][::5]
-        d_obs, d_floor = np.inf, np.inf
-        for qk in q:
-            data.qpos[:] = qk
-            mujoco.mj_kinematics(model, data)
-            for g in robot_geoms:
-                d_obs = min(d_obs, mujoco.mj_geomDistance(model, data, g, obstacle, 1.0, None))
-                if model.body(model.geom_bodyid[g]).name != "link1":
-                    d_floor = min(d_floor, mujoco.mj_geomDistance(model, data, g, floor, 1.0, None))
-        m = metrics["paths"][name]
-        # Every 5th planned sample: the minimum over all of them can only be smaller.
-        assert m["min_planned_clearance_m"] <= d_obs + 1e-9
-        assert m["min_planned_clearance_m"] == pytest.approx(d_obs, abs=2e-3)
-        assert m["min_planned_floor_distance_m"] <= d_floor + 1e-9
-        assert m["min_planned_floor_distance_m"] == pytest.approx(d_floor, abs=2e-3)
+        z, m = arrays[name], metrics["paths"][name]
+        d, counts = _mujoco_distances(model, z["q"])
+        assert counts["obstacle"] and counts["floor"] and counts["self"], counts
+        for kind, key in (("obstacle", "min_planned_clearance_m"),
+                          ("floor", "min_planned_floor_distance_m"),
+                          ("self", "min_planned_self_distance_m")):  # fmt: skip
+            assert m[key] <= d[kind].min() + 1e-9, (name, kind)
+            assert m[key] == pytest.approx(d[kind].min(), abs=1e-4), (name, kind)
+        bounds = z["node_times"][z["waypoint_index"]]
+        seg = np.clip(np.searchsorted(bounds, z["t"], side="right") - 1, 0, len(bounds) - 2)
+        for k, planned in enumerate(m["segment_min_clearance_m"]):
+            mine = d["obstacle"][seg == k].min()
+            assert planned <= mine + 1e-9 and planned == pytest.approx(mine, abs=1e-4), (name, k)
+    # (Measured on the probe: equal to 1e-12; the 1e-4 allows a minimum between two samples.)
     assert metrics["paths"]["avoiding"]["min_planned_clearance_m"] >= scenario.planner.clearance
     assert metrics["paths"]["shortest"]["min_planned_clearance_m"] < 0
+
+
+def test_overheads_recomputed_from_the_arrays(run_dir):
+    _, _, metrics, arrays = run_dir
+    length = {p: _path_length(arrays[p]["ee"]) for p in PATH_NAMES}
+    duration = {p: arrays[p]["t"][-1] for p in PATH_NAMES}
+    o = metrics["overheads"]
+    assert o["path_length_ratio"] == pytest.approx(length["avoiding"] / length["shortest"], rel=1e-3)
+    assert o["time_ratio"] == pytest.approx(duration["avoiding"] / duration["shortest"], rel=1e-12)
+    assert o["path_length_ratio"] > 1.0  # the detour is longer
 
 
 def _synthetic_sim(robot, contacts: ContactLog, n_steps=200, q_offset=0.0):

@@ -4,7 +4,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planners import PlanningError, fkine, get_robot
-from planners.limits import Limits
 from planners.plan import plan
 from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
 from planners.shortest import visiting_order
@@ -174,15 +173,3 @@ def test_obstacle_path_robust_to_the_seed(demo_plans):
     assert max(lengths) / min(lengths) < 1.1, lengths
 
 
-def test_cartesian_fallback_is_reported():
-    from planners.trajectory import cartesian_trajectory
-
-    robot = get_robot("vx300")
-    far = fkine(robot, robot.home)
-    far[:3, 3] = [0.9, 0.0, 0.3]  # beyond reach along the line
-    q_end = robot.home + 0.3
-    traj = cartesian_trajectory(
-        robot, robot.home, [far], Limits(robot.max_velocity, robot.max_acceleration), fallback_q=[q_end]
-    )
-    assert traj.kind == "mixed" and "joint interpolation used for segment 1" in traj.notes[0]
-    np.testing.assert_allclose(traj.q[-1], q_end, atol=1e-12)

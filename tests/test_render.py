@@ -10,7 +10,7 @@ from planners.errors import RenderError
 from planners.geometry import Obstacle
 from planners.limits import Limits
 from planners.trajectory import joint_trajectory
-from sim.app.render import FrameRenderer, RenderOptions, frame_steps, write_video
+from sim.app.render import FrameRenderer, RenderOptions, VideoEncoder, frame_steps
 from sim.scene import scene_model
 from sim.simulate import Simulator
 
@@ -45,13 +45,15 @@ def test_mp4_decodes_with_expected_frames(run, tmp_path):
     options = RenderOptions(width=96, height=64, fps=10)
     renderer = _renderer(model, options)
     try:
-        frames = renderer.frames(sim, "avoiding")
+        frames = list(renderer.iter_frames(sim, "avoiding"))
     finally:
         renderer.close()
     expected = len(frame_steps(sim, 10))
     assert len(frames) == expected >= 5
     path = tmp_path / "run.mp4"
-    write_video(path, frames, 10)
+    with VideoEncoder(path, frames[0].shape[:2], 10) as video:
+        for frame in frames:
+            video.add(frame)
     meta, video = read_video(path)
     assert meta["codec"] == "h264"
     assert video.shape == (expected, 64, 96, 3)
@@ -105,13 +107,13 @@ def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
     options = RenderOptions(width=96, height=64, fps=10)
     renderer = _renderer(model, options)
     try:
-        alone = {"shortest": renderer.frames(short, "shortest"),
-                 "avoiding": renderer.frames(long, "avoiding")}  # fmt: skip
+        alone = {"shortest": list(renderer.iter_frames(short, "shortest")),
+                 "avoiding": list(renderer.iter_frames(long, "avoiding"))}  # fmt: skip
         paths = write_run_videos(
             renderer, {"shortest": short, "avoiding": long}, {"shortest": "A", "avoiding": "B"},
             tmp_path,
         )  # fmt: skip
-        again = renderer.frames(long, "avoiding")
+        again = list(renderer.iter_frames(long, "avoiding"))
     finally:
         renderer.close()
     assert [p.name for p in paths] == ["shortest.mp4", "avoiding.mp4", "comparison.mp4"]

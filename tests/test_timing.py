@@ -8,7 +8,7 @@ import pytest
 from planners import get_robot
 from planners.limits import Limits
 from planners.scenario import demo_scenarios, load_scenario
-from planners.segments import CartesianSegment, TimedLineSegment, cartesian_segment
+from planners.segments import TimedLineSegment, cartesian_segment
 from planners.trajectory import joint_trajectory
 from planners.transforms import pose
 
@@ -50,12 +50,17 @@ def test_time_optimal_cartesian_line_beats_the_quintic_within_the_limits():
     kw = dict(weights=np.ones(6), limits=robot.limits)
     quintic = cartesian_segment(robot, q0, T1, **kw)
     optimal = cartesian_segment(robot, q0, T1, timing="time_optimal", **kw)
-    assert isinstance(optimal, CartesianSegment) and optimal.law is not None
     assert optimal.duration < quintic.duration
     t = np.linspace(0, optimal.duration, 6001)
     q, qd, qdd = optimal.evaluate(t)
     assert np.all(np.abs(qd).max(0) <= robot.max_velocity * (1 + 1e-6))
     assert np.all(np.abs(qdd).max(0) <= robot.max_acceleration * (1 + 1e-6))
+    # Time-optimal: some limit is active nearly all the way (a law with slack anywhere for a
+    # stretch of the line could go faster there); the quintic rides a limit only near its peak.
+    ratio = robot.limits.ratio(qd, qdd)
+    assert np.mean(ratio > 0.97) > 0.9
+    _, qd5, qdd5 = quintic.evaluate(np.linspace(0, quintic.duration, 6001))
+    assert np.mean(robot.limits.ratio(qd5, qdd5) > 0.97) < 0.5
     ee = fkine(robot, q)[:, :3, 3]  # still on the straight line
     d = T1[:3, 3] - T0[:3, 3]
     off = (ee - T0[:3, 3]) - ((ee - T0[:3, 3]) @ d / (d @ d))[:, None] * d

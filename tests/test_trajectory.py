@@ -258,3 +258,15 @@ def test_continuous_falls_back_towards_stop_where_no_duration_fits(monkeypatch):
     assert Limits([1.0, 1.0], [2.0, 2.0]).within(*traj.peaks(), rel=1e-9)
     q, _, _ = traj.at(traj.node_times)
     np.testing.assert_allclose(q, W, atol=1e-12)
+
+
+def test_cartesian_fallback_is_reported():
+    robot = get_robot("vx300")
+    far = fkine(robot, robot.home)
+    far[:3, 3] = [0.9, 0.0, 0.3]  # beyond reach along the line
+    q_end = robot.home + 0.3
+    traj = cartesian_trajectory(
+        robot, robot.home, [far], Limits(robot.max_velocity, robot.max_acceleration), fallback_q=[q_end]
+    )
+    assert traj.kind == "mixed" and "joint interpolation used for segment 1" in traj.notes[0]
+    np.testing.assert_allclose(traj.q[-1], q_end, atol=1e-12)

@@ -119,23 +119,6 @@ class FrameRenderer:
     def close(self) -> None:
         self.renderer.close()
 
-    def frames(
-        self,
-        result: SimResult,
-        name: str,
-        n_frames: int | None = None,
-        progress: Callable[[int], None] | None = None,
-    ) -> list[np.ndarray]:
-        """Render a run; with ``n_frames`` longer than the run, the last frame is held."""
-        out = []
-        for frame in self.iter_frames(result, name):
-            out.append(frame)
-            if progress:
-                progress(1)
-        while n_frames is not None and len(out) < n_frames:
-            out.append(out[-1])
-        return out
-
     def iter_frames(self, result: SimResult, name: str) -> Iterator[np.ndarray]:
         """The run's frames, (height, width, 3) uint8 each, one at a time (``t = f / fps``).
 
@@ -300,13 +283,6 @@ class VideoEncoder:
             self.close()
         else:
             self.kill()
-
-
-def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
-    """An H.264 MP4 of ``frames`` (see :class:`VideoEncoder`)."""
-    with VideoEncoder(path, frames[0].shape[:2], fps) as video:
-        for frame in frames:
-            video.add(frame)
 
 
 def write_run_videos(
