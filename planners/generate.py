@@ -61,7 +61,8 @@ from planners.collision import CollisionModel, Margins
 from planners.errors import ScenarioError
 from planners.geometry import Obstacle
 from planners.kinematics import fkine
-from planners.robots import Robot, get_robot
+from planners.robot_files import load_robot
+from planners.robots import Robot
 from planners.transforms import matrix_to_rpy
 
 MARGIN_SLACK = 0.01  # [m] extra the generator keeps beyond every margin at the waypoints
@@ -315,7 +316,7 @@ def _modes(o: SuiteOptions, rng) -> tuple[str, str]:
 def generate_scenario(options: SuiteOptions, rng: np.random.Generator, name: str) -> dict:
     """One random scenario as a TOML-ready table (see the module docstring)."""
     o = options
-    robot = get_robot(o.robot)
+    robot = load_robot(o.robot)
     margins = Margins(o.clearance, o.floor_margin, o.self_margin)
     free = CollisionModel.make(robot, ())
     z_range = LOW_BAND if o.family == "low" else None
@@ -362,7 +363,7 @@ def generate_scenario(options: SuiteOptions, rng: np.random.Generator, name: str
         waypoints.append(wp)
     return {
         "name": name,
-        "description": f"generated: {o.robot}, {o.family} family, {len(obstacles)} obstacle(s), "
+        "description": f"generated: {robot.name}, {o.family} family, {len(obstacles)} obstacle(s), "
         f"{interpolation}/{via}",
         "robot": o.robot,
         "interpolation": interpolation,
@@ -406,12 +407,11 @@ def _matrix_to_euler_xyz(R: np.ndarray) -> np.ndarray:
 
 
 def generate_suite(options: SuiteOptions, count: int, seed: int = 0) -> list[dict]:
-    """``count`` random scenarios (TOML-ready tables) named ``<robot>_<seed>_<index>``."""
+    """``count`` random scenarios (TOML-ready tables) named ``<robot name>_<seed>_<index>``."""
     options.validate()
     rng = np.random.default_rng([int(seed), 7919])
-    return [
-        generate_scenario(options, rng, f"{options.robot}_{seed}_{i:04d}") for i in range(count)
-    ]
+    name = load_robot(options.robot).name  # a robot file's own name, not its path
+    return [generate_scenario(options, rng, f"{name}_{seed}_{i:04d}") for i in range(count)]
 
 
 def to_toml(table: dict) -> str:

@@ -3,10 +3,15 @@
 The same capsules are used by :mod:`planners.collision` (numpy distances) and by
 :mod:`sim.mjcf` (MuJoCo geoms), so the planner and the simulator see one arm.
 
-Link i (1-based) carries up to two capsules, following its DH offsets: the ``d`` capsule from
-the origin of frame i-1 along z_{i-1} by d_i (to the point m_i), and the ``a`` capsule from m_i
-to the origin of frame i (along x_i, length a_i). A segment shorter than 1 mm is dropped, so a
-link with a = d = 0 (a pure wrist joint) carries no capsule.
+The capsules (:class:`planners.capsules.LinkCapsule`) are the robot's own when it brings them
+(fitted to an imported model's collision geoms, :mod:`planners.capsules`). Otherwise, for a DH
+arm, link i (1-based) carries up to two, following its DH offsets: the ``d`` capsule from the
+origin of frame i-1 along z_{i-1} by d_i (to the point m_i), and the ``a`` capsule from m_i to
+the origin of frame i (along x_i, length a_i); for a chain given otherwise (modified DH,
+URDF-style joints), one ``s`` capsule on the line from the origin of frame i-1 (on joint i's
+axis) to the origin of frame i, each end pulled back by its radius, so that links meeting at a
+joint (a spherical shoulder or wrist) do not overlap. A segment shorter than 1 mm is dropped, so a link with a = d = 0 (a pure
+wrist joint) carries no capsule. Radii are ``Robot.link_radii``.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.capsules import LinkCapsule
 from planners.choices import SHAPE_SIZES, SHAPES, SIZE_FORMS
 from planners.errors import ScenarioError
 from planners.robots import Robot
@@ -23,41 +29,27 @@ from planners.transforms import euler_to_matrix
 MIN_SEGMENT = 1e-3  # [m]
 
 
-@dataclass(frozen=True)
-class LinkCapsule:
-    """One collision capsule of the arm.
-
-    Attributes:
-        link: 1-based link (body) index.
-        kind: ``"d"`` (along z_{i-1}) or ``"a"`` (along x_i).
-        radius: [m].
-        local_from, local_to: (3,) endpoints [m] in link i's body frame (frame i-1 turned by q_i
-            about its z axis), as written in the MJCF.
-        frames: the chain frames (0 ... n, :mod:`planners.kernels.chain`) the two endpoints are
-            fixed in, for the planner's distances;
-        points: ((3,), (3,)) the endpoints [m] in those frames. For a DH link the ``d``
-            capsule runs from the origin of frame i-1 along its z axis (which joint i turns
-            about, so the points stay fixed in link i) and the ``a`` capsule from there to the
-            origin of frame i: each endpoint is then an exact frame point.
-    """
-
-    link: int
-    kind: str
-    radius: float
-    local_from: tuple[float, float, float]
-    local_to: tuple[float, float, float]
-    frames: tuple[int, int]
-    points: tuple[tuple[float, float, float], tuple[float, float, float]]
-
-    @property
-    def name(self) -> str:
-        return f"link{self.link}_{self.kind}"
-
-
 def arm_capsules(robot: Robot) -> tuple[LinkCapsule, ...]:
-    """The arm's collision capsules, in link order."""
+    """The arm's collision capsules, in link order (module docstring)."""
+    if robot.capsules is not None:
+        return robot.capsules
     caps = []
     origin = (0.0, 0.0, 0.0)
+    if robot.dh is None:
+        body = robot.body_transforms()
+        for i in range(robot.n):
+            r = float(robot.link_radii[i])
+            end = body[i, :3, 3]
+            length = float(np.linalg.norm(end))
+            if length - 2 * r < MIN_SEGMENT:
+                continue
+            u = end / length
+            a, b = r * u, end - r * u  # each end pulled back by r (neighbours meet at joints)
+            to_x = np.linalg.inv(body[i])
+            pa, pb = (tuple(float(x) for x in (to_x @ np.append(p, 1.0))[:3]) for p in (a, b))
+            la, lb = tuple(float(x) for x in a), tuple(float(x) for x in b)
+            caps.append(LinkCapsule(i + 1, "s", r, la, lb, (i + 1, i + 1), (pa, pb)))
+        return tuple(caps)
     for i in range(robot.n):
         a, _, d, off = robot.dh[i]
         r = float(robot.link_radii[i])
@@ -95,7 +87,10 @@ def bits_collide(a: tuple[int, int], b: tuple[int, int]) -> bool:
 def excluded_link_pairs(robot: Robot) -> tuple[tuple[int, int], ...]:
     """Link pairs (1-based, i < j) written as ``<exclude>`` in the MJCF: adjacent links, which
     touch at their joint, and the two links on either side of links that carry no capsule (a
-    wrist), which meet at the same frame origin."""
+    wrist), which meet at the same frame origin; or the robot's own (an imported model's,
+    from MuJoCo's contact filtering)."""
+    if robot.excluded_pairs is not None:
+        return robot.excluded_pairs
     pairs = [(i, i + 1) for i in range(1, robot.n)]
     with_caps = sorted({c.link for c in arm_capsules(robot)})
     pairs += [(i, j) for i, j in zip(with_caps[:-1], with_caps[1:], strict=True) if j > i + 1]

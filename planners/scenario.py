@@ -16,7 +16,8 @@ from planners import search
 from planners.choices import INTERPOLATIONS, ORDERS, TIMING_METHODS, VIAS, PlannerSettings
 from planners.errors import ArmsimError, ScenarioError
 from planners.geometry import Obstacle, obstacle_problem
-from planners.robots import Robot, load_robot
+from planners.robot_files import is_robot_file, load_robot
+from planners.robots import Robot
 from planners.tables import TableChecker
 from planners.toml_io import read_toml
 from planners.transforms import pose
@@ -86,7 +87,7 @@ def scenario_from_dict(
     robot_spec = data["robot"]
     if not isinstance(robot_spec, str):
         raise ck.fail("robot", f"expected a built-in name or a path, got {robot_spec!r}")
-    if robot_spec.endswith(".toml") and base_dir is not None and not Path(robot_spec).is_absolute():
+    if is_robot_file(robot_spec) and base_dir is not None and not Path(robot_spec).is_absolute():
         robot_spec = str(base_dir / robot_spec)
     try:
         robot = load_robot(robot_spec)

@@ -21,7 +21,7 @@ GROUPS = ("ik", "world", "timing", "line")
 
 
 def _robot():
-    from planners.robots import get_robot
+    from planners.robot_files import get_robot
 
     return get_robot("puma560")
 

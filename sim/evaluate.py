@@ -11,7 +11,7 @@ import mujoco
 from planners.plan import PATH_NAMES, PlanResult, plan
 from planners.scenario import Scenario
 from sim.metrics import scenario_metrics
-from sim.scene import scene_xml
+from sim.scene import compile_scene, scene_xml
 from sim.simulate import SimResult, Simulator
 
 
@@ -42,7 +42,7 @@ def evaluate(scenario: Scenario) -> Evaluation:
     result = plan(scenario)
     timing["planning"] = time.perf_counter() - t0
     xml = scene_xml(scenario.robot, scenario.obstacles)
-    model = mujoco.MjModel.from_xml_string(xml)  # the model simulated is the file written
+    model = compile_scene(xml, scenario.robot)  # the model simulated is the file written
     t0 = time.perf_counter()
     simulator = Simulator(model, scenario.robot)
     sims = {name: simulator.run(result.path(name).trajectory) for name in PATH_NAMES}

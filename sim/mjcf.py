@@ -199,6 +199,9 @@ def robot_root(robot: Robot) -> mjcf.RootElement:
     root = mjcf.RootElement(model=robot.name)
     root.compiler.set_attributes(angle="radian", autolimits=True)
     root.option.set_attributes(timestep=TIMESTEP, integrator="implicitfast")
+    # MJCF has no velocity limits: written where sim.robot_import reads them back.
+    root.custom.add("numeric", name="armsim_max_velocity", data=_fmt(robot.max_velocity))
+    root.custom.add("numeric", name="armsim_max_acceleration", data=_fmt(robot.max_acceleration))
     _add_robot(root, robot)
     kp, kv = _servo_gains(root, robot)
     for i in range(robot.n):

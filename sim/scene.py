@@ -8,6 +8,9 @@ Cameras: ``overview`` (fixed, three-quarter view) and ``side`` (fixed, from -y).
 from __future__ import annotations
 
 import itertools
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -26,7 +29,8 @@ from planners.geometry import (
 from planners.kinematics import reach
 from planners.robots import Robot
 from planners.transforms import matrix_to_quat
-from sim.mjcf import _fmt, link_body_name, robot_root, to_xml
+from sim.mjcf import _fmt, robot_root, to_xml
+from sim.robot_import import servo_actuators
 
 OBSTACLE_RGBA = (0.85, 0.15, 0.15, 0.85)
 
@@ -42,10 +46,20 @@ def _look_at(position: np.ndarray, target: np.ndarray) -> list[float]:
     return _fmt(matrix_to_quat(R))
 
 
+ALL_BITS = 0x7FFFFFFF  # floor and obstacles of an imported arm's scene meet every geom
+ROBOT_FILE = "robot.xml"  # a converted URDF, written beside scene.xml
+
+
 def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootElement:
-    """Robot + floor + lights + cameras + obstacles."""
-    root = robot_root(robot)
+    """Robot + floor + lights + cameras + obstacles. An arm read from a file is not in it:
+    :func:`scene_xml` includes the file."""
+    imported = robot.model_file is not None
+    if imported:
+        root = mjcf.RootElement()
+    else:
+        root = robot_root(robot)
     root.model = f"{robot.name}_scene"
+    bits = (ALL_BITS, ALL_BITS) if imported else None
     root.visual.headlight.set_attributes(ambient=[0.3, 0.3, 0.3], diffuse=[0.5, 0.5, 0.5])
     root.visual.get_children("global").set_attributes(offwidth=1920, offheight=1080)
     root.asset.add(
@@ -87,8 +101,8 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         size=[2 * R, 2 * R, R / 2],
         pos=[0.0, 0.0, FLOOR_HEIGHT] if FLOOR_HEIGHT else None,
         material=floor_mat,
-        contype=FLOOR_CONTYPE,
-        conaffinity=FLOOR_CONAFFINITY,
+        contype=bits[0] if bits else FLOOR_CONTYPE,
+        conaffinity=bits[1] if bits else FLOOR_CONAFFINITY,
     )
     root.worldbody.add(
         "light",
@@ -126,8 +140,8 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
             pos=_fmt(obs.position),
             quat=_fmt(matrix_to_quat(obs.rotation)),
             rgba=OBSTACLE_RGBA,
-            contype=OBSTACLE_CONTYPE,
-            conaffinity=OBSTACLE_CONAFFINITY,
+            contype=bits[0] if bits else OBSTACLE_CONTYPE,
+            conaffinity=bits[1] if bits else OBSTACLE_CONAFFINITY,
             group=1,
         )
     return root
@@ -143,8 +157,8 @@ def obstacle_geom_name(k: int) -> str:
 
 @dataclass(frozen=True, eq=False)
 class SceneGeoms:
-    """What each geom of a compiled scene is, looked up by the names this module and
-    :mod:`sim.mjcf` give them (never parsed back from a name).
+    """What each geom of a compiled scene is: by the body tree for the arm's links, by the
+    names this module gives them for obstacles and the floor (never parsed back from a name).
 
     Attributes:
         link: (ngeom,) 1-based robot link of each geom, 0 if not the robot's.
@@ -160,13 +174,13 @@ class SceneGeoms:
 
     @staticmethod
     def of(model: mujoco.MjModel) -> SceneGeoms:
-        geom, body = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_BODY
-        link = np.zeros(model.ngeom, dtype=int)
-        for i in itertools.count(1):
-            b = mujoco.mj_name2id(model, body, link_body_name(i))
-            if b < 0:
-                break
-            link[model.geom_bodyid == b] = i
+        """Link i is the body of the model's i-th joint and every body welded to it (so a
+        hand fixed to the last link is that link's); names are looked up for obstacles and
+        the floor only."""
+        geom = mujoco.mjtObj.mjOBJ_GEOM
+        link_of_body = np.zeros(model.nbody, dtype=int)
+        link_of_body[model.jnt_bodyid] = np.arange(1, model.njnt + 1)
+        link = link_of_body[model.body_weldid[model.geom_bodyid]]
         obstacle_geoms = []
         for k in itertools.count():
             g = mujoco.mj_name2id(model, geom, obstacle_geom_name(k))
@@ -182,12 +196,59 @@ class SceneGeoms:
         return SceneGeoms(link, obstacle, floor, np.array(obstacle_geoms, dtype=int))
 
 
+def _asset_dirs(path: Path) -> dict[str, str]:
+    """The absolute mesh and texture folders an MJCF file's own ``<compiler>`` names (an
+    included file's relative asset paths would otherwise be read from the scene's folder)."""
+    compiler = ET.parse(path).getroot().find("compiler")
+    get = (lambda k: None) if compiler is None else compiler.get
+    here = path.resolve().parent
+    asset = get("assetdir")
+    out = {}
+    for key in ("meshdir", "texturedir"):
+        folder = get(key) or asset
+        out[key] = str(here / folder) if folder else str(here)
+    return out
+
+
 def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> str:
-    """Self-contained MJCF text of :func:`scene_root` (loadable with ``MjModel.from_xml_path``)."""
-    return to_xml(scene_root(robot, obstacles))
+    """MJCF text of the scene (loadable with ``MjModel.from_xml_path``). For a DH arm it is
+    self-contained; an arm read from a file is included the Menagerie way: its MJCF by
+    absolute path, a converted URDF as ``robot.xml`` beside the scene (:func:`scene_assets`),
+    with position servos added when the model has no actuators."""
+    text = to_xml(scene_root(robot, obstacles))
+    if robot.model_file is None:
+        return text
+    # dm_control names its top default class "/": so may the included file; ours is empty.
+    text = re.sub(r'\s*<default>\s*<default class="/"/>\s*</default>', "", text).replace(' class="/"', "")
+    head, _, rest = text.partition(">")
+    if robot.model_xml is not None:
+        include, model = f'<include file="{ROBOT_FILE}"/>', _compile_robot(robot)
+    else:
+        path = Path(robot.model_file)
+        dirs = " ".join(f'{k}="{v}"' for k, v in _asset_dirs(path).items())
+        include, model = f'<include file="{path}"/>\n  <compiler {dirs}/>', _compile_robot(robot)
+    extra = "" if model.nu else "\n" + servo_actuators(model, robot.force_limit)
+    return f"{head}>\n  {include}{extra}{rest}"
+
+
+def _compile_robot(robot: Robot) -> mujoco.MjModel:
+    if robot.model_xml is not None:
+        return mujoco.MjModel.from_xml_string(robot.model_xml)
+    return mujoco.MjModel.from_xml_path(robot.model_file)
+
+
+def scene_assets(robot: Robot) -> dict[str, str]:
+    """The files :func:`scene_xml` refers to by name: ``robot.xml`` for a converted URDF."""
+    return {} if robot.model_xml is None else {ROBOT_FILE: robot.model_xml}
+
+
+def compile_scene(xml: str, robot: Robot) -> mujoco.MjModel:
+    """The compiled scene of :func:`scene_xml`'s text."""
+    assets = {k: v.encode() for k, v in scene_assets(robot).items()}
+    return mujoco.MjModel.from_xml_string(xml, assets) if assets else mujoco.MjModel.from_xml_string(xml)
 
 
 def scene_model(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> tuple[mujoco.MjModel, str]:
     """Compiled scene and the exact XML it was compiled from."""
     xml = scene_xml(robot, obstacles)
-    return mujoco.MjModel.from_xml_string(xml), xml
+    return compile_scene(xml, robot), xml

@@ -120,7 +120,10 @@ class Simulator:
             )
         self.kp = model.actuator_gainprm[:, 0].copy()
         self.kv = -model.actuator_biasprm[:, 2].copy()
-        self.site = model.site("attachment_site").id
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "attachment_site")
+        self.site = site if site >= 0 else None
+        # Without the site (an imported arm): link n's body frame is X_n, the tool robot.tool.
+        self.tool_body = int(model.jnt_bodyid[n - 1])
         self.geoms = SceneGeoms.of(model)
 
     def run(self, traj: Trajectory, *, feedforward: bool = True, settle: float = 0.3) -> SimResult:
@@ -137,7 +140,9 @@ class Simulator:
         qd_ref[after] = 0.0
         qdd_ref[after] = 0.0
         ctrl = q_ref + (self.kv / self.kp) * qd_ref if feedforward else q_ref.copy()
-        lo, hi = m.actuator_ctrlrange.T
+        limited = m.actuator_ctrllimited.astype(bool)
+        lo = np.where(limited, m.actuator_ctrlrange[:, 0], -np.inf)
+        hi = np.where(limited, m.actuator_ctrlrange[:, 1], np.inf)
         ctrl = np.clip(ctrl, lo, hi)
 
         mujoco.mj_resetData(m, d)
@@ -151,7 +156,7 @@ class Simulator:
         for k in range(N):
             qpos[k] = d.qpos
             qvel[k] = d.qvel
-            ee[k] = d.site_xpos[self.site]
+            ee[k] = self._tool_position()
             d.ctrl[:] = ctrl[k]
             mujoco.mj_step(m, d)
             qacc[k] = d.qacc
@@ -190,6 +195,13 @@ class Simulator:
             self.kp,
             tau_ref,
         )
+
+    def _tool_position(self) -> np.ndarray:
+        d = self.data
+        if self.site is not None:
+            return d.site_xpos[self.site]
+        R = d.xmat[self.tool_body].reshape(3, 3)
+        return d.xpos[self.tool_body] + R @ self.robot.tool[:3, 3]
 
     def _reference_torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques (N, n) [N m] the reference itself needs, M(q) qdd + c(q, qd) (gravity is

@@ -18,7 +18,7 @@ from planners.kernels import chain as kchain
 from planners.kernels import ik as kik
 from planners.kernels import quintic as kquintic
 from planners.kinematics import fkine
-from planners.robots import get_robot
+from planners.robot_files import get_robot
 from planners.scenario import scenario_from_dict
 from planners.transforms import rotation_log
 

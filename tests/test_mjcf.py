@@ -25,7 +25,9 @@ def scene(request):
 
 
 def test_committed_assets_are_up_to_date():
-    for name in robot_names():
+    from planners.arms import BUILTIN  # the shipped arms' files: tests/test_robot_files.py
+
+    for name in BUILTIN:
         assert asset_path(name).read_text() == robot_xml(get_robot(name)), (
             f"assets/robots/{name}.xml is stale: regenerate with "
             f"`armsim model {name} --out assets/robots/{name}.xml`"
@@ -95,6 +97,9 @@ def test_masses(scene):
     total = model.body_mass.sum()
     if robot.name == "puma560":
         np.testing.assert_allclose(model.body_mass[2:], [17.4, 4.8, 0.82, 0.34, 0.09])
+    elif robot.link_mass is not None:  # the published masses, as written
+        links = [model.body(f"link{i + 1}").id for i in range(robot.n)]
+        np.testing.assert_allclose(model.body_mass[links], robot.link_mass)
     else:
         assert 2.0 < total < 4.0  # a desktop arm of its size
 

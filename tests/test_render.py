@@ -79,7 +79,7 @@ def test_the_renderer_leaves_the_simulators_model_alone():
     """The renderer recolours touched obstacles and sets visual scales on its own copy: the
     model the simulator steps keeps its colours and settings."""
     from planners.geometry import Obstacle
-    from planners.robots import get_robot
+    from planners.robot_files import get_robot
     from sim.app.render import FrameRenderer, RenderOptions
     from sim.scene import SceneGeoms, scene_model
 

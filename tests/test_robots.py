@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from planners import RobotFileError, fkine, get_robot, load_robot, robot_names
-from planners.robots import robot_from_dict
+from planners.robot_files import robot_from_dict
 
 
 def test_builtin_names():
-    assert robot_names() == ("puma560", "vx300")
+    assert robot_names() == ("panda", "puma560", "ur5e", "vx300")
     assert get_robot("puma560").n == 6
     assert get_robot("vx300").n == 5
 

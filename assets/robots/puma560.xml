@@ -73,6 +73,10 @@
     <position name="actuator5" class="/" ctrlrange="-1.7453292519943295 1.7453292519943295" forcerange="-20.1 20.1" joint="joint5" kp="676.5" kv="21.53"/>
     <position name="actuator6" class="/" ctrlrange="-4.642575810304916 4.642575810304916" forcerange="-21.3 21.3" joint="joint6" kp="766.3" kv="24.39"/>
   </actuator>
+  <custom>
+    <numeric name="armsim_max_velocity" data="1.5 1.5 1.5 3 3 3"/>
+    <numeric name="armsim_max_acceleration" data="3 3 3 6 6 6"/>
+  </custom>
   <keyframe>
     <key name="home" qpos="0 0.7853981633974483 -3.141592653589793 0 0.7853981633974483 0" ctrl="0 0.7853981633974483 -3.141592653589793 0 0.7853981633974483 0"/>
   </keyframe>

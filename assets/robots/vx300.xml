@@ -61,6 +61,10 @@
     <position name="actuator4" class="/" ctrlrange="-2.2689 1.8675" forcerange="-5 5" joint="joint4" kp="92.42" kv="2.942"/>
     <position name="actuator5" class="/" ctrlrange="-3.141592653589793 3.141592653589793" forcerange="-3 3" joint="joint5" kp="39.82" kv="1.268"/>
   </actuator>
+  <custom>
+    <numeric name="armsim_max_velocity" data="2 2 2 3 3"/>
+    <numeric name="armsim_max_acceleration" data="5 5 5 8 8"/>
+  </custom>
   <keyframe>
     <key name="home" qpos="0 0 0 0 0" ctrl="0 0 0 0 0"/>
   </keyframe>

@@ -21,23 +21,34 @@ for _blas in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_blas, "1")
 
 
-def _cmd_model(args: argparse.Namespace) -> int:
-    from planners.robots import load_robot
-    from sim.scene import scene_xml
+def _load_robot(spec: str):
+    """A robot by name or file; a URDF or an MJCF is read on the simulator's side."""
+    from planners.robot_files import load_robot
 
-    robot = load_robot(args.robot)
+    if Path(spec).suffix.lower() in (".urdf", ".xml"):
+        import sim.robot_import  # noqa: F401  (registers the readers)
+    return load_robot(spec)
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from sim.scene import scene_assets, scene_xml
+
+    robot = _load_robot(args.robot)
     obstacles = ()
     if args.scene:
         from planners.scenario import load_scenario
 
         obstacles = load_scenario(args.scene).obstacles
-    if args.scene or args.with_scene:
+    out = Path(args.out)
+    if args.scene or args.with_scene or robot.model_file is not None:
+        # An arm read from a file is its own model: the scene includes it as it is.
         xml = scene_xml(robot, obstacles)
+        for name, text in scene_assets(robot).items():
+            _write_atomic(out.parent / name, text)
     else:
         from sim.mjcf import robot_xml
 
         xml = robot_xml(robot)
-    out = Path(args.out)
     _write_atomic(out, xml)
     if not args.quiet:
         print(f"wrote {out} ({robot.name}, {robot.n} joints)")
@@ -55,10 +66,9 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     import numpy as np
 
     from planners.ik import solve_ik, weights_for
-    from planners.robots import load_robot
     from planners.transforms import pose
 
-    robot = load_robot(args.robot)
+    robot = _load_robot(args.robot)
     target = pose(args.xyz, args.rpy)
     weights = weights_for(robot, args.rpy is not None)
     result = solve_ik(robot, target, weights=weights, seed=args.seed)
@@ -106,8 +116,13 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     interpolations = tuple(dict.fromkeys(m[0] for m in modes))
     vias = tuple(dict.fromkeys(m[1] for m in modes))
     every_pair = set(modes) == {(i, v) for i in interpolations for v in vias}
+    _load_robot(args.robot)  # a clear error for an unknown robot or a bad file
+    from planners.robot_files import is_robot_file
+
+    # A robot file is written into the scenarios by absolute path: they load from anywhere.
+    robot = str(Path(args.robot).resolve()) if is_robot_file(args.robot) else args.robot
     options = SuiteOptions(
-        robot=args.robot,
+        robot=robot,
         waypoints=args.waypoints,
         obstacles=args.obstacles,
         shapes=tuple(args.shapes.split(",")),
@@ -120,9 +135,6 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         z_range=(args.z_min, args.z_max),
         family=args.family,
     )
-    from planners.robots import load_robot
-
-    load_robot(args.robot)  # a clear error for an unknown robot
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {out}: exists and is not a folder")
@@ -185,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
 
     ik = sub.add_parser("ik", help="solve inverse kinematics by PSO for one target")
-    ik.add_argument("robot", help="built-in robot name or robot TOML file")
+    ik.add_argument("robot", help="a robot name or a robot file: .toml, .urdf or MJCF .xml")
     ik.add_argument("--xyz", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
     ik.add_argument(
         "--rpy",
@@ -202,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a suite of random scenario files",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    gen.add_argument("--robot", default="vx300", help="built-in robot name")
+    gen.add_argument("--robot", default="vx300", help="a robot name or a robot file (.toml, .urdf, MJCF .xml; written into the scenarios by absolute path)")
     gen.add_argument("--count", type=int, default=100, help="scenarios to write")
     gen.add_argument("--seed", type=int, default=0, help="the same seed gives the same files")
     gen.add_argument("--out", required=True, help="output folder (empty, or --force)")
@@ -252,7 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_cmd_report)
 
     model = sub.add_parser("model", help="write the MJCF of a robot (or of a scene)")
-    model.add_argument("robot", help="built-in robot name or robot TOML file")
+    model.add_argument("robot", help="a robot name or a robot file: .toml, .urdf or MJCF .xml")
     model.add_argument("--scene", help="scenario TOML whose obstacles to add")
     model.add_argument("--with-scene", action="store_true", help="add floor, lights, cameras")
     model.add_argument("--out", required=True, help="output .xml file")

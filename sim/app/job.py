@@ -14,6 +14,7 @@ from planners.scenario import Scenario
 from sim.app import output
 from sim.app.render import FrameRenderer, RenderOptions, frame_steps, write_run_videos
 from sim.evaluate import evaluate
+from sim.scene import scene_assets
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,8 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     tmp = output.staging(out)
     try:
         (tmp / "scene.xml").write_text(ev.xml)
+        for name, text in scene_assets(scenario.robot).items():  # a converted URDF
+            (tmp / name).write_text(text)
         for name in PATH_NAMES:
             (tmp / name).mkdir()
             output.write_trajectory(
