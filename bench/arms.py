@@ -32,7 +32,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=100)
     a = ap.parse_args()
     armsim = [sys.executable, "-m", "sim"]
-    print(f"{'arm file':34s} {'scenes':>6s} {'exit code:count':22s} {'replayed':>8s} {'clean':>6s} {'wall [s]':>8s}")
+    print(
+        f"{'arm file':34s} {'scenes':>6s} {'exit code:count':22s} {'replayed':>8s} {'clean':>6s} {'wall [s]':>8s}"
+    )
     for file in a.files:
         work = Path(tempfile.mkdtemp(prefix="arms_"))
         scenes = []
@@ -45,7 +47,7 @@ def main() -> None:
         t0 = time.perf_counter()
         runs = work / "runs"
 
-        def one(scene: Path) -> tuple[int, str]:
+        def one(scene: Path, runs: Path = runs) -> tuple[int, str]:
             # One fresh armsim process per scene, as a user runs it; two at a time (2 cores).
             r = subprocess.run([*armsim, "run", str(scene), "--out", str(runs / scene.stem), "--no-render",
                                 "--no-plots", "--quiet"], capture_output=True, text=True)  # fmt: skip
@@ -55,11 +57,17 @@ def main() -> None:
             results = list(pool.map(one, scenes))
         wall = time.perf_counter() - t0
         codes = Counter(rc for rc, _ in results)
-        written = sorted(p for p in runs.iterdir() if (p / "metrics.json").exists()) if runs.exists() else []
+        written = (
+            sorted(p for p in runs.iterdir() if (p / "metrics.json").exists())
+            if runs.exists()
+            else []
+        )
         clean = 0
         bad = []
         for run in written:
-            rep = subprocess.run([sys.executable, str(REPLAY), str(run)], capture_output=True, text=True)
+            rep = subprocess.run(
+                [sys.executable, str(REPLAY), str(run)], capture_output=True, text=True
+            )
             lines = [json.loads(x) for x in rep.stdout.splitlines() if x.startswith("{")]
             av = lines[-1]["avoiding"] if lines else {"error": rep.stderr[-200:]}
             ok = (not av.get("error") and av["replay_contact_steps"] == 0 and av["replay_self_steps"] == 0
@@ -68,7 +76,10 @@ def main() -> None:
             if not ok:
                 bad.append((run.name, av))
         summary = " ".join(f"{rc}:{k}" for rc, k in sorted(codes.items()))
-        print(f"{file:34s} {len(scenes):6d} {summary:22s} {len(written):8d} {clean:6d} {wall:8.1f}", flush=True)
+        print(
+            f"{file:34s} {len(scenes):6d} {summary:22s} {len(written):8d} {clean:6d} {wall:8.1f}",
+            flush=True,
+        )
         for name, av in bad:
             print(f"    not clean: {name}: {av}")
         reasons = Counter(err.split(":", 2)[-1].strip()[:70] for rc, err in results if rc)

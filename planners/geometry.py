@@ -10,8 +10,8 @@ origin of frame i-1 along z_{i-1} by d_i (to the point m_i), and the ``a`` capsu
 the origin of frame i (along x_i, length a_i); for a chain given otherwise (modified DH,
 URDF-style joints), one ``s`` capsule on the line from the origin of frame i-1 (on joint i's
 axis) to the origin of frame i, each end pulled back by its radius, so that links meeting at a
-joint (a spherical shoulder or wrist) do not overlap. A segment shorter than 1 mm is dropped, so a link with a = d = 0 (a pure
-wrist joint) carries no capsule. Radii are ``Robot.link_radii``.
+joint (a spherical shoulder or wrist) do not overlap. A segment shorter than 1 mm is dropped, so
+a link with a = d = 0 (a pure wrist joint) carries no capsule. Radii are ``Robot.link_radii``.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ for it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -51,6 +51,49 @@ class AccelerationLimit:
         return _toppra.toppra().constraint.JointAccelerationConstraint(a)
 
 
+InverseDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueLimit:
+    """|tau_j(q, qd, qdd)| <= torque_j [N m], tau from ``inverse_dynamics`` (q, qd, qdd (m, n)
+    -> (m, n), :func:`planners.dynamics.inverse_dynamics`): toppra's joint-torque constraint,
+    its coefficients computed for the whole grid in one batched call per term."""
+
+    torque: np.ndarray
+    inverse_dynamics: InverseDynamics
+
+    def toppra(self):
+        ta = _toppra.toppra()
+        tau = np.stack([-self.torque, self.torque], axis=1)
+        return _batched_torque_class(ta)(self.inverse_dynamics, tau, np.zeros(len(self.torque)))
+
+
+_BATCHED = {}
+
+
+def _batched_torque_class(ta):
+    """toppra's JointTorqueConstraint with its a(s), b(s), c(s) from batched inverse dynamics
+    (toppra calls ``inv_dyn`` once per grid point and term); the same coefficients."""
+    if "cls" not in _BATCHED:
+        base = ta.constraint.JointTorqueConstraint
+
+        class BatchedTorqueConstraint(base):
+            def compute_constraint_params(self, path, gridpoints):
+                p, ps, pss = path.eval(gridpoints), path.evald(gridpoints), path.evaldd(gridpoints)
+                zero = np.zeros_like(p)
+                c = self.inv_dyn(p, zero, zero)
+                a = self.inv_dyn(p, zero, ps) - c
+                b = self.inv_dyn(p, ps, pss) - c
+                dof = path.dof
+                F = np.vstack([np.eye(dof), -np.eye(dof)])
+                g = np.concatenate([self.tau_lim[:, 1], -self.tau_lim[:, 0]])
+                return a, b, c, F, g, None, None
+
+        _BATCHED["cls"] = BatchedTorqueConstraint
+    return _BATCHED["cls"]
+
+
 @dataclass(frozen=True, eq=False)
 class Limits:
     """A robot's (or a scenario's) joint limits.
@@ -64,23 +107,53 @@ class Limits:
     velocity: np.ndarray
     acceleration: np.ndarray
     torque: np.ndarray | None = None
+    inverse_dynamics: InverseDynamics | None = None
 
     def __post_init__(self) -> None:
-        for name in ("velocity", "acceleration"):
+        for name in ("velocity", "acceleration") + (("torque",) if self.torque is not None else ()):
             a = np.asarray(getattr(self, name), dtype=float)
             if a.ndim != 1 or not np.all(np.isfinite(a)) or np.any(a <= 0):
                 raise TrajectoryError(f"limits: {name} must be finite and > 0 per joint, got {a}")
             object.__setattr__(self, name, a)
+        if self.torque is not None and self.inverse_dynamics is None:
+            raise TrajectoryError("limits: a torque limit needs the arm's inverse dynamics")
 
     @property
     def n(self) -> int:
         return self.velocity.shape[0]
 
-    def ratio(self, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """The limit ratio (module docstring) of samples qd, qdd (..., n) -> (...,)."""
+    def ratio(self, qd: np.ndarray, qdd: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
+        """The limit ratio (module docstring) of samples qd, qdd (..., n) -> (...,). With a
+        torque limit, ``q`` is needed too: the torque splits into the part that does not
+        scale with time (gravity not compensated, ``tau(q, 0, 0)``) and the rest, which
+        stretching time by k divides by k^2 (M qdd and the velocity terms; joint damping,
+        which divides by k only, is counted with them), so joint j needs
+        ``k^2 >= |tau_j - tau0_j| / (torque_j - |tau0_j|)`` (infinite where the static part
+        alone reaches the limit)."""
         v = (np.abs(qd) / self.velocity).max(axis=-1)
         a = (np.abs(qdd) / self.acceleration).max(axis=-1)
-        return np.maximum(v, np.sqrt(a))
+        k = np.maximum(v, np.sqrt(a))
+        if self.torque is None:
+            return k
+        if q is None:
+            raise TrajectoryError("limits: the torque ratio needs the configurations")
+        shape = np.shape(qd)[:-1]
+        q2, qd2, qdd2 = (np.reshape(x, (-1, self.n)) for x in (q, qd, qdd))
+        static = self.inverse_dynamics(q2, np.zeros_like(q2), np.zeros_like(q2))
+        moving = np.abs(self.inverse_dynamics(q2, qd2, qdd2) - static)
+        room = self.torque - np.abs(static)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(room > 0, moving / room, np.where(moving > 0, np.inf, 0.0))
+        t = np.where((room <= 0) & (moving == 0), np.inf, t)
+        return np.maximum(k, np.sqrt(t.max(axis=-1)).reshape(shape))
+
+    def torques(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torques (..., n) [N m] of samples (the torque limit's inverse dynamics)."""
+        if self.inverse_dynamics is None:
+            raise TrajectoryError("limits: no inverse dynamics")
+        shape = np.shape(q)
+        flat = [np.reshape(x, (-1, self.n)) for x in (q, qd, qdd)]
+        return self.inverse_dynamics(*flat).reshape(shape)
 
     def within(self, peak_velocity, peak_acceleration, rel: float = 1e-12) -> bool:
         """Whether per-joint peaks (n,) keep the limits (to ``rel``, relative)."""
@@ -89,4 +162,7 @@ class Limits:
 
     def constraints(self) -> list[Limit]:
         """The limits as constraints (:class:`Limit`), for a time-optimal law."""
-        return [VelocityLimit(self.velocity), AccelerationLimit(self.acceleration)]
+        out: list[Limit] = [VelocityLimit(self.velocity), AccelerationLimit(self.acceleration)]
+        if self.torque is not None:
+            out.append(TorqueLimit(self.torque, self.inverse_dynamics))
+        return out

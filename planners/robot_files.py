@@ -132,7 +132,11 @@ def _chain(data: Mapping[str, Any], ck: TableChecker) -> tuple[int, dict[str, An
     key = given[0]
     rows = data[key]
     if not isinstance(rows, list) or not rows:
-        what = "tables {position, rpy, axis, type}" if key == "joints" else "rows [a, alpha, d, offset]"
+        what = (
+            "tables {position, rpy, axis, type}"
+            if key == "joints"
+            else "rows [a, alpha, d, offset]"
+        )
         raise ck.fail(key, f"expected a list of {what}, one per joint")
     n = len(rows)
     if key == "dh":
@@ -216,7 +220,8 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<robot>") -> Robot:
         if outside.size:
             j = int(outside[0])
             raise ck.fail(
-                f"configurations.{cname}[{j}]", f"{arr[j]} is outside qlim[{j}] = {qlim[j].tolist()}"
+                f"configurations.{cname}[{j}]",
+                f"{arr[j]} is outside qlim[{j}] = {qlim[j].tolist()}",
             )
         configurations[cname] = frozen(arr)
     configurations.setdefault("home", frozen(qlim.mean(axis=1)))

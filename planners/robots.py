@@ -29,6 +29,7 @@ from typing import Mapping
 import numpy as np
 
 from planners.capsules import LinkCapsule
+from planners.dynamics import inverse_dynamics
 from planners.errors import RobotFileError
 from planners.kernels.chain import Chain
 from planners.limits import Limits
@@ -70,6 +71,8 @@ class Robot:
         armature: (n,) reflected rotor inertia [kg m^2] (Jm G^2 for geared motors).
         damping: (n,) joint damping [N m s/rad] or None.
         force_limit: (n,) actuator torque limit [N m].
+        max_torque: (n,) the torque limit [N m] a time-optimal law keeps (a scenario's
+            ``[limits] max_torque``), or None.
         gravcomp: the fraction of gravity the model compensates on each link (1: the
             generated models' counterbalance; an imported model's own ``gravcomp``), (n,).
         capsules: the collision capsules, or None (from the DH table,
@@ -103,6 +106,7 @@ class Robot:
     armature: np.ndarray | None = None
     damping: np.ndarray | None = None
     force_limit: np.ndarray | None = None
+    max_torque: np.ndarray | None = None
     gravcomp: np.ndarray | None = None
     capsules: tuple[LinkCapsule, ...] | None = None
     excluded_pairs: tuple[tuple[int, int], ...] | None = None
@@ -161,8 +165,12 @@ class Robot:
 
     @property
     def limits(self) -> Limits:
-        """The joint velocity and acceleration limits (:class:`planners.limits.Limits`)."""
-        return Limits(self.max_velocity, self.max_acceleration)
+        """The joint velocity and acceleration limits (:class:`planners.limits.Limits`), and
+        the torque limit with this arm's inverse dynamics where ``max_torque`` is set."""
+        if self.max_torque is None:
+            return Limits(self.max_velocity, self.max_acceleration)
+        return Limits(self.max_velocity, self.max_acceleration, self.max_torque,
+                      lambda q, qd, qdd: inverse_dynamics(self, q, qd, qdd))  # fmt: skip
 
     @property
     def lower(self) -> np.ndarray:
@@ -211,14 +219,15 @@ class Robot:
             return self.link_labels
         return tuple(f"link{i + 1}" for i in range(self.n))
 
-    def with_limits(self, max_velocity=None, max_acceleration=None) -> Robot:
-        """A copy with other velocity / acceleration limits (per joint)."""
+    def with_limits(self, max_velocity=None, max_acceleration=None, max_torque=None) -> Robot:
+        """A copy with other velocity / acceleration / torque limits (per joint)."""
         return replace(
             self,
             max_velocity=self.max_velocity if max_velocity is None else frozen(max_velocity),
             max_acceleration=(
                 self.max_acceleration if max_acceleration is None else frozen(max_acceleration)
             ),
+            max_torque=self.max_torque if max_torque is None else frozen(max_torque),
         )
 
     def with_joint_margin(self, margin: float) -> Robot:

@@ -73,6 +73,15 @@ _TOP = {
 _CHOICES = {"interpolation": INTERPOLATIONS, "via": VIAS, "order": ORDERS}
 
 
+# ``max_torque = "actuator"`` plans to the actuators' force limits over this: a position servo
+# needs more than the reference's torque where the reference's acceleration jumps (a
+# critically damped servo with velocity feed-forward overshoots an acceleration step by e^-2,
+# so a reversal from +a to -a by 27 %), and its gains, set at home, differ from the inertia
+# elsewhere. Measured on the Puma's shelf scene timed time-optimal with 10x its velocity
+# limits: the servo's peak force 1.46x the planned peak torque.
+SERVO_HEADROOM = 1.6
+
+
 def scenario_from_dict(
     data: dict, source: str = "<scenario>", base_dir: Path | None = None
 ) -> Scenario:
@@ -124,14 +133,20 @@ def scenario_from_dict(
             raise ck.fail(f"{key}.{problem[0]}", problem[1])
         obstacles.append(Obstacle.make(shape, position, size, euler, name=f"obstacle_{k}"))
 
-    limits = ck.keys(data.get("limits", {}), "limits", {"max_velocity", "max_acceleration"})
+    limits = ck.keys(data.get("limits", {}), "limits", {"max_velocity", "max_acceleration", "max_torque"})
     lim = {}
-    for key in ("max_velocity", "max_acceleration"):
-        if key in limits:
+    for key in ("max_velocity", "max_acceleration", "max_torque"):
+        if key == "max_torque" and limits.get(key) == "actuator":
+            if robot.force_limit is None:
+                raise ck.fail("limits.max_torque", f"'actuator': {robot.name} has no force_limit")
+            lim[key] = np.asarray(robot.force_limit, float) / SERVO_HEADROOM
+        elif key in limits:
             arr = ck.vector(limits[key], f"limits.{key}", robot.n)
             if np.any(arr <= 0):
                 raise ck.fail(f"limits.{key}", f"every value must be > 0, got {arr.tolist()}")
             lim[key] = arr
+    if "max_torque" in lim and robot.link_mass is None:
+        raise ck.fail("limits.max_torque", f"{robot.name} has no link masses: its inverse dynamics is unknown")
     robot = robot.with_limits(**lim)
 
     pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
@@ -166,6 +181,8 @@ def scenario_from_dict(
     timing = tm.get("method", TIMING_METHODS[0])
     if timing not in TIMING_METHODS:
         raise ck.fail("timing.method", f"expected one of {list(TIMING_METHODS)}, got {timing!r}")
+    if "max_torque" in lim and timing != "time_optimal":
+        raise ck.fail("limits.max_torque", "torque limits are kept by [timing] method = \"time_optimal\" only")
     if choices["order"] == "shortest" and len(waypoints) > 10:
         raise ck.fail(
             "order",

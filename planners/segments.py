@@ -31,7 +31,7 @@ from planners.limits import Limits
 from planners.path import CartesianPath, JointLine, track_cartesian_line
 from planners.quintic import polyval, quintic_normalised, rest_to_rest_duration, round_up
 from planners.robots import Robot
-from planners.timing import path_time_law, time_optimal_law
+from planners.timing import BETWEEN_CHECKS, path_time_law, time_optimal_law
 
 
 class Segment(Protocol):
@@ -117,8 +117,10 @@ class TimedLineSegment:
     @staticmethod
     def make(q0, q1, limits: Limits, note: str = "") -> TimedLineSegment:
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-        # A straight line's peaks are at checked samples: exact, no margin beyond the check.
-        law = time_optimal_law(JointLine(q0, q1), limits, margin=0.0)
+        # A straight line's velocity and acceleration peaks are at checked samples: exact, no
+        # margin beyond the check; its torque, nonlinear in q, is not (the usual margin).
+        margin = 0.0 if limits.torque is None else BETWEEN_CHECKS
+        law = time_optimal_law(JointLine(q0, q1), limits, margin=margin)
         return TimedLineSegment(q0, q1, law, note)
 
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -11,6 +11,7 @@ first ``[[waypoints]]`` table; segment k runs from waypoint k to k + 1).
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 
@@ -61,8 +62,28 @@ def check_reach(scenario: Scenario) -> None:
             )
 
 
+def nearest_turn(robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """``q`` (..., n) with each revolute joint moved by whole turns (2 pi: the same pose, so
+    the same collision geometry) to the value nearest ``q_ref`` (n,) inside its range: an arm
+    whose joints turn more than once (a UR's +-2 pi) otherwise goes the long way round."""
+    q = np.asarray(q, dtype=float)
+    k = np.arange(-2, 3) * 2.0 * np.pi  # (5,) whole turns
+    cand = q[..., None] + k  # (..., n, 5)
+    lo, hi = robot.qlim[:, 0, None], robot.qlim[:, 1, None]
+    ok = (cand >= lo) & (cand <= hi) & ((k == 0) | ~np.asarray(robot.prismatic, bool)[:, None])
+    ok |= k == 0  # q itself always stays a candidate
+    dist = np.where(ok, np.abs(cand - np.asarray(q_ref, float)[:, None]), np.inf)
+    return np.take_along_axis(cand, np.argmin(dist, axis=-1)[..., None], axis=-1)[..., 0]
+
+
+def _turned(robot, res: IKResult, q_prev: np.ndarray) -> IKResult:
+    q = nearest_turn(robot, res.q, q_prev)
+    return res if np.array_equal(q, res.q) else replace(res, q=q)
+
+
 def solve_waypoints(scenario: Scenario, order, validity: Validity) -> tuple[IKResult, ...]:
-    """IK at every waypoint in visiting order, each valid by ``validity``.
+    """IK at every waypoint in visiting order, each valid by ``validity``, each joint moved by
+    whole turns to the value nearest the previous waypoint's (:func:`nearest_turn`).
 
     First from the previous waypoint's solution (the branch the path is on); if that one is
     not free, WAYPOINT_BRANCHES solutions from random starts in one vectorised call (other IK
@@ -76,13 +97,14 @@ def solve_waypoints(scenario: Scenario, order, validity: Validity) -> tuple[IKRe
         wp = scenario.waypoints[i]
         weights = weights_for(robot, wp.rpy is not None)
         res = solve_ik(robot, wp.pose, q0=q_prev, weights=weights, seed=seed * 1000 + 17 * i)
+        res = _turned(robot, res, q_prev)
         slack = float(validity.slack(res.q[None])[0]) if res.success else -np.inf
         if slack < 0.0:
             batch = solve_ik_batch(
                 robot, np.broadcast_to(wp.pose, (WAYPOINT_BRANCHES, 4, 4)), weights=weights,
                 seed=np.random.default_rng([seed, 17, i]),
             )  # fmt: skip
-            solved = [r for r in batch if r.success]
+            solved = [_turned(robot, r, q_prev) for r in batch if r.success]
             if solved:
                 q = np.stack([r.q for r in solved])
                 slacks = validity.slack(q)

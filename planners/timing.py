@@ -139,7 +139,8 @@ def law_ratio(law, path, limits: Limits, tau: np.ndarray) -> tuple[np.ndarray, n
     qdd = Q''(s) s_dot^2 + Q'(s) s_ddot (the chain rule) -> (s (N,), ratio (N,))."""
     s, s1, s2 = law(tau)
     d1, d2 = path(s, 1), path(s, 2)
-    return s, limits.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None])
+    q = path(s, 0) if limits.torque is not None else None
+    return s, limits.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None], q)
 
 
 def _check_times(law: OptimalTimeLaw, per_interval: int = 8) -> np.ndarray:
@@ -163,6 +164,15 @@ class _ToppraPath:
 
     def __call__(self, s, order=0):
         return self.path(np.atleast_1d(np.asarray(s, float)), order)
+
+    def eval(self, s):
+        return self(s, 0)
+
+    def evald(self, s):
+        return self(s, 1)
+
+    def evaldd(self, s):
+        return self(s, 2)
 
 
 @dataclass(frozen=True, eq=False)

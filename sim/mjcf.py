@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from planners.dynamics import link_inertias
 from planners.geometry import (
     ROBOT_CONAFFINITY,
     ROBOT_CONTYPE,
@@ -55,20 +56,6 @@ ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
 LINK_RGBA = ((0.80, 0.80, 0.82, 1.0), (0.95, 0.55, 0.15, 1.0))
 JOINT_RGBA = (0.15, 0.15, 0.18, 1.0)
-
-
-def _physical_inertia(moments: np.ndarray) -> np.ndarray:
-    """Principal moments raised just enough to satisfy A + B >= C (a real body).
-
-    The toolbox's Puma link 1 gives only the moment about the joint axis, [0, 0.35, 0]; the
-    other two become 0.175 (a thin disc), which changes nothing about joint 1's dynamics.
-    """
-    moments = np.maximum(np.asarray(moments, float), 1e-6)
-    for k in range(3):
-        others = [j for j in range(3) if j != k]
-        if moments[others].sum() < moments[k]:
-            moments[others] = np.maximum(moments[others], moments[k] / 2.0)
-    return moments
 
 
 def _fmt(x) -> list[float]:
@@ -145,14 +132,16 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
             )
         if robot.link_mass is not None:
             T_i = fixed[i]
-            # MuJoCo needs a positive mass on a moving body; the toolbox's m1 = 0 becomes 1 g.
-            body.add(
-                "inertial",
-                pos=_fmt(T_i[:3, :3] @ robot.link_com[i] + T_i[:3, 3]),
-                quat=_fmt(matrix_to_quat(T_i[:3, :3])),
-                mass=max(float(robot.link_mass[i]), 1e-3),
-                diaginertia=_fmt(_physical_inertia(robot.link_inertia[i])),
-            )
+            # The numbers planners.dynamics computes with: MuJoCo needs a positive mass on a
+            # moving body (the toolbox's m1 = 0 becomes 1 g) and a physical inertia.
+            mass, com, inertia = link_inertias(robot)
+            I = inertia[i]
+            if np.count_nonzero(I - np.diag(np.diag(I))):  # a full tensor, in the body's axes
+                Ib = T_i[:3, :3] @ I @ T_i[:3, :3].T
+                shape = {"fullinertia": _fmt([Ib[0, 0], Ib[1, 1], Ib[2, 2], Ib[0, 1], Ib[0, 2], Ib[1, 2]])}
+            else:
+                shape = {"quat": _fmt(matrix_to_quat(T_i[:3, :3])), "diaginertia": _fmt(np.diag(I))}
+            body.add("inertial", pos=_fmt(T_i[:3, :3] @ com[i] + T_i[:3, 3]), mass=float(mass[i]), **shape)
         elif not any(c.link == i + 1 for c in caps):
             # A pure wrist link has no capsule to take mass from: a small sphere's worth.
             mass = float(robot.density * 4.0 / 3.0 * math.pi * r**3)

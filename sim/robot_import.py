@@ -91,7 +91,9 @@ def _chain_joints(model: mujoco.MjModel, path: Path) -> np.ndarray:
     bad = [j for j in range(model.njnt) if int(types[j]) not in arm_types]
     if bad:
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, bad[0]) or f"#{bad[0]}"
-        raise RobotFileError(f"{path}: joint {name!r} is not a hinge or a slide; an arm has only those")
+        raise RobotFileError(
+            f"{path}: joint {name!r} is not a hinge or a slide; an arm has only those"
+        )
     if model.njnt == 0:
         raise RobotFileError(f"{path}: the model has no joints")
     joints = np.arange(model.njnt)
@@ -124,13 +126,17 @@ def _capsules(model, data, bodies, X, path, notes) -> list[LinkCapsule]:
         kind = mujoco.mjtGeom(int(model.geom_type[g]))
         if kind == mujoco.mjtGeom.mjGEOM_MESH:
             m = model.geom_dataid[g]
-            verts = model.mesh_vert[model.mesh_vertadr[m]: model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+            verts = model.mesh_vert[
+                model.mesh_vertadr[m] : model.mesh_vertadr[m] + model.mesh_vertnum[m]
+            ]
             a, b, r = enclosing_capsule(verts)
         elif kind in _GEOM_SHAPES:
             a, b, r = primitive_capsule(_GEOM_SHAPES[kind], model.geom_size[g])
         else:
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"#{g}"
-            notes.append(f"geom {name!r} ({mujoco.mjtGeom(kind).name}) has no capsule: not planned around")
+            notes.append(
+                f"geom {name!r} ({mujoco.mjtGeom(kind).name}) has no capsule: not planned around"
+            )
             continue
         G = _transform(data.geom_xpos[g], data.geom_xmat[g])
         ends = [G[:3, :3] @ p + G[:3, 3] for p in (a, b)]  # world, at the reference pose
@@ -143,6 +149,30 @@ def _capsules(model, data, bodies, X, path, notes) -> list[LinkCapsule]:
             (link, link), (tuple(map(float, in_x[0])), tuple(map(float, in_x[1]))),
         ))  # fmt: skip
     return caps
+
+
+def _link_inertias(model, data, bodies, X) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per link, the bodies welded to its joint's body taken together: mass (n,) [kg], COM
+    (n, 3) in X_i and the inertia (n, 3, 3) about it in X_i's axes (at the reference pose)."""
+    n = len(bodies)
+    mass, com, inertia = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
+    weld = model.body_weldid
+    for i, b in enumerate(bodies):
+        members = np.flatnonzero(weld == b)
+        m = model.body_mass[members]
+        total = float(m.sum())
+        c = (m[:, None] * data.xipos[members]).sum(axis=0) / max(total, 1e-300)
+        I = np.zeros((3, 3))
+        for k, body in enumerate(members):
+            Rb = data.ximat[body].reshape(3, 3)
+            d = data.xipos[body] - c
+            I += Rb @ np.diag(model.body_inertia[body]) @ Rb.T + m[k] * (
+                d @ d * np.eye(3) - np.outer(d, d)
+            )
+        Rx = X[i + 1, :3, :3]
+        mass[i], com[i] = total, Rx.T @ (c - X[i + 1, :3, 3])
+        inertia[i] = Rx.T @ I @ Rx
+    return mass, com, inertia
 
 
 def _never_collide(model: mujoco.MjModel, bodies: np.ndarray) -> list[tuple[int, int]]:
@@ -158,8 +188,9 @@ def _never_collide(model: mujoco.MjModel, bodies: np.ndarray) -> list[tuple[int,
             bi, bj = int(bodies[i]), int(bodies[j])
             parent = filterparent and int(weld[model.body_parentid[bj]]) == bi
             signature = (min(bi, bj) << 16) + max(bi, bj)
+            ct, ca = model.geom_contype, model.geom_conaffinity
             bits = any(
-                (model.geom_contype[a] & model.geom_conaffinity[b]) or (model.geom_contype[b] & model.geom_conaffinity[a])
+                (ct[a] & ca[b]) or (ct[b] & ca[a])
                 for a in geoms[i] for b in geoms[j]
             )  # fmt: skip
             if parent or signature in excluded or not bits:
@@ -208,16 +239,22 @@ def robot_from_model(
     unlimited = ~model.jnt_limited[joints].astype(bool)
     if unlimited.any():
         qlim[unlimited] = [-2 * math.pi, 2 * math.pi]
-        notes.append(f"joints {np.flatnonzero(unlimited) + 1} have no range: planned within [-2 pi, 2 pi]")
+        notes.append(
+            f"joints {np.flatnonzero(unlimited) + 1} have no range: planned within [-2 pi, 2 pi]"
+        )
     vel = _custom(model, "armsim_max_velocity", n, path)
     if velocity is not None:
         vel = np.where(np.isnan(vel), np.asarray(velocity, dtype=float), vel)
     if np.isnan(vel).any():
-        notes.append(f"no velocity limit for joints {np.flatnonzero(np.isnan(vel)) + 1}: {DEFAULT_VELOCITY} assumed")
+        notes.append(
+            f"no velocity limit for joints {np.flatnonzero(np.isnan(vel)) + 1}: {DEFAULT_VELOCITY} assumed"
+        )
         vel = np.where(np.isnan(vel), DEFAULT_VELOCITY, vel)
     acc = _custom(model, "armsim_max_acceleration", n, path)
     if np.isnan(acc).any():
-        notes.append(f"no acceleration limits: {ACCELERATION_PER_VELOCITY} x the velocity limits per second")
+        notes.append(
+            f"no acceleration limits: {ACCELERATION_PER_VELOCITY} x the velocity limits per second"
+        )
         acc = np.where(np.isnan(acc), ACCELERATION_PER_VELOCITY * vel, acc)
     home = _home(model, qlim)
     labels = tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{k + 1}"
@@ -225,18 +262,20 @@ def robot_from_model(
     links = tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"link{k + 1}"
                   for k, b in enumerate(bodies))  # fmt: skip
     caps = _capsules(model, data, bodies, X, path, notes)
-    radii = np.array([max([c.radius for c in caps if c.link == i + 1], default=0.03) for i in range(n)])
+    radii = np.array(
+        [max([c.radius for c in caps if c.link == i + 1], default=0.03) for i in range(n)]
+    )
     force = None
     if model.nu == n and model.actuator_forcelimited.all():
         force = frozen(np.abs(model.actuator_forcerange).max(axis=1))
-    mass = np.array([model.body_subtreemass[b] - (model.body_subtreemass[bodies[i + 1]] if i + 1 < n else 0.0)
-                     for i, b in enumerate(bodies)])  # fmt: skip
+    mass, com, inertia = _link_inertias(model, data, bodies, X)
     robot = Robot(
         name=name, qlim=frozen(qlim), max_velocity=frozen(vel),
         max_acceleration=frozen(acc), link_radii=frozen(radii),
         fixed=frozen(fixed), joint_offset=frozen(-model.qpos0[model.jnt_qposadr[joints]]),
         prismatic=prismatic, base=frozen(X[0]), tool=frozen(_inv(X[n]) @ tool_world),
-        configurations={"home": frozen(home)}, link_mass=frozen(mass),
+        configurations={"home": frozen(home)}, link_mass=frozen(mass), link_com=frozen(com),
+        link_inertia=frozen(inertia),
         armature=frozen(model.dof_armature[model.jnt_dofadr[joints]]),
         damping=frozen(model.dof_damping[model.jnt_dofadr[joints]]), force_limit=force,
         gravcomp=frozen(model.body_gravcomp[bodies]), capsules=tuple(caps),
@@ -254,9 +293,11 @@ def _custom(model: mujoco.MjModel, name: str, n: int, path: Path) -> np.ndarray:
     if k < 0:
         return np.full(n, np.nan)
     adr, size = model.numeric_adr[k], model.numeric_size[k]
-    values = model.numeric_data[adr: adr + size].copy()
+    values = model.numeric_data[adr : adr + size].copy()
     if size != n or not np.all(np.isfinite(values)) or np.any(values <= 0):
-        raise RobotFileError(f"{path}: custom numeric {name!r}: expected {n} values > 0, got {values.tolist()}")
+        raise RobotFileError(
+            f"{path}: custom numeric {name!r}: expected {n} values > 0, got {values.tolist()}"
+        )
     return values
 
 
@@ -283,7 +324,9 @@ def _exclude_touching_at_home(robot: Robot, notes: list[str]) -> Robot:
         close = sorted({(int(model.cap_links[i]), int(model.cap_links[j]))
                         for i, j in pairs[d < PlannerSettings().self_margin]})  # fmt: skip
         if close:
-            notes.append(f"link pairs {close} nearly touch at home as capsules: not checked against each other")
+            notes.append(
+                f"link pairs {close} nearly touch at home as capsules: not checked against each other"
+            )
             robot = replace(robot, excluded_pairs=tuple(sorted({*robot.excluded_pairs, *close})))
     return replace(robot, notes=tuple(notes))
 
@@ -296,17 +339,25 @@ def read_mjcf(path: Path) -> Robot:
     name = root.get("model") or path.stem
     name = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
     if model.nu and model.nu != model.njnt:
-        raise RobotFileError(f"{path}: {model.nu} actuators for {model.njnt} joints; give one per joint or none")
+        raise RobotFileError(
+            f"{path}: {model.nu} actuators for {model.njnt} joints; give one per joint or none"
+        )
     if model.nu:
         trn = model.actuator_trnid[:, 0]
-        if not np.array_equal(trn, np.arange(model.njnt)) or np.any(model.actuator_trntype != int(mujoco.mjtTrn.mjTRN_JOINT)):
+        if not np.array_equal(trn, np.arange(model.njnt)) or np.any(
+            model.actuator_trntype != int(mujoco.mjtTrn.mjTRN_JOINT)
+        ):
             raise RobotFileError(f"{path}: actuator k must drive joint k, in the joints' order")
         kp = model.actuator_gainprm[:, 0]
         if np.any(kp <= 0) or not np.allclose(model.actuator_biasprm[:, 1], -kp):
-            raise RobotFileError(f"{path}: the actuators must be position servos (gain kp, bias -kp q - kv qd)")
+            raise RobotFileError(
+                f"{path}: the actuators must be position servos (gain kp, bias -kp q - kv qd)"
+            )
         notes = []
     else:
-        notes = [f"no actuators: position servos of {SERVO_HZ:g} Hz, critically damped at home, added"]
+        notes = [
+            f"no actuators: position servos of {SERVO_HZ:g} Hz, critically damped at home, added"
+        ]
     return robot_from_model(model, path, name, notes=notes)
 
 
@@ -347,9 +398,14 @@ def read_urdf(path: Path) -> Robot:
     path = Path(path)
     converted = convert_urdf(path)
     model = _compile(path, converted.xml)
-    if list(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)) != converted.joints:
+    if (
+        list(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt))
+        != converted.joints
+    ):
         raise RobotFileError(f"{path}: the converted model's joints differ from the URDF's chain")
-    xml = converted.xml.replace("</mujoco>", servo_actuators(model, converted.effort) + "\n</mujoco>")
+    xml = converted.xml.replace(
+        "</mujoco>", servo_actuators(model, converted.effort) + "\n</mujoco>"
+    )
     model = _compile(path, xml)
     return robot_from_model(
         model, path, converted.name, tool_body=converted.tool_body, velocity=converted.velocity,

@@ -98,6 +98,7 @@ class SimResult:
     duration: float  # trajectory duration [s] (the run may settle longer)
     timestep: float
     kp: np.ndarray  # (n,) servo stiffness [N m / rad]
+    force_limit: np.ndarray  # (n,) the actuators' force limits [N m] (inf: unlimited)
     reference_torque: np.ndarray  # (N, n) inverse dynamics of the reference, gravity compensated
 
 
@@ -120,6 +121,8 @@ class Simulator:
             )
         self.kp = model.actuator_gainprm[:, 0].copy()
         self.kv = -model.actuator_biasprm[:, 2].copy()
+        limited = model.actuator_forcelimited.astype(bool)
+        self.force_limit = np.where(limited, np.abs(model.actuator_forcerange).max(axis=1), np.inf)
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "attachment_site")
         self.site = site if site >= 0 else None
         # Without the site (an imported arm): link n's body frame is X_n, the tool robot.tool.
@@ -193,6 +196,7 @@ class Simulator:
             traj.duration,
             dt,
             self.kp,
+            self.force_limit,
             tau_ref,
         )
 

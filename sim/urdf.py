@@ -109,14 +109,14 @@ def resolve_mesh(uri: str, urdf: Path) -> Path | None:
     """The file a mesh ``filename`` names (module docstring), or None if none exists."""
     here = urdf.resolve().parent
     if uri.startswith("package://"):
-        package, _, rest = uri[len("package://"):].partition("/")
+        package, _, rest = uri[len("package://") :].partition("/")
         candidates = [d / package / rest for d in package_dirs()]
         for folder in (here, *here.parents):
             candidates.append(folder / package / rest)
             if folder.name == package:
                 candidates.append(folder / rest)
     elif uri.startswith("file://"):
-        candidates = [here / uri[len("file://"):]]
+        candidates = [here / uri[len("file://") :]]
     else:
         candidates = [here / uri]
     return next((c.resolve() for c in candidates if c.is_file()), None)
@@ -157,7 +157,10 @@ class _Writer:
             raise self.fail(f"{where}: no geometry")
         tag = shape.tag
         if tag == "box":
-            return {"type": "box", "size": _fmt(_floats(shape.get("size"), 3, 0, f"{where} box size", self.path) / 2)}
+            return {
+                "type": "box",
+                "size": _fmt(_floats(shape.get("size"), 3, 0, f"{where} box size", self.path) / 2),
+            }
         if tag == "cylinder":
             r = _floats(shape.get("radius"), 1, 0, f"{where} cylinder radius", self.path)[0]
             h = _floats(shape.get("length"), 1, 0, f"{where} cylinder length", self.path)[0]
@@ -170,7 +173,9 @@ class _Writer:
             h = _floats(shape.get("length"), 1, 0, f"{where} capsule length", self.path)[0]
             return {"type": "capsule", "size": _fmt([r, h / 2])}
         if tag != "mesh":
-            raise self.fail(f"{where}: unknown geometry <{tag}>; allowed: box, cylinder, sphere, mesh")
+            raise self.fail(
+                f"{where}: unknown geometry <{tag}>; allowed: box, cylinder, sphere, mesh"
+            )
         uri = shape.get("filename") or ""
         file = resolve_mesh(uri, self.path)
         suffix = Path(uri).suffix.lower()
@@ -207,16 +212,26 @@ class _Writer:
             below.setdefault(_parent(j), []).append(j)
 
         def moving_below(link: str) -> bool:
-            return any(j.get("type") != "fixed" or moving_below(_child(j)) for j in below.get(link, []))
+            return any(
+                j.get("type") != "fixed" or moving_below(_child(j)) for j in below.get(link, [])
+            )
 
         chain, link = [], roots[0]
         while True:
-            branches = [j for j in below.get(link, []) if j.get("type") != "fixed" or moving_below(_child(j))]
+            branches = [
+                j
+                for j in below.get(link, [])
+                if j.get("type") != "fixed" or moving_below(_child(j))
+            ]
             if len(branches) != 1:
                 if len(branches) > 1 and chain:
-                    self.notes.append(f"the chain branches at link {link!r} (a gripper?): the arm ends there")
+                    self.notes.append(
+                        f"the chain branches at link {link!r} (a gripper?): the arm ends there"
+                    )
                 elif len(branches) > 1:
-                    raise self.fail(f"the root link {link!r} has {len(branches)} moving branches; an arm has one")
+                    raise self.fail(
+                        f"the root link {link!r} has {len(branches)} moving branches; an arm has one"
+                    )
                 break
             j = branches[0]
             if j.get("type") != "fixed":
@@ -244,7 +259,9 @@ class _Writer:
             if j.get("name") in arm:
                 self.joint(j, child)
             elif j.get("type") != "fixed":
-                self.notes.append(f"joint {j.get('name')!r} is off the arm's chain: held fixed at 0")
+                self.notes.append(
+                    f"joint {j.get('name')!r} is off the arm's chain: held fixed at 0"
+                )
             self.link_contents(self.links[_child(j)], child)
             self.body(_child(j), child, arm, below)
 
@@ -252,11 +269,19 @@ class _Writer:
         name = j.get("name")
         axis_el = j.find("axis")  # URDF's default axis is x
         xyz = axis_el.get("xyz") if axis_el is not None else None
-        axis = _floats(xyz, 3, 0.0, f"joint {name!r} axis", self.path) if xyz else np.array([1.0, 0, 0])
+        axis = (
+            _floats(xyz, 3, 0.0, f"joint {name!r} axis", self.path)
+            if xyz
+            else np.array([1.0, 0, 0])
+        )
         if np.linalg.norm(axis) < 1e-9:
             raise self.fail(f"joint {name!r}: axis must not be zero")
         kind = j.get("type")
-        attrs = {"name": name, "type": "slide" if kind == "prismatic" else "hinge", "axis": _fmt(axis)}
+        attrs = {
+            "name": name,
+            "type": "slide" if kind == "prismatic" else "hinge",
+            "axis": _fmt(axis),
+        }
         limit = j.find("limit")
         if kind == "continuous":
             lo, hi = -CONTINUOUS_RANGE, CONTINUOUS_RANGE
@@ -271,7 +296,9 @@ class _Writer:
         attrs["range"] = _fmt([lo, hi])
         dynamics = j.find("dynamics")
         if dynamics is not None and dynamics.get("damping") is not None:
-            attrs["damping"] = _fmt(_floats(dynamics.get("damping"), 1, 0, f"joint {name!r} damping", self.path))
+            attrs["damping"] = _fmt(
+                _floats(dynamics.get("damping"), 1, 0, f"joint {name!r} damping", self.path)
+            )
         ET.SubElement(body, "joint", attrs)
 
     def link_contents(self, link: ET.Element, body: ET.Element) -> None:
@@ -287,7 +314,9 @@ class _Writer:
                      for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")]  # fmt: skip
                 # The tensor is given in the inertial origin's frame: turn it into the body's.
                 R = quat_to_matrix(quat)
-                Ib = R @ np.array([[I[0], I[3], I[4]], [I[3], I[1], I[5]], [I[4], I[5], I[2]]]) @ R.T
+                Ib = (
+                    R @ np.array([[I[0], I[3], I[4]], [I[3], I[1], I[5]], [I[4], I[5], I[2]]]) @ R.T
+                )
                 full = [Ib[0, 0], Ib[1, 1], Ib[2, 2], Ib[0, 1], Ib[0, 2], Ib[1, 2]]
                 ET.SubElement(body, "inertial", pos=_fmt(pos), mass=_fmt([mass]),
                               fullinertia=_fmt(full))  # fmt: skip
@@ -358,7 +387,9 @@ def convert_urdf(path: Path) -> UrdfModel:
         if limit is not None:
             for arr, key in ((velocity, "velocity"), (effort, "effort")):
                 if limit.get(key) is not None:
-                    arr[i] = _floats(limit.get(key), 1, 0, f"joint {j.get('name')!r} limit {key}", path)[0]
+                    arr[i] = _floats(
+                        limit.get(key), 1, 0, f"joint {j.get('name')!r} limit {key}", path
+                    )[0]
     ET.indent(mj)
     return UrdfModel(
         name=name,

@@ -33,6 +33,7 @@ FAULT_KINDS = (
     "tracking",
     "joint-limit",
     "planned-range",
+    "actuator-saturation",
 )
 
 
@@ -132,6 +133,25 @@ def judge(
                     "joints": [robot.joint_names[i] for i in over],
                     "max_rad": err[j].item(),
                     "bound_rad": bound[j].item(),
+                },
+            )
+        )
+    saturated = (np.abs(sim.actuator_force) >= sim.force_limit * (1.0 - 1e-9)) & moving[:, None]
+    if saturated.any():
+        steps = saturated.sum(axis=0)
+        j = int(np.argmax(steps))
+        first = int(np.flatnonzero(saturated[:, j])[0])
+        faults.append(
+            Fault(
+                "actuator-saturation",
+                f"{robot.joint_names[j]}'s actuator held at its force limit "
+                f"{sim.force_limit[j]:.4g} for {steps[j]} steps from t = {sim.t[first]:.3f} s "
+                f"({int((steps > 0).sum())} joint(s) saturated)",
+                {
+                    "joints": [robot.joint_names[i] for i in np.flatnonzero(steps)],
+                    "steps": int(steps[j]),
+                    "first_time": float(sim.t[first]),
+                    "limit": float(sim.force_limit[j]),
                 },
             )
         )

@@ -220,6 +220,9 @@ def _expected_faults(name, seen, z, m, model, qlim):
         faults.add("joint-limit")
     if np.any((z["q"] < qlim[:, 0] - 1e-9) | (z["q"] > qlim[:, 1] + 1e-9)):
         faults.add("planned-range")
+    limit = np.where(model.actuator_forcelimited, model.actuator_forcerange[:, 1], np.inf)
+    if np.any(np.abs(z["sim_actuator_force"][judged]) >= limit * (1 - 1e-9)):
+        faults.add("actuator-saturation")
     return faults
 
 
@@ -422,6 +425,7 @@ def _synthetic_sim(robot, contacts: ContactLog, n_steps=200, q_offset=0.0):
         t[-1],
         0.001,
         np.ones(robot.n),
+        np.full(robot.n, np.inf),
         zeros,
     )
 

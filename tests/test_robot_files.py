@@ -44,7 +44,9 @@ def test_committed_models_are_what_the_script_writes():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     for path, text in module.models().items():
-        assert path.read_text() == text, f"{path} is stale: run python assets/robots/write_models.py"
+        assert path.read_text() == text, (
+            f"{path} is stale: run python assets/robots/write_models.py"
+        )
 
 
 @pytest.mark.parametrize("name,path", ALL_FILES, ids=[p.name for _, p in ALL_FILES])
@@ -167,8 +169,10 @@ URDF = """<?xml version="1.0"?>
       <inertia ixx="0.01" iyy="0.01" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial>
     <collision><origin xyz="0 0 0.15"/><geometry><cylinder radius="0.04" length="0.3"/></geometry></collision>
   </link>
-  <link name="finger_left"><inertial><mass value="0.05"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="finger_right"><inertial><mass value="0.05"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="finger_left"><inertial><mass value="0.05"/>
+    <inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="finger_right"><inertial><mass value="0.05"/>
+    <inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <link name="tcp"/>
   <joint name="shoulder" type="revolute"><parent link="base_link"/><child link="upper"/>
     <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="2"/></joint>
@@ -197,13 +201,19 @@ def test_a_ros_style_urdf_loads_as_it_is(tmp_path, monkeypatch):
     monkeypatch.setenv("ARMSIM_PACKAGE_PATH", str(tmp_path / "elsewhere"))
     robot = load_robot(path)  # found beside the URDF (its package folder)
     assert robot.n == 2 and robot.joint_names == ("shoulder", "elbow")
-    assert any(".dae" in n for n in robot.notes) and any("finger_left_joint" in n for n in robot.notes)
+    assert any(".dae" in n for n in robot.notes) and any(
+        "finger_left_joint" in n for n in robot.notes
+    )
     np.testing.assert_allclose(robot.max_velocity, [2.0, 2.0])
     np.testing.assert_allclose(robot.force_limit, [50.0, 30.0])
     upper = [c for c in robot.capsules if c.link == 1]
     assert len(upper) == 1
     # The box's corners (in link 1's frame X_1 = ... at q = 0) lie inside the capsule.
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * [0.05, 0.04, 0.2]
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * [
+        0.05,
+        0.04,
+        0.2,
+    ]
     model = compile_scene(scene_xml(robot), robot)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -219,17 +229,31 @@ def test_a_ros_style_urdf_loads_as_it_is(tmp_path, monkeypatch):
 def test_a_missing_collision_mesh_names_the_file_and_the_search_path(tmp_path):
     path = tmp_path / "robot.urdf"
     path.write_text(URDF)
-    with pytest.raises(RobotFileError, match=r"robot.urdf: link 'upper' collision 0: mesh .*upper.stl.* not found.*ARMSIM_PACKAGE_PATH"):
+    with pytest.raises(
+        RobotFileError,
+        match=r"robot.urdf: link 'upper' collision 0: mesh .*upper.stl.* not found.*ARMSIM_PACKAGE_PATH",
+    ):
         load_robot(path)
 
 
 @pytest.mark.parametrize(
     "xml,match",
     [
-        ('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>', "not a hinge or a slide"),
+        (
+            '<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>',
+            "not a hinge or a slide",
+        ),
         ("<mujoco><worldbody><body><geom size='0.1'/></body></worldbody></mujoco>", "no joints"),
-        ("<mujoco><worldbody><body><joint/><geom size='0.1'/></body><body><joint/><geom size='0.1'/></body></worldbody></mujoco>", "not one serial chain"),
-        ("<mujoco><worldbody><body><joint name='a'/><geom size='0.1'/></body></worldbody><actuator><motor joint='a'/></actuator></mujoco>", "position servos"),
+        (
+            "<mujoco><worldbody><body><joint/><geom size='0.1'/></body>"
+            "<body><joint/><geom size='0.1'/></body></worldbody></mujoco>",
+            "not one serial chain",
+        ),
+        (
+            "<mujoco><worldbody><body><joint name='a'/><geom size='0.1'/></body>"
+            "</worldbody><actuator><motor joint='a'/></actuator></mujoco>",
+            "position servos",
+        ),
         ("<mujoco><worldbody><body>", "MuJoCo cannot compile it"),
     ],
 )
@@ -262,7 +286,9 @@ def test_an_mjcf_without_actuators_gets_servos(tmp_path):
     np.testing.assert_allclose(kv**2, 4 * kp * np.diag(M), rtol=1e-9)
 
 
-@pytest.mark.parametrize("name,path", [("ur5e", ROBOT_DIR / "ur5e/ur5e.urdf"), ("panda", ROBOT_DIR / "panda/panda.xml")])
+@pytest.mark.parametrize(
+    "name,path", [("ur5e", ROBOT_DIR / "ur5e/ur5e.urdf"), ("panda", ROBOT_DIR / "panda/panda.xml")]
+)
 def test_cli_generate_and_run_an_imported_arm_clean_by_an_independent_replay(tmp_path, name, path):
     """``armsim generate --robot FILE`` then ``armsim run`` per scene: exit 0 (clean) or 2 (no
     path found, said in one line), at least one clean, and the shared replay tool (MuJoCo
@@ -288,7 +314,9 @@ def test_cli_generate_and_run_an_imported_arm_clean_by_an_independent_replay(tmp
         if replay.exists():
             res = subprocess.run([sys.executable, str(replay), str(out)], capture_output=True,
                                  text=True, check=True)  # fmt: skip
-            avoiding = [json.loads(x) for x in res.stdout.splitlines() if x.startswith("{")][-1]["avoiding"]
+            avoiding = [json.loads(x) for x in res.stdout.splitlines() if x.startswith("{")][-1][
+                "avoiding"
+            ]
             assert avoiding["replay_contact_steps"] == 0 and avoiding["replay_self_steps"] == 0
             assert avoiding["replay_floor_steps"] == 0 and avoiding["limit_violation"] == 0.0
     assert clean >= 1

@@ -5,10 +5,11 @@ checks that the committed files are what the script writes.
 
 Both formats describe the same arm: link i's frame is the TOML chain's link body frame
 (``Robot.body_transforms``), joint i turns about its z axis, the tool is a fixed ``tool`` link
-(URDF) or ``attachment_site`` (MJCF). Geometry, the same in both (:func:`link_geoms`). The MJCF is laid out as MuJoCo Menagerie
-lays out its arms (a default class per robot, visual and collision classes, ``general``
-position actuators with their own gains and force ranges, a ``home`` keyframe); its gains are a
-10 Hz critically damped servo at home, and gravity is compensated (``gravcomp``), as the
+(URDF) or ``attachment_site`` (MJCF). Geometry, the same in both (:func:`link_geoms`). The
+MJCF is laid out as MuJoCo Menagerie lays out its arms (a default class per robot, visual and
+collision classes, ``general`` position actuators with their own gains and force ranges, a
+``home`` keyframe); its gains are a 10 Hz critically damped servo at home, and gravity is
+compensated (``gravcomp``), as the
 arms' own controllers do.
 """
 
@@ -88,7 +89,13 @@ def inertials(robot: Robot) -> list[tuple[np.ndarray, float, np.ndarray]]:
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, q)
         R = R.reshape(3, 3)
-        out.append((model.body_ipos[b].copy(), float(model.body_mass[b]), R @ np.diag(model.body_inertia[b]) @ R.T))
+        out.append(
+            (
+                model.body_ipos[b].copy(),
+                float(model.body_mass[b]),
+                R @ np.diag(model.body_inertia[b]) @ R.T,
+            )
+        )
     return out
 
 
@@ -120,9 +127,13 @@ def mjcf(robot: Robot, gains: tuple[np.ndarray, np.ndarray] | None = None) -> st
     ET.SubElement(ET.SubElement(default, "default", {"class": "visual"}), "geom",
                   contype="0", conaffinity="0", group="2", rgba="0.85 0.85 0.87 1")  # fmt: skip
     ET.SubElement(ET.SubElement(default, "default", {"class": "collision"}), "geom", group="3")
-    custom = ET.SubElement(mj, "custom")  # MJCF has no velocity limits: sim.robot_import reads these
+    custom = ET.SubElement(
+        mj, "custom"
+    )  # MJCF has no velocity limits: sim.robot_import reads these
     ET.SubElement(custom, "numeric", name="armsim_max_velocity", data=_f(robot.max_velocity))
-    ET.SubElement(custom, "numeric", name="armsim_max_acceleration", data=_f(robot.max_acceleration))
+    ET.SubElement(
+        custom, "numeric", name="armsim_max_acceleration", data=_f(robot.max_acceleration)
+    )
     world = ET.SubElement(mj, "worldbody")
     base = ET.SubElement(world, "body", name="base", childclass=name)
     r0 = float(robot.link_radii[0])
@@ -143,9 +154,16 @@ def mjcf(robot: Robot, gains: tuple[np.ndarray, np.ndarray] | None = None) -> st
             joint["armature"] = _f([robot.armature[i]])
         ET.SubElement(body, "joint", joint)
         for k, (shape, G, size, collides) in enumerate(geoms[i]):
-            attrs = {"type": shape, "size": _f(size), "pos": _f(G[:3, 3]), "quat": _f(matrix_to_quat(G[:3, :3]))}
+            attrs = {
+                "type": shape,
+                "size": _f(size),
+                "pos": _f(G[:3, 3]),
+                "quat": _f(matrix_to_quat(G[:3, :3])),
+            }
             if collides:
-                ET.SubElement(body, "geom", {"class": "collision"}, name=f"link{i + 1}_collision{k}", **attrs)
+                ET.SubElement(
+                    body, "geom", {"class": "collision"}, name=f"link{i + 1}_collision{k}", **attrs
+                )
             ET.SubElement(body, "geom", {"class": "visual"}, **attrs)
         parent = body
     tool = body_T[-1] @ robot.tool
@@ -166,7 +184,11 @@ def mjcf(robot: Robot, gains: tuple[np.ndarray, np.ndarray] | None = None) -> st
         keyframe = ET.SubElement(mj, "keyframe")
         ET.SubElement(keyframe, "key", name="home", qpos=_f(robot.home), ctrl=_f(robot.home))
     ET.indent(mj)
-    return f"<!-- {robot.description}. Written by assets/robots/write_models.py. -->\n" + ET.tostring(mj, encoding="unicode") + "\n"
+    return (
+        f"<!-- {robot.description}. Written by assets/robots/write_models.py. -->\n"
+        + ET.tostring(mj, encoding="unicode")
+        + "\n"
+    )
 
 
 def _origin(parent: ET.Element, T: np.ndarray) -> None:
@@ -221,7 +243,11 @@ def urdf(robot: Robot) -> str:
     ET.SubElement(joint, "parent", link=f"link{robot.n}")
     ET.SubElement(joint, "child", link="tool")
     ET.indent(root)
-    return f"<?xml version=\"1.0\"?>\n<!-- {robot.description}. Written by assets/robots/write_models.py. -->\n" + ET.tostring(root, encoding="unicode") + "\n"
+    return (
+        f'<?xml version="1.0"?>\n<!-- {robot.description}. Written by assets/robots/write_models.py. -->\n'
+        + ET.tostring(root, encoding="unicode")
+        + "\n"
+    )
 
 
 def models() -> dict[Path, str]:

@@ -214,7 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a suite of random scenario files",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    gen.add_argument("--robot", default="vx300", help="a robot name or a robot file (.toml, .urdf, MJCF .xml; written into the scenarios by absolute path)")
+    gen.add_argument(
+        "--robot", default="vx300", help="a robot name or file (.toml, .urdf, MJCF .xml; written by absolute path)"
+    )
     gen.add_argument("--count", type=int, default=100, help="scenarios to write")
     gen.add_argument("--seed", type=int, default=0, help="the same seed gives the same files")
     gen.add_argument("--out", required=True, help="output folder (empty, or --force)")
