@@ -124,27 +124,36 @@ def test_a_killed_worker_loses_and_duplicates_no_row(suite, tmp_path):
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     db_path = out / "results.sqlite"
     deadline = time.monotonic() + 240
-    while True:  # wait for the first row, then kill one worker process mid-sweep
+    victim = None
+    while victim is None:  # a run a worker has started and not finished: kill that worker
         assert proc.poll() is None and time.monotonic() < deadline
+        done = set()
         if db_path.exists():
             try:
                 with sqlite3.connect(db_path) as conn:
-                    if conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] >= 1:
-                        break
+                    done = {r[0] for r in conn.execute("SELECT run_id FROM runs")}
             except sqlite3.OperationalError:  # the file is there, its table not yet, or locked
-                pass
-        time.sleep(0.2)
-    leaves = [p for p in _descendants(proc.pid) if not _descendants(p)]
-    assert leaves
-    os.kill(max(leaves), signal.SIGKILL)
+                continue
+        for started in sorted((out / "attempts").glob("*")) if (out / "attempts").exists() else []:
+            lines = started.read_text().splitlines()
+            if started.name not in done and len(lines) == 1:
+                pid = int(lines[0].split()[0])
+                if pid in _descendants(proc.pid):  # a worker process of this sweep
+                    victim = (started.name, pid)
+                    break
+        time.sleep(0.05)
+    run_id, pid = victim
+    os.kill(pid, signal.SIGKILL)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     with sqlite3.connect(db_path) as conn:
-        ids = [r[0] for r in conn.execute("SELECT run_id FROM runs")]
-        statuses = [r[0] for r in conn.execute("SELECT status FROM runs")]
+        rows = {r[0]: (r[1], r[2]) for r in conn.execute("SELECT run_id, status, attempts FROM runs")}
     specs = plan_sweep([str(suite)], [0, 1], [()], out)
-    assert sorted(ids) == sorted(s.run_id for s in specs)  # every run once
-    assert set(statuses) <= {"ok", "not clean", "planning error", "crash"}
+    assert sorted(rows) == sorted(s.run_id for s in specs)  # every run once
+    status, attempts = rows[run_id]
+    assert attempts == 2 and status in ("ok", "not clean")  # the killed run ran again, whole
+    assert all(a == 1 for r, (_, a) in rows.items() if r != run_id)  # the others once
+    assert not list((out / "runs").glob(".*"))  # no half-written folder left
 
 
 def test_report_on_a_small_database(tmp_path):

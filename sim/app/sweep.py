@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import os
 import sqlite3
 import time
 import tomllib
@@ -181,6 +182,7 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
         settings=json.dumps(dict(spec.settings)),
     )
     row["scenario"] = Path(spec.path).stem
+    attempts = note_attempt(Path(spec.out), spec.run_id)
     t0 = time.perf_counter()
     try:
         scenario = load_with(spec.path, spec.seed, spec.settings)
@@ -235,8 +237,33 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
         )
     row["total_s"] = time.perf_counter() - t0
     row["finished_at"] = time.time()
-    row["attempts"] = 1
+    row["attempts"] = attempts
     return row
+
+
+ATTEMPTS = "attempts"  # DIR/attempts/<run_id>: one line per start of the run, by any worker
+
+
+def note_attempt(out: Path, run_id: str) -> int:
+    """Record that a worker starts ``run_id`` -> how many times it has been started (this
+    one included). Also removes what an earlier attempt left half-written (its private
+    ``runs/.<run_id>.*`` folder, if its worker died)."""
+    import shutil
+
+    folder = out / ATTEMPTS
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / run_id
+    with open(path, "a") as f:  # O_APPEND: one short line per write, never interleaved
+        f.write(f"{os.getpid()} {time.time()}\n")
+    for stale in (out / "runs").glob(f".{run_id}.*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    return len(path.read_text().splitlines())
+
+
+def attempts_of(out: Path, run_id: str) -> int:
+    """How many times ``run_id`` was started (0 if never)."""
+    path = Path(out) / ATTEMPTS / run_id
+    return len(path.read_text().splitlines()) if path.exists() else 0
 
 
 class ResultsDB:
@@ -346,7 +373,7 @@ def run_sweep(
                         settings=json.dumps(dict(spec.settings)),
                         status="crash",
                         message=f"the worker process died twice running it ({exc})",
-                        attempts=2,
+                        attempts=attempts_of(out, spec.run_id),
                         finished_at=time.time(),
                     )
                 db.add(row)
