@@ -45,7 +45,7 @@ from planners.generate import FAMILIES, SuiteOptions, generate_suite, to_toml  #
 from planners.plan import plan  # noqa: E402
 from planners.scenario import scenario_from_dict  # noqa: E402
 
-ROBOTS = ("puma560", "vx300")
+ROBOTS = ["puma560", "vx300"]  # the paper's arms; --robots adds others (ur5e, panda, files)
 
 
 def scenes(family: str, robot: str, count: int, seed: int):
@@ -69,13 +69,11 @@ def tool_length(result) -> float:
 
 
 def clean_in_simulation(scenario, result) -> bool:
-    import mujoco
-
-    from sim.scene import scene_xml
+    from sim.scene import compile_scene, scene_xml
     from sim.simulate import Simulator
     from sim.verdict import judge
 
-    model = mujoco.MjModel.from_xml_string(scene_xml(scenario.robot, scenario.obstacles))
+    model = compile_scene(scene_xml(scenario.robot, scenario.obstacles), scenario.robot)
     run = Simulator(model, scenario.robot).run(result.avoiding.trajectory)
     return judge("avoiding", run, result.avoiding.trajectory, scenario.robot).clean
 
@@ -202,7 +200,9 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--seed", type=int, default=2027)
     ap.add_argument("--sections", default="families,load,cli,timing")
+    ap.add_argument("--robots", default="puma560,vx300", help="arms by name or file, comma-separated")
     args = ap.parse_args()
+    ROBOTS[:] = args.robots.split(",")
     try:
         import ompl  # noqa: F401
 

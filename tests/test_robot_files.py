@@ -320,3 +320,26 @@ def test_cli_generate_and_run_an_imported_arm_clean_by_an_independent_replay(tmp
             assert avoiding["replay_contact_steps"] == 0 and avoiding["replay_self_steps"] == 0
             assert avoiding["replay_floor_steps"] == 0 and avoiding["limit_violation"] == 0.0
     assert clean >= 1
+
+
+def test_package_path_option_finds_meshes_elsewhere(tmp_path):
+    """The URDF alone in one folder, its package in another: an error naming the search path
+    without ``--package-path``, an answer with it (``armsim ik`` on the URDF)."""
+    pkg = tmp_path / "ws" / "src" / "two_link_description"
+    (pkg / "meshes").mkdir(parents=True)
+    _binary_stl(pkg / "meshes" / "upper.stl", np.array([0.05, 0.04, 0.2]))
+    alone = tmp_path / "elsewhere"
+    alone.mkdir()
+    path = alone / "two_link.urdf"
+    path.write_text(URDF)
+    cmd = [sys.executable, "-m", "sim", "ik", str(path), "--xyz", "0.2", "0.0", "0.6"]
+    missing = subprocess.run(cmd, capture_output=True, text=True)
+    assert missing.returncode == 2 and "upper.stl" in missing.stderr and "ARMSIM_PACKAGE_PATH" in missing.stderr
+    assert len(missing.stderr.strip().splitlines()) == 1
+    found = subprocess.run(
+        [sys.executable, "-m", "sim", "--package-path", str(tmp_path / "ws" / "src"), *cmd[3:]],
+        capture_output=True,
+        text=True,
+    )
+    assert found.returncode in (0, 1), found.stderr  # 1: the IK did not converge (said in one line)
+    assert "upper.stl" not in found.stderr

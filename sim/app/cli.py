@@ -172,6 +172,14 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan (PSO), simulate (MuJoCo) and film robot-arm trajectories around obstacles.",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder holding ROS packages, for a URDF's package:// meshes (searched before "
+        "$ARMSIM_PACKAGE_PATH, $ROS_PACKAGE_PATH and the URDF's own folders; repeatable)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="plan, simulate, measure and render scenarios")
@@ -318,6 +326,11 @@ def main(argv: list[str] | None = None) -> int:
     warnings.filterwarnings("ignore", module="glfw")  # GLFW's "no DISPLAY" noise; we report it
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.package_path:  # the environment carries it to the worker processes too
+        dirs = [str(Path(d).resolve()) for d in args.package_path]
+        os.environ["ARMSIM_PACKAGE_PATH"] = os.pathsep.join(
+            dirs + [d for d in os.environ.get("ARMSIM_PACKAGE_PATH", "").split(os.pathsep) if d]
+        )
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
