@@ -127,6 +127,7 @@ class Simulator:
         self.site = site if site >= 0 else None
         # Without the site (an imported arm): link n's body frame is X_n, the tool robot.tool.
         self.tool_body = int(model.jnt_bodyid[n - 1])
+        self.speed_bound = np.maximum(25.0 * np.asarray(robot.max_velocity, float), 50.0)
         self.geoms = SceneGeoms.of(model)
 
     def run(self, traj: Trajectory, *, feedforward: bool = True, settle: float = 0.3) -> SimResult:
@@ -226,8 +227,10 @@ class Simulator:
         return out
 
     def _check(self, time: float) -> None:
-        """NaN, any MuJoCo warning, a joint 20 deg past its range or faster than 50 rad/s all
-        mean the integration has blown up (the servos cannot do that)."""
+        """NaN, any MuJoCo warning, a joint 20 deg past its range or faster than its speed
+        bound (25x its velocity limit, at least 50 rad/s) all mean the integration has blown up
+        (the servos cannot do that; a light wrist without armature knocked by an obstacle on
+        the shortest path spins at 57 rad/s, 18x its limit, and that is physics)."""
         d, m = self.data, self.model
         warned = {
             mujoco.mjtWarning(i).name: d.warning[i].number
@@ -236,12 +239,12 @@ class Simulator:
         }
         finite = bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
         past = float(range_violation(d.qpos, m.jnt_range)) if finite else math.inf
-        speed = float(np.max(np.abs(d.qvel))) if finite else math.inf
-        if warned or not finite or past > math.radians(20) or speed > 50.0:
+        speed = float(np.max(np.abs(d.qvel) / self.speed_bound)) if finite else math.inf
+        if warned or not finite or past > math.radians(20) or speed > 1.0:
             raise SimulationError(
                 f"simulation diverged by t = {time:.3f} s (MuJoCo warnings: {warned or 'none'}; "
                 f"finite: {finite}; worst joint {past:.3g} rad past its range; peak speed "
-                f"{speed:.3g} rad/s); no result is reported"
+                f"{speed:.3g}x its bound); no result is reported"
             )
 
     def _contact_log(self, steps, g1, g2, dist, dt) -> ContactLog:
