@@ -82,6 +82,16 @@ _CHOICES = {"interpolation": INTERPOLATIONS, "via": VIAS, "order": ORDERS}
 SERVO_HEADROOM = 1.6
 
 
+def check_rpy(rpy: np.ndarray, where: str, error) -> None:
+    """Refuse roll-pitch-yaw angles that look like degrees (any |value| > 2 pi): they are
+    radians, and 180 read as radians is a pitch of 180 rad, silently 4.07 rad after wrapping."""
+    if np.any(np.abs(rpy) > 2 * np.pi):
+        raise error(
+            f"{where}: {rpy.tolist()} has a value beyond 2 pi: rpy is in radians (degrees? "
+            f"{np.radians(rpy).round(6).tolist()})"
+        )
+
+
 def scenario_from_dict(
     data: dict, source: str = "<scenario>", base_dir: Path | None = None
 ) -> Scenario:
@@ -118,6 +128,8 @@ def scenario_from_dict(
         ck.keys(wp, key, {"position", "rpy"}, {"position"})
         position = ck.vector(wp["position"], f"{key}.position", 3)
         rpy = ck.vector(wp["rpy"], f"{key}.rpy", 3) if "rpy" in wp else None
+        if rpy is not None:
+            check_rpy(rpy, f"{source}: {key}.rpy", ScenarioError)
         waypoints.append(Waypoint(position, rpy))
 
     obstacles = []

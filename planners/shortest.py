@@ -45,20 +45,27 @@ def _finite(x: float) -> str:
     return f"{x:.3g}" if np.isfinite(x) else "not finite"
 
 
+def reach_problem(robot, position: np.ndarray) -> str | None:
+    """Why no configuration of ``robot`` reaches ``position`` (3,) [m], or None: the one reach
+    diagnosis of ``armsim run`` and ``armsim ik``."""
+    R = reach(robot)
+    offset = np.asarray(position, float) - robot.base[:3, 3]
+    scale = float(np.abs(offset).max())
+    dist = scale * float(np.linalg.norm(offset / scale)) if scale > 0 else 0.0  # no overflow
+    if dist <= R:
+        return None
+    return f"{dist:.4g} m from its base, and no configuration reaches beyond {R:.4g} m"
+
+
 def check_reach(scenario: Scenario) -> None:
     """Reject waypoints no configuration can reach, before any IK."""
     robot = scenario.robot
-    R = reach(robot)
-    base = robot.base[:3, 3]
     for i, wp in enumerate(scenario.waypoints):
-        offset = wp.position - base
-        scale = float(np.abs(offset).max())
-        dist = scale * float(np.linalg.norm(offset / scale)) if scale > 0 else 0.0  # no overflow
-        if not dist <= R:
+        problem = reach_problem(robot, wp.position)
+        if problem is not None:
             raise PlanningError(
                 f"{scenario.source}: waypoint {i + 1} at {wp.position.tolist()} is out of reach "
-                f"for {robot.name}: {dist:.4g} m from its base, and no configuration reaches "
-                f"beyond {R:.4g} m"
+                f"for {robot.name}: {problem}"
             )
 
 

@@ -355,3 +355,64 @@ def test_the_pool_starts_without_importing_the_project():
 
     assert res.stdout.split(" ", 1) == [str(len(demo_scenarios())), "[]\n"], res.stderr
     assert POOL_DEMO_DIR == DEMO_DIR
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ["ik", "vx300", "--xyz", "2", "0", "0.3"],
+            "is out of reach for vx300: 2.022 m from its base, and no "
+            "configuration reaches beyond 0.9095 m",
+        ),  # fmt: skip
+        (
+            ["ik", "vx300", "--xyz", "0.3", "0", "0.3", "--rpy", "0", "180", "0"],
+            "rpy is in radians (degrees?",
+        ),
+        (
+            ["model", "vx300", "--scene", "assets/scenarios/puma_shelf.toml", "--out", "OUT"],
+            "its robot is puma560",
+        ),
+    ],
+)
+def test_cli_habits_are_user_errors_in_one_line(tmp_path, args, message):
+    """ik: exit 2 with run's reach diagnosis, or for degrees given as rpy; model --scene
+    refuses another robot's scenario (nothing written)."""
+    args = [str(tmp_path / "m.xml") if a == "OUT" else a for a in args]
+    res = _cli(*args)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and res.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "m.xml").exists()
+
+
+def test_rpy_in_degrees_is_refused_in_a_scenario(tmp_path):
+    bad = tmp_path / "deg.toml"
+    bad.write_text(
+        TINY.replace(
+            "position = [0.35, 0.2, 0.2]", "position = [0.35, 0.2, 0.2]\nrpy = [0, 180, 0]"
+        )
+    )
+    res = _cli("run", str(bad), "--out", str(tmp_path / "o"), "--no-render")
+    assert res.returncode == 2 and "waypoints[1].rpy" in res.stderr and "radians" in res.stderr
+
+
+def test_every_option_has_help_and_shows_its_default():
+    import argparse
+
+    from sim.app.cli import _Help, build_parser
+
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, sub in [("armsim", parser), *subparsers.choices.items()]:
+        for action in sub._actions:
+            if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+                continue
+            assert action.help, f"{name} {action.option_strings or action.dest} has no help"
+        formatter = sub._get_formatter()
+        assert isinstance(formatter, _Help), name
+        for action in sub._actions:
+            if action.default not in (None, False, [], argparse.SUPPRESS) and action.option_strings:
+                shown = formatter._get_help_string(action) % {"default": action.default}
+                assert "default" in shown, (
+                    f"{name} {action.option_strings} does not show its default"
+                )

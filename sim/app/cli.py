@@ -21,6 +21,23 @@ for _blas in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_blas, "1")
 
 
+class _Help(argparse.HelpFormatter):
+    """Each option's help ends with its default, where it has one worth saying."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        default = action.default
+        if (
+            "default" in text
+            or default is None
+            or default is False
+            or default == []
+            or default == argparse.SUPPRESS
+        ):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 def _load_robot(spec: str):
     """A robot by name or file; a URDF or an MJCF is read on the simulator's side."""
     from planners.robot_files import load_robot
@@ -36,9 +53,16 @@ def _cmd_model(args: argparse.Namespace) -> int:
     robot = _load_robot(args.robot)
     obstacles = ()
     if args.scene:
+        from planners.errors import ScenarioError
         from planners.scenario import load_scenario
 
-        obstacles = load_scenario(args.scene).obstacles
+        scenario = load_scenario(args.scene)
+        if scenario.robot.name != robot.name or scenario.robot.n != robot.n:
+            raise ScenarioError(
+                f"--scene {args.scene}: its robot is {scenario.robot.name}, not {robot.name}; "
+                "its obstacles are placed for that arm"
+            )
+        obstacles = scenario.obstacles
     out = Path(args.out)
     if args.scene or args.with_scene or robot.model_file is not None:
         # An arm read from a file is its own model: the scene includes it as it is.
@@ -65,10 +89,18 @@ def _write_atomic(path: Path, text: str) -> None:
 def _cmd_ik(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from planners.errors import IKError
     from planners.ik import solve_ik, weights_for
+    from planners.scenario import check_rpy
+    from planners.shortest import reach_problem
     from planners.transforms import pose
 
     robot = _load_robot(args.robot)
+    problem = reach_problem(robot, np.asarray(args.xyz, float))
+    if problem is not None:
+        raise IKError(f"--xyz {list(args.xyz)} is out of reach for {robot.name}: {problem}")
+    if args.rpy is not None:
+        check_rpy(np.asarray(args.rpy, float), "--rpy", IKError)
     target = pose(args.xyz, args.rpy)
     weights = weights_for(robot, args.rpy is not None)
     result = solve_ik(robot, target, weights=weights, seed=args.seed)
@@ -82,7 +114,15 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         f"iterations {result.iterations} PSO ({result.pso_reason}), "
         f"{result.refine_iterations} LM; stopped: {result.reason}"
     )
-    return 0 if result.success else 1
+    if not result.success:  # a target within reach that the solver did not meet: exit 2
+        print(
+            f"armsim: error: no IK solution within tolerance for {robot.name} (best: "
+            f"{result.position_error:.3g} m, {result.orientation_error:.3g} rad); the pose may "
+            "be outside the joint ranges or the arm's dexterous space",
+            file=sys.stderr,
+        )
+        return 2
+    return 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -170,6 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="armsim",
         description="Plan (PSO), simulate (MuJoCo) and film robot-arm trajectories around obstacles.",
+        formatter_class=_Help,
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     parser.add_argument(
@@ -182,7 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    run = sub.add_parser("run", help="plan, simulate, measure and render scenarios")
+    run = sub.add_parser(
+        "run", formatter_class=_Help, help="plan, simulate, measure and render scenarios"
+    )
     run.add_argument(
         "scenarios", nargs="*", help="scenario TOML files (default: the built-in demos)"
     )
@@ -191,9 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--seed", type=int, help="override every scenario's planner seed")
     run.add_argument("--force", action="store_true", help="replace an existing output folder")
-    run.add_argument("--width", type=int, default=640)
-    run.add_argument("--height", type=int, default=480)
-    run.add_argument("--fps", type=int, default=30)
+    run.add_argument("--width", type=int, default=640, help="video width [px]")
+    run.add_argument("--height", type=int, default=480, help="video height [px]")
+    run.add_argument("--fps", type=int, default=30, help="video frames per second")
     run.add_argument("--camera", default="overview", help="camera name (overview, side)")
     run.add_argument("--quiet", action="store_true", help="no progress bars or tables")
     run.add_argument(
@@ -204,9 +247,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.set_defaults(func=_cmd_run)
 
-    ik = sub.add_parser("ik", help="solve inverse kinematics by PSO for one target")
+    ik = sub.add_parser(
+        "ik", formatter_class=_Help, help="solve inverse kinematics by PSO for one target"
+    )
     ik.add_argument("robot", help="a robot name or a robot file: .toml, .urdf or MJCF .xml")
-    ik.add_argument("--xyz", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
+    ik.add_argument(
+        "--xyz",
+        type=float,
+        nargs=3,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="target position [m], world",
+    )
     ik.add_argument(
         "--rpy",
         type=float,
@@ -214,16 +266,20 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("R", "P", "Y"),
         help="orientation [rad]; absent: position only",
     )
-    ik.add_argument("--seed", type=int, default=0)
+    ik.add_argument(
+        "--seed", type=int, default=0, help="the swarm's seed (the same seed, the same answer)"
+    )
     ik.set_defaults(func=_cmd_ik)
 
     gen = sub.add_parser(
         "generate",
         help="write a suite of random scenario files",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_Help,
     )
     gen.add_argument(
-        "--robot", default="vx300", help="a robot name or file (.toml, .urdf, MJCF .xml; written by absolute path)"
+        "--robot",
+        default="vx300",
+        help="a robot name or file (.toml, .urdf, MJCF .xml; written by absolute path)",
     )
     gen.add_argument("--count", type=int, default=100, help="scenarios to write")
     gen.add_argument("--seed", type=int, default=0, help="the same seed gives the same files")
@@ -235,21 +291,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="kind of scene (README: generated suites)",
     )
     gen.add_argument("--waypoints", type=int, default=5, help="waypoints per scene")
-    gen.add_argument("--obstacles", type=int, default=1, help="obstacles per scene (path, wall, pose, low)")
+    gen.add_argument(
+        "--obstacles", type=int, default=1, help="obstacles per scene (path, wall, pose, low)"
+    )
     gen.add_argument("--shapes", default=",".join(SHAPES), help="obstacle shapes to draw from")
     gen.add_argument(
         "--modes",
         default=",".join(f"{i}/{v}" for i in INTERPOLATIONS for v in VIAS),
         help="interpolation/via pairs to draw from",
     )
-    gen.add_argument("--orientation", choices=("free", "pose"), default="free", help="waypoint orientation")
+    gen.add_argument(
+        "--orientation", choices=("free", "pose"), default="free", help="waypoint orientation"
+    )
     gen.add_argument("--z-min", type=float, default=0.06, help="waypoint height band, low end [m]")
     gen.add_argument("--z-max", type=float, default=0.6, help="waypoint height band, high end [m]")
-    gen.add_argument("--force", action="store_true", help="replace the .toml files of a non-empty --out")
+    gen.add_argument(
+        "--force", action="store_true", help="replace the .toml files of a non-empty --out"
+    )
     gen.add_argument("--quiet", action="store_true", help="print nothing on success")
     gen.set_defaults(func=_cmd_generate)
 
-    sw = sub.add_parser("sweep", help="run scenarios x seeds x settings on a Dask cluster")
+    sw = sub.add_parser(
+        "sweep", formatter_class=_Help, help="run scenarios x seeds x settings on a Dask cluster"
+    )
     sw.add_argument("inputs", nargs="+", help="scenario files or folders of them")
     sw.add_argument("--seeds", default="0", help="START:STOP (half-open), N, or a comma list")
     sw.add_argument(
@@ -265,20 +329,22 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument(
         "--no-plots", action="store_true", help="skip every run's figures (~40 %% of a run)"
     )
-    sw.add_argument("--quiet", action="store_true")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     sw.set_defaults(func=_cmd_sweep)
 
-    rep = sub.add_parser("report", help="summarise a sweep folder")
-    rep.add_argument("folder")
-    rep.add_argument("--quiet", action="store_true")
+    rep = sub.add_parser("report", formatter_class=_Help, help="summarise a sweep folder")
+    rep.add_argument("folder", help="a sweep folder (armsim sweep --out)")
+    rep.add_argument("--quiet", action="store_true", help="write report.md only, print nothing")
     rep.set_defaults(func=_cmd_report)
 
-    model = sub.add_parser("model", help="write the MJCF of a robot (or of a scene)")
+    model = sub.add_parser(
+        "model", formatter_class=_Help, help="write the MJCF of a robot (or of a scene)"
+    )
     model.add_argument("robot", help="a robot name or a robot file: .toml, .urdf or MJCF .xml")
     model.add_argument("--scene", help="scenario TOML whose obstacles to add")
     model.add_argument("--with-scene", action="store_true", help="add floor, lights, cameras")
     model.add_argument("--out", required=True, help="output .xml file")
-    model.add_argument("--quiet", action="store_true")
+    model.add_argument("--quiet", action="store_true", help="print nothing on success")
     model.set_defaults(func=_cmd_model)
     return parser
 
