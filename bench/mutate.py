@@ -1,7 +1,7 @@
 """Deliberate faults, one at a time: does the test suite catch them?
 
 Each mutant changes one rule of ``planners/``, ``sim/metrics.py``, ``sim/verdict.py``,
-``sim/simulate.py`` or ``sim/job.py`` (a wrong number written into metrics.json, a margin
+``sim/simulate.py`` or ``sim/app/output.py`` (a wrong number written into metrics.json, a margin
 ignored, a timing constant off, a contact put in the wrong class...). The script copies the
 project into a temporary folder, applies the mutant there, and runs the test files that cover
 that code (stopping at the first failure). A mutant is *killed* when a test fails, *survives*
@@ -179,9 +179,9 @@ MUTANTS = [
     # --- the job
     (
         "npz planned q is the tracked q",
-        "sim/job.py",
-        "                q=traj.q,",
-        "                q=sim.qpos[: len(traj.q)],",
+        "sim/app/output.py",
+        "        q=traj.q,",
+        "        q=sim.qpos[: len(traj.q)],",
         ["tests/test_metrics.py", "tests/test_cli.py"],
     ),
     # --- planners
@@ -204,7 +204,7 @@ MUTANTS = [
         "planners/collision.py",
         "            self.self - margins.self,",
         "            self.self + 1.0,",
-        ["tests/test_safety.py", "tests/test_golden.py"],
+        ["tests/test_collision.py", "tests/test_safety.py", "tests/test_golden.py"],
     ),
     (
         "floor plane 5 cm low",
@@ -265,6 +265,8 @@ def run_mutant(name, rel, old, new, tests) -> tuple[str, float, str]:
             src = ROOT / part
             (shutil.copytree if src.is_dir() else shutil.copy)(src, tmp / part)
         path = tmp / rel
+        if not path.is_file():
+            return "stale", 0.0, f"{rel} does not exist"
         text = path.read_text()
         if text.count(old) != 1:
             return "stale", 0.0, f"the original text occurs {text.count(old)} times in {rel}"

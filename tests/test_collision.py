@@ -139,3 +139,22 @@ def test_tool_positions_are_the_slack_pass_tool_positions_bit_for_bit():
         world = CollisionModel.make(robot, (Obstacle.make("box", [0.4, 0, 0.3], [0.1, 0.1, 0.1]),))
         _, tool = world.slack_and_tool(q, Margins())
         assert np.array_equal(world.tool_positions(q), tool)
+
+
+def test_the_compiled_slack_equals_the_distances_minus_their_margins():
+    """CollisionModel.slack (one compiled pass) equals world(q).slack(margins) (the distances of
+    each kind less its margin), every kind binding somewhere: obstacles, floor and self."""
+    from planners.collision import Margins
+
+    margins = Margins(0.03, 0.02, 0.015)
+    for name in ("puma560", "vx300", "panda"):
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, [Obstacle.make("sphere", [0.35, 0.0, 0.3], [0.08])])
+        rng = np.random.default_rng(4)
+        q = robot.qlim[:, 0] + rng.random((3000, robot.n)) * np.ptp(robot.qlim, axis=1)
+        world = model.world(q)
+        np.testing.assert_allclose(world.slack(margins), model.slack(q, margins), atol=1e-12)
+        binding = np.argmin(np.stack([world.obstacle - margins.obstacle, world.floor - margins.floor,
+                                      world.self - margins.self]), axis=0)  # fmt: skip
+        if model.self_pairs.size:
+            assert set(binding.tolist()) == {0, 1, 2}, name
