@@ -21,9 +21,8 @@ way, from the compiled model:
   encloses it: primitives directly, meshes by their vertices (:func:`~planners.capsules.
   enclosing_capsule`). Geoms of the base (welded to the world) are not the planner's.
 * **Self pairs.** Link pairs MuJoCo never collides (parent and child, ``<exclude>``, bits that
-  never meet) are the planner's excluded pairs, and so are pairs whose capsules come within
-  the self margin at home (a note: the enclosing capsules of neighbours often overlap where
-  the meshes do not).
+  never meet) are the planner's excluded pairs; every other pair is checked (a note where
+  their enclosing capsules nearly touch at home: the planner is then cautious there).
 * **Servos.** A model's own actuators are simulated as written; one position actuator per
   joint, in joint order, is required. A model without actuators gets position servos (a
   note) of natural frequency :data:`sim.mjcf.SERVO_HZ`, critically damped at home.
@@ -284,7 +283,7 @@ def robot_from_model(
         description=f"read from {path}",
     )  # fmt: skip
     robot.prismatic.setflags(write=False)
-    return _exclude_touching_at_home(robot, notes)
+    return _note_close_at_home(robot, notes)
 
 
 def _custom(model: mujoco.MjModel, name: str, n: int, path: Path) -> np.ndarray:
@@ -311,23 +310,26 @@ def _home(model: mujoco.MjModel, qlim: np.ndarray) -> np.ndarray:
     return np.clip(q, qlim[:, 0], qlim[:, 1])
 
 
-def _exclude_touching_at_home(robot: Robot, notes: list[str]) -> Robot:
-    """Link pairs whose capsules come within the self margin at home join the excluded pairs."""
+def _note_close_at_home(robot: Robot, notes: list[str]) -> Robot:
+    """Every link pair MuJoCo collides is checked by the planner too; where their enclosing
+    capsules come within the self margin at home, a note says that configurations near home
+    may be refused. (Excluding such pairs, as a first version did, let a Panda read from its
+    URDF plan its links 5 and 7 into each other in 11 of 52 generated scenes.)"""
     from dataclasses import replace
 
-    model = CollisionModel.make(robot, (), floor=False)
-    pairs = model.self_pairs
+    cm = CollisionModel.make(robot, (), floor=False)
+    pairs = cm.self_pairs
     if pairs.size:
-        p0, p1, r = model.capsule_segments(robot.home)
+        p0, p1, r = cm.capsule_segments(robot.home)
         a, b = pairs[:, 0], pairs[:, 1]
         d = segment_segment_distance(p0[0, a], p1[0, a], p0[0, b], p1[0, b]) - r[a] - r[b]
-        close = sorted({(int(model.cap_links[i]), int(model.cap_links[j]))
+        close = sorted({(int(cm.cap_links[i]), int(cm.cap_links[j]))
                         for i, j in pairs[d < PlannerSettings().self_margin]})  # fmt: skip
         if close:
             notes.append(
-                f"link pairs {close} nearly touch at home as capsules: not checked against each other"
+                f"link pairs {close} nearly touch at home as enclosing capsules: configurations "
+                "near home may be refused"
             )
-            robot = replace(robot, excluded_pairs=tuple(sorted({*robot.excluded_pairs, *close})))
     return replace(robot, notes=tuple(notes))
 
 
