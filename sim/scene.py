@@ -132,7 +132,14 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
         pos = target + np.array(offset)
         root.worldbody.add("camera", name=name, pos=_fmt(pos), quat=_look_at(pos, target), fovy=45)
     for k, obs in enumerate(obstacles):
-        root.worldbody.add(
+        # An imported arm's scene: each obstacle in a static body of its own, so the floor
+        # alone (the world body's) can be excluded from link 1 (scene_xml).
+        holder = (
+            root.worldbody.add("body", name=f"{obstacle_geom_name(k)}_body")
+            if imported
+            else root.worldbody
+        )
+        holder.add(
             "geom",
             name=obstacle_geom_name(k),
             type=obs.shape,
@@ -219,7 +226,9 @@ def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> str:
     if robot.model_file is None:
         return text
     # dm_control names its top default class "/": so may the included file; ours is empty.
-    text = re.sub(r'\s*<default>\s*<default class="/"/>\s*</default>', "", text).replace(' class="/"', "")
+    text = re.sub(r'\s*<default>\s*<default class="/"/>\s*</default>', "", text).replace(
+        ' class="/"', ""
+    )
     head, _, rest = text.partition(">")
     if robot.model_xml is not None:
         include, model = f'<include file="{ROBOT_FILE}"/>', _compile_robot(robot)
@@ -228,6 +237,9 @@ def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> str:
         dirs = " ".join(f'{k}="{v}"' for k, v in _asset_dirs(path).items())
         include, model = f'<include file="{path}"/>\n  <compiler {dirs}/>', _compile_robot(robot)
     extra = "" if model.nu else "\n" + servo_actuators(model, robot.force_limit)
+    # Link 1 turns on the base bolted to the floor: the planner never measures it against the
+    # floor (planners.geometry), and neither does the scene.
+    extra += f'\n  <contact><exclude body1="world" body2="{robot.link_names[0]}"/></contact>'
     return f"{head}>\n  {include}{extra}{rest}"
 
 
@@ -245,7 +257,11 @@ def scene_assets(robot: Robot) -> dict[str, str]:
 def compile_scene(xml: str, robot: Robot) -> mujoco.MjModel:
     """The compiled scene of :func:`scene_xml`'s text."""
     assets = {k: v.encode() for k, v in scene_assets(robot).items()}
-    return mujoco.MjModel.from_xml_string(xml, assets) if assets else mujoco.MjModel.from_xml_string(xml)
+    return (
+        mujoco.MjModel.from_xml_string(xml, assets)
+        if assets
+        else mujoco.MjModel.from_xml_string(xml)
+    )
 
 
 def scene_model(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> tuple[mujoco.MjModel, str]:

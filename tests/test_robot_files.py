@@ -334,7 +334,11 @@ def test_package_path_option_finds_meshes_elsewhere(tmp_path):
     path.write_text(URDF)
     cmd = [sys.executable, "-m", "sim", "ik", str(path), "--xyz", "0.2", "0.0", "0.6"]
     missing = subprocess.run(cmd, capture_output=True, text=True)
-    assert missing.returncode == 2 and "upper.stl" in missing.stderr and "ARMSIM_PACKAGE_PATH" in missing.stderr
+    assert (
+        missing.returncode == 2
+        and "upper.stl" in missing.stderr
+        and "ARMSIM_PACKAGE_PATH" in missing.stderr
+    )
     assert len(missing.stderr.strip().splitlines()) == 1
     found = subprocess.run(
         [sys.executable, "-m", "sim", "--package-path", str(tmp_path / "ws" / "src"), *cmd[3:]],
@@ -343,3 +347,31 @@ def test_package_path_option_finds_meshes_elsewhere(tmp_path):
     )
     assert found.returncode in (0, 1), found.stderr  # 1: the IK did not converge (said in one line)
     assert "upper.stl" not in found.stderr
+
+
+def test_an_imported_scene_excludes_link1_from_the_floor_only():
+    """As the planner does: link 1 (on the base bolted to the floor) never meets the floor, but
+    it meets an obstacle, and link 2 meets the floor."""
+    from planners.geometry import Obstacle
+    from sim.scene import SceneGeoms
+
+    robot = load_robot(ROBOT_DIR / "vx300.xml")
+    data_home = fkine(robot, robot.home, all_frames=True)
+    at_link1 = data_home[1, :3, 3] * [1, 1, 0.5]  # halfway up link 1's capsule
+    model = compile_scene(scene_xml(robot, [Obstacle.make("sphere", at_link1, [0.03])]), robot)
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.home
+    mujoco.mj_forward(model, data)
+    geoms = SceneGeoms.of(model)
+    pairs = {(int(geoms.link[c.geom[0]] or geoms.link[c.geom[1]]), bool(geoms.floor[c.geom].any()),
+              bool((geoms.obstacle[c.geom] >= 0).any())) for c in data.contact[: data.ncon]}  # fmt: skip
+    assert (1, False, True) in pairs  # link 1 against the obstacle
+    assert not any(link == 1 and floor for link, floor, _ in pairs)
+    # link 2 pushed into the floor does touch it
+    q = robot.home.copy()
+    q[1] = robot.qlim[1, 1]
+    data.qpos[:] = q
+    mujoco.mj_forward(model, data)
+    touched = {int(geoms.link[c.geom[0]] or geoms.link[c.geom[1]]) for c in data.contact[: data.ncon]
+               if geoms.floor[c.geom].any()}  # fmt: skip
+    assert touched and 1 not in touched
