@@ -5,6 +5,7 @@ real-world URDF (package:// meshes, a COLLADA visual) loads; bad files fail in o
 from __future__ import annotations
 
 import importlib.util
+import math
 import re
 import struct
 import subprocess
@@ -332,7 +333,8 @@ def test_package_path_option_finds_meshes_elsewhere(tmp_path):
     alone.mkdir()
     path = alone / "two_link.urdf"
     path.write_text(URDF)
-    cmd = [sys.executable, "-m", "sim", "ik", str(path), "--xyz", "0.2", "0.0", "0.6"]
+    x, z = 0.32 * math.sin(0.5), 0.5 + 0.32 * math.cos(0.5)  # the tool at q = (0, 0.5)
+    cmd = [sys.executable, "-m", "sim", "ik", str(path), "--xyz", repr(x), "0.0", repr(z)]
     missing = subprocess.run(cmd, capture_output=True, text=True)
     assert (
         missing.returncode == 2
@@ -345,8 +347,7 @@ def test_package_path_option_finds_meshes_elsewhere(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert found.returncode in (0, 1), found.stderr  # 1: the IK did not converge (said in one line)
-    assert "upper.stl" not in found.stderr
+    assert found.returncode == 0 and "success    True" in found.stdout, found.stderr
 
 
 def test_an_imported_scene_excludes_link1_from_the_floor_only():
