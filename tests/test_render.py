@@ -98,7 +98,7 @@ def test_the_renderer_leaves_the_simulators_model_alone():
 def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
     """Interleaved on one renderer, each run's video has the frames it has alone; the
     comparison puts them side by side, holds the shorter's last frame and carries the titles."""
-    from sim.app.render import label_patch, write_run_videos
+    from sim.app.render import write_run_videos
 
     model, long = run
     robot = get_robot("vx300")
@@ -107,13 +107,13 @@ def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
     options = RenderOptions(width=96, height=64, fps=10)
     renderer = _renderer(model, options)
     try:
-        alone = {"shortest": list(renderer.iter_frames(short, "shortest")),
-                 "avoiding": list(renderer.iter_frames(long, "avoiding"))}  # fmt: skip
+        alone = {"shortest": list(renderer.iter_frames(short, "shortest", "A")),
+                 "avoiding": list(renderer.iter_frames(long, "avoiding", "B"))}  # fmt: skip
         paths = write_run_videos(
             renderer, {"shortest": short, "avoiding": long}, {"shortest": "A", "avoiding": "B"},
             tmp_path,
         )  # fmt: skip
-        again = list(renderer.iter_frames(long, "avoiding"))
+        again = list(renderer.iter_frames(long, "avoiding", "B"))
     finally:
         renderer.close()
     assert [p.name for p in paths] == ["shortest.mp4", "avoiding.mp4", "comparison.mp4"]
@@ -125,16 +125,43 @@ def test_run_videos_stream_both_runs_and_their_comparison(run, tmp_path):
     for name, frames in alone.items():
         assert videos[name].shape == (len(frames), 64, 96, 3)
         err = np.abs(videos[name].astype(int) - np.stack(frames).astype(int)).mean()
-        assert err < 3.0, err  # H.264 at crf 23 on flat shading: a few grey levels
+        assert err < 6.0, err  # H.264 at crf 23: a few grey levels (the overlay's text, most)
     np.testing.assert_array_equal(np.stack(again), np.stack(alone["avoiding"]))  # no state kept
     held = np.stack(alone["shortest"] + [alone["shortest"][-1]] * (nl - ns))
-    below = slice(21, None)  # under the titles
-    assert np.abs(both[:, below, :96].astype(int) - held[:, below].astype(int)).mean() < 3
-    assert np.abs(both[:, below, 96:].astype(int) - videos["avoiding"][:, below]).mean() < 3
-    for title, x in (("A", 0), ("B", 96)):
-        patch = label_patch(title)
-        h, w = patch.shape[:2]
-        assert np.abs(both[:, :h, x : x + w].astype(int) - patch.astype(int)).mean() < 12
+    assert np.abs(both[:, :, :96].astype(int) - held.astype(int)).mean() < 6  # overlays included
+    assert np.abs(both[:, :, 96:].astype(int) - videos["avoiding"].astype(int)).mean() < 6
+
+
+def test_every_frame_says_its_path_its_time_and_its_legend(run):
+    """The overlay: the title and the time in the top-left corner (a new time every frame),
+    the legend in the bottom-left; the rest of the frame is the scene as drawn without it."""
+    from sim.app.render import TRACE_RGBA
+
+    model, sim = run
+    options = RenderOptions(width=320, height=240, fps=10)
+    renderer = _renderer(model, options)
+    try:
+        plain = list(renderer.iter_frames(sim, "avoiding", overlay=False))
+        shown = list(renderer.iter_frames(sim, "avoiding", "obstacle-avoiding path"))
+        overlay = renderer.overlay
+    finally:
+        renderer.close()
+    legend = overlay.legend(TRACE_RGBA["avoiding"])
+    assert legend.shape[0] > 3 * overlay.size  # three lines, readable: 1/28 of the height
+    steps = frame_steps(sim, options.fps)
+    titles = []
+    for f, (a, b) in enumerate(zip(plain, shown, strict=True)):
+        title = overlay.title("obstacle-avoiding path", float(sim.t[steps[f]]))
+        th, tw = title.shape[:2]
+        lh, lw = legend.shape[:2]
+        np.testing.assert_array_equal(b[:th, :tw], title)
+        np.testing.assert_array_equal(b[-lh:, :lw], legend)
+        mask = np.ones(a.shape[:2], dtype=bool)
+        mask[:th, :tw] = mask[-lh:, :lw] = False
+        np.testing.assert_array_equal(a[mask], b[mask])
+        titles.append(title.tobytes())
+    assert len(set(titles)) == len(titles) > 2  # the time moves on every frame
+    assert not np.array_equal(overlay.title("x", 0.0), overlay.title("x", 0.1))
 
 
 def test_encoder_errors_name_the_file(tmp_path):

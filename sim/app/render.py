@@ -1,7 +1,8 @@
 """Off-screen renders of simulated runs as H.264 MP4s (EGL by default; see :mod:`sim`).
 
 Each frame shows the arm at the simulated state, the end-effector trace so far (a polyline of
-line segments), contact points, and every obstacle the arm is touching turned yellow. The
+line segments), contact points, every obstacle the arm is touching turned yellow, and an
+overlay (:class:`Overlay`): the path's title and the time, and a legend of those cues. The
 comparison video puts two runs side by side in sync; a run that ends first holds its last frame.
 """
 
@@ -17,7 +18,7 @@ import mujoco
 import numpy as np
 
 from planners.errors import RenderError
-from sim.scene import SceneGeoms
+from sim.scene import OBSTACLE_RGBA, SceneGeoms
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 
 HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])
@@ -113,19 +114,27 @@ class FrameRenderer:
         self.opt.geomgroup[:] = [1, 1, 1, 0, 0, 0]  # world, obstacles, visual; not collision/sites
         self.obstacle_geoms = SceneGeoms.of(model).obstacle_geoms
         self.base_rgba = model.geom_rgba.copy()
+        self.overlay = Overlay(options.height)
         model.vis.scale.contactwidth = 0.04
         model.vis.scale.contactheight = 0.01
 
     def close(self) -> None:
         self.renderer.close()
 
-    def iter_frames(self, result: SimResult, name: str) -> Iterator[np.ndarray]:
-        """The run's frames, (height, width, 3) uint8 each, one at a time (``t = f / fps``).
+    def iter_frames(
+        self, result: SimResult, name: str, title: str | None = None, overlay: bool = True
+    ) -> Iterator[np.ndarray]:
+        """The run's frames, (height, width, 3) uint8 each, one at a time (``t = f / fps``),
+        with the :class:`Overlay` (``title``, default the path's name, and the time; the
+        legend) unless ``overlay`` is False.
 
         Each frame sets the whole drawing state (pose, obstacle colours, trace), so the
         iterators of several runs may be interleaved on one renderer."""
         m, d = self.model, self.data
         steps = frame_steps(result, self.options.fps)
+        legend = (
+            self.overlay.legend(TRACE_RGBA.get(name, (0.2, 0.2, 0.2, 1.0))) if overlay else None
+        )
         hits = result.contacts.of_kind(ROBOT_OBSTACLE)
         hit_steps = result.contacts.step[hits]
         hit_obstacles = result.contacts.obstacle[hits]
@@ -142,7 +151,11 @@ class FrameRenderer:
                     m.geom_rgba[self.obstacle_geoms[int(o)]] = HIT_RGBA
                 self.renderer.update_scene(d, camera=self.options.camera, scene_option=self.opt)
                 self._trace(result.ee[: k + 1 : TRACE_EVERY], trace_rgba)
-                yield self.renderer.render().copy()
+                frame = self.renderer.render().copy()
+                if overlay:
+                    paste(frame, self.overlay.title(title or name, float(result.t[k])))
+                    paste(frame, legend, bottom=True)
+                yield frame
         finally:
             m.geom_rgba[:] = self.base_rgba
 
@@ -160,19 +173,59 @@ class FrameRenderer:
             scene.ngeom += 1
 
 
-def label_patch(text: str) -> np.ndarray:
-    """``text`` in white on a black box, (21, 9 + 7 len, 3) uint8 (Pillow's default font, which
-    matplotlib brings): drawn once and pasted into the top-left corner of every frame."""
-    from PIL import Image, ImageDraw
+class Overlay:
+    """What every frame says about itself: the path's title and the time (top left), and a
+    legend of the cues drawn (bottom left): obstacles, an obstacle the arm touches, the tool's
+    path so far. Text in Pillow's scalable default font, its size 1/28 of the frame height
+    (17 px at 480), white on a dark box."""
 
-    im = Image.new("RGB", (9 + 7 * len(text), 21), (0, 0, 0))
-    ImageDraw.Draw(im).text((4, 4), text, fill=(255, 255, 255))
-    return np.asarray(im)
+    def __init__(self, height: int):
+        from PIL import ImageFont
+
+        self.size = max(9, height // 28)
+        try:
+            self.font = ImageFont.load_default(size=self.size)
+        except (TypeError, OSError):  # an old Pillow, or one without FreeType: the bitmap font
+            self.font = ImageFont.load_default()
+
+    def text_patch(self, lines: list[tuple[str, tuple | None]]) -> np.ndarray:
+        """Lines of (text, swatch RGBA or None), one under the other -> (h, w, 3) uint8."""
+        from PIL import Image, ImageDraw
+
+        pad, gap = max(2, self.size // 4), max(1, self.size // 6)
+        sw = self.size if any(c is not None for _, c in lines) else 0
+        draw = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+        widths = [draw.textlength(t, font=self.font) for t, _ in lines]
+        h = pad * 2 + len(lines) * (self.size + gap)
+        w = int(pad * 3 + sw + max(widths))
+        im = Image.new("RGB", (w, h), (20, 20, 24))
+        d = ImageDraw.Draw(im)
+        for k, (text, colour) in enumerate(lines):
+            y = pad + k * (self.size + gap)
+            if colour is not None:
+                rgb = tuple(int(255 * c) for c in colour[:3])
+                d.rectangle(
+                    [pad, y + 2, pad + sw - 2, y + self.size - 2], fill=rgb, outline=(230, 230, 230)
+                )
+            d.text((pad * 2 + sw if sw else pad, y), text, fill=(255, 255, 255), font=self.font)
+        return np.asarray(im)
+
+    def title(self, title: str, t: float) -> np.ndarray:
+        return self.text_patch([(f"{title}   t = {t:5.2f} s", None)])
+
+    def legend(self, trace_rgba) -> np.ndarray:
+        return self.text_patch([
+            ("obstacle", OBSTACLE_RGBA),
+            ("obstacle touched", tuple(HIT_RGBA)),
+            ("tool path so far", tuple(trace_rgba)),
+        ])  # fmt: skip
 
 
-def _paste(frame: np.ndarray, patch: np.ndarray) -> np.ndarray:
+def paste(frame: np.ndarray, patch: np.ndarray, bottom: bool = False) -> np.ndarray:
+    """``patch`` into ``frame``'s top-left (or bottom-left) corner, cropped to fit."""
     h, w = min(patch.shape[0], frame.shape[0]), min(patch.shape[1], frame.shape[1])
-    frame[:h, :w] = patch[:h, :w]
+    rows = slice(frame.shape[0] - h, None) if bottom else slice(0, h)
+    frame[rows, :w] = patch[:h, :w]
     return frame
 
 
@@ -293,7 +346,8 @@ def write_run_videos(
     progress: Callable[[int], None] | None = None,
 ) -> list[Path]:
     """``folder/<name>.mp4`` for each of the two ``runs`` and ``folder/comparison.mp4`` with
-    both side by side (titled, in sync; the shorter run holds its last frame).
+    both side by side (each frame titled ``titles[name]`` with its time and the legend, in
+    sync; the shorter run holds its last frame).
 
     Frames stream to three ffmpeg encoders as they are drawn, so encoding runs beside
     rendering (in ffmpeg's processes) and memory holds one frame per run, not the videos."""
@@ -301,14 +355,14 @@ def write_run_videos(
     fps = renderer.options.fps
     shape = (renderer.options.height, renderer.options.width)
     n = max(len(frame_steps(run_a, fps)), len(frame_steps(run_b, fps)))
-    patches = {name: label_patch(titles[name]) for name in (a, b)}
     paths = [folder / f"{a}.mp4", folder / f"{b}.mp4", folder / "comparison.mp4"]
     with (
         VideoEncoder(paths[0], shape, fps) as wa,
         VideoEncoder(paths[1], shape, fps) as wb,
         VideoEncoder(paths[2], (shape[0], 2 * shape[1]), fps) as both,
     ):
-        frames_a, frames_b = renderer.iter_frames(run_a, a), renderer.iter_frames(run_b, b)
+        frames_a = renderer.iter_frames(run_a, a, titles[a])
+        frames_b = renderer.iter_frames(run_b, b, titles[b])
         last_a = last_b = None
         for _ in range(n):
             fa = next(frames_a, None)
@@ -320,8 +374,5 @@ def write_run_videos(
                         progress(1)
             last_a = last_a if fa is None else fa
             last_b = last_b if fb is None else fb
-            pair = np.concatenate([last_a, last_b], axis=1)
-            _paste(pair, patches[a])
-            _paste(pair[:, shape[1] :], patches[b])
-            both.add(pair)
+            both.add(np.concatenate([last_a, last_b], axis=1))  # each titled by its overlay
     return paths
