@@ -41,7 +41,8 @@ def evaluate(scenario: Scenario) -> Evaluation:
     t0 = time.perf_counter()
     result = plan(scenario)
     timing["planning"] = time.perf_counter() - t0
-    xml = scene_xml(scenario.robot, scenario.obstacles)
+    focus = [wp.position for wp in scenario.waypoints]  # the overview camera frames them too
+    xml = scene_xml(scenario.robot, scenario.obstacles, focus)
     model = compile_scene(xml, scenario.robot)  # the model simulated is the file written
     t0 = time.perf_counter()
     simulator = Simulator(model, scenario.robot)

@@ -50,9 +50,63 @@ ALL_BITS = 0x7FFFFFFF  # floor and obstacles of an imported arm's scene meet eve
 ROBOT_FILE = "robot.xml"  # a converted URDF, written beside scene.xml
 
 
-def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootElement:
-    """Robot + floor + lights + cameras + obstacles. An arm read from a file is not in it:
-    :func:`scene_xml` includes the file."""
+FOVY = 45.0  # [deg] the cameras' vertical field of view
+CAMERA_ELEVATION = 30.0  # [deg] the overview camera above the horizontal
+AZIMUTHS = np.radians(np.arange(0.0, 360.0, 15.0))  # the overview camera's candidate sides
+
+
+def frame_camera(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None):
+    """The overview camera's (position (3,), target (3,)) for a scene: it looks at the middle
+    of the bounding box of the base, the obstacles and the ``focus`` points (the waypoints)
+    from far enough that their bounding sphere fills 80 % of the view, 30 deg up, from the
+    side (of 24) that shows the most gap, in the image, between the arm's column (above its
+    base) and the nearest obstacle, preferring the obstacles' side of the arm (so they stand
+    in front of it). Without obstacles or focus points, the fixed three-quarter view."""
+    R = reach(robot)
+    base = robot.base[:3, 3]
+    pts = [base, base + [0.0, 0.0, 0.5 * R]]
+    radii = [0.0, 0.0]
+    for ob in obstacles:
+        pts.append(ob.position)
+        radii.append(float(np.linalg.norm(ob.size)))
+    for p in () if focus is None else focus:
+        pts.append(np.asarray(p, float))
+        radii.append(0.0)
+    if len(pts) == 2:
+        target = base + np.array([0.3 * R, 0.0, 0.25 * R])
+        return target + np.array([0.85 * R, -0.85 * R, 0.5 * R]), target
+    P, rad = np.array(pts), np.array(radii)
+    lo, hi = (P - rad[:, None]).min(axis=0), (P + rad[:, None]).max(axis=0)
+    target = (lo + hi) / 2.0
+    sphere = float(np.max(np.linalg.norm(P - target, axis=1) + rad))
+    distance = sphere / np.sin(np.radians(0.8 * FOVY / 2.0))
+    el = np.radians(CAMERA_ELEVATION)
+    views = np.stack(
+        [
+            np.cos(AZIMUTHS) * np.cos(el),
+            np.sin(AZIMUTHS) * np.cos(el),
+            np.full(AZIMUTHS.shape, np.sin(el)),
+        ],
+        axis=1,
+    )  # fmt: skip  (target -> camera)
+    across = np.stack([-np.sin(AZIMUTHS), np.cos(AZIMUTHS), np.zeros(AZIMUTHS.shape)], axis=1)
+    obs = np.array([ob.position for ob in obstacles]).reshape(-1, 3)
+    if len(obs):
+        gap = np.abs((obs - base) @ across.T).min(axis=0)  # (A,) image-plane gap to the column
+        side = (obs.mean(axis=0) - base)[:2]
+        front = views[:, :2] @ (side / max(np.linalg.norm(side), 1e-9))  # obstacles before the arm
+        score = gap + 0.1 * R * front
+    else:
+        focus_mid = P[2:].mean(axis=0) - base
+        score = views[:, :2] @ focus_mid[:2]
+    k = int(np.argmax(score))
+    return target + distance * views[k], target
+
+
+def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> mjcf.RootElement:
+    """Robot + floor + lights + cameras + obstacles (``focus``: points the overview camera
+    frames too, the waypoints). An arm read from a file is not in it: :func:`scene_xml`
+    includes the file."""
     imported = robot.model_file is not None
     if imported:
         root = mjcf.RootElement()
@@ -123,14 +177,13 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> mjcf.RootEle
     )
     # No shadows: on a software renderer (llvmpipe) a shadow map costs a full extra pass per
     # light (measured: 15 ms -> 50-110 ms a frame) and shows acne at affordable map sizes.
-    # Cameras framed on the working volume in front of the arm.
+    # Cameras: "overview" framed on this scene (frame_camera), "side" on the working volume.
     target = base + np.array([0.3 * R, 0.0, 0.25 * R])
-    for name, offset in (
-        ("overview", [0.85 * R, -0.85 * R, 0.5 * R]),
-        ("side", [0.05 * R, -1.15 * R, 0.15 * R]),
+    for name, pos, look in (
+        ("overview", *frame_camera(robot, obstacles, focus)),
+        ("side", target + np.array([0.05 * R, -1.15 * R, 0.15 * R]), target),
     ):
-        pos = target + np.array(offset)
-        root.worldbody.add("camera", name=name, pos=_fmt(pos), quat=_look_at(pos, target), fovy=45)
+        root.worldbody.add("camera", name=name, pos=_fmt(pos), quat=_look_at(pos, look), fovy=FOVY)
     for k, obs in enumerate(obstacles):
         # An imported arm's scene: each obstacle in a static body of its own, so the floor
         # alone (the world body's) can be excluded from link 1 (scene_xml).
@@ -217,12 +270,12 @@ def _asset_dirs(path: Path) -> dict[str, str]:
     return out
 
 
-def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> str:
+def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> str:
     """MJCF text of the scene (loadable with ``MjModel.from_xml_path``). For a DH arm it is
     self-contained; an arm read from a file is included the Menagerie way: its MJCF by
     absolute path, a converted URDF as ``robot.xml`` beside the scene (:func:`scene_assets`),
     with position servos added when the model has no actuators."""
-    text = to_xml(scene_root(robot, obstacles))
+    text = to_xml(scene_root(robot, obstacles, focus))
     if robot.model_file is None:
         return text
     # dm_control names its top default class "/": so may the included file; ours is empty.
@@ -264,7 +317,9 @@ def compile_scene(xml: str, robot: Robot) -> mujoco.MjModel:
     )
 
 
-def scene_model(robot: Robot, obstacles: Sequence[Obstacle] = ()) -> tuple[mujoco.MjModel, str]:
+def scene_model(
+    robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None
+) -> tuple[mujoco.MjModel, str]:
     """Compiled scene and the exact XML it was compiled from."""
-    xml = scene_xml(robot, obstacles)
+    xml = scene_xml(robot, obstacles, focus)
     return compile_scene(xml, robot), xml

@@ -2,6 +2,7 @@
 
 import copy
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -199,3 +200,39 @@ def test_the_floor_drawn_with_few_quads_looks_as_with_a_fine_grid():
         renderer.close()
     differ = np.abs(images[0] - images[1]).max(axis=-1) > 0
     assert differ.mean() < 1e-3, differ.mean()
+
+
+def _in_view(model, data, camera: str, points: np.ndarray, aspect: float) -> np.ndarray:
+    """Whether each point (m, 3) projects inside the camera's image (MuJoCo's pinhole)."""
+    cam = model.camera(camera).id
+    R = data.cam_xmat[cam].reshape(3, 3)
+    d = (np.asarray(points) - data.cam_xpos[cam]) @ R  # camera axes: it looks along -z
+    depth = -d[:, 2]
+    half = np.tan(np.radians(model.cam_fovy[cam]) / 2.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x, y = d[:, 0] / depth, d[:, 1] / depth
+    return (depth > 0) & (np.abs(y) <= half) & (np.abs(x) <= half * aspect)
+
+
+def test_the_overview_camera_frames_every_obstacle_and_waypoint():
+    """The demos and 24 generated scenes (both arms, every family): each obstacle (its
+    bounding sphere's extreme points) and each waypoint lies inside the 640x480 overview."""
+    from planners.generate import FAMILIES, SuiteOptions, generate_suite
+    from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
+
+    scenarios = [load_scenario(p) for p in demo_scenarios()]
+    for robot in ("puma560", "vx300"):
+        for k, family in enumerate(FAMILIES):
+            for table in generate_suite(SuiteOptions(robot=robot, family=family), 2, seed=31 + k):
+                scenarios.append(scenario_from_dict(table, source=table["name"]))
+    for sc in scenarios:
+        focus = [wp.position for wp in sc.waypoints]
+        model, _ = scene_model(sc.robot, sc.obstacles, focus)
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        pts = [*focus]
+        for ob in sc.obstacles:
+            r = float(np.linalg.norm(ob.size))
+            pts += [ob.position + r * e for e in np.vstack([np.eye(3), -np.eye(3)])]
+        inside = _in_view(model, data, "overview", np.array(pts), 640 / 480)
+        assert inside.all(), (sc.name, np.array(pts)[~inside])

@@ -51,7 +51,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     from sim.scene import scene_assets, scene_xml
 
     robot = _load_robot(args.robot)
-    obstacles = ()
+    obstacles, focus = (), None
     if args.scene:
         from planners.errors import ScenarioError
         from planners.scenario import load_scenario
@@ -63,10 +63,11 @@ def _cmd_model(args: argparse.Namespace) -> int:
                 "its obstacles are placed for that arm"
             )
         obstacles = scenario.obstacles
+        focus = [wp.position for wp in scenario.waypoints]
     out = Path(args.out)
     if args.scene or args.with_scene or robot.model_file is not None:
         # An arm read from a file is its own model: the scene includes it as it is.
-        xml = scene_xml(robot, obstacles)
+        xml = scene_xml(robot, obstacles, focus)
         for name, text in scene_assets(robot).items():
             _write_atomic(out.parent / name, text)
     else:
