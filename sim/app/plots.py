@@ -1,5 +1,6 @@
 """Figures of a run (matplotlib, Agg): velocity, acceleration, angular displacement, IK
-convergence and the 3-D paths, in the spirit of the paper's figures (degrees only on axes)."""
+convergence and the 3-D paths, in the spirit of the paper's figures. Units as in metrics.json
+(rad, rad/s, rad/s^2, m), written on every axis."""
 
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ def _per_joint(
     where a path touched something (its first to last contact) is shaded in that path's
     colour."""
     n = sims["shortest"].qpos.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(9, 1.7 * n + 1), sharex=True)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.7 * n + 1.5), sharex=True)
     axes = np.atleast_1d(axes)
     for j, ax in enumerate(axes):
         top = max(float(limits[j]), *(np.abs(getattr(plans[m].trajectory, attr_plan)[:, j]).max()
@@ -42,29 +43,38 @@ def _per_joint(
         top *= 1.25
         for name in ("shortest", "avoiding"):
             traj, sim = plans[name].trajectory, sims[name]
+            z = 3 if name == "avoiding" else 2  # the avoiding path drawn over the shortest
             ax.plot(traj.t, getattr(traj, attr_plan)[:, j], "--", color=COLOURS[name], lw=1.2,
-                    label=f"{name} planned")  # fmt: skip
+                    label=f"{name} planned", zorder=z)  # fmt: skip
             y = getattr(sim, attr_sim)[:, j]
-            ax.plot(sim.t, np.clip(y, -top, top), "-", color=COLOURS[name], lw=0.8, alpha=0.6,
-                    label=f"{name} tracked")  # fmt: skip
-            over = np.abs(y) > top
+            # After a path's first contact its tracked curve is knocked about (the shortest
+            # path's, by the obstacles it hits): drawn faint, so the other stays readable.
+            first = sim.contacts.time.min() if sim.contacts.time.size else np.inf
+            before = sim.t < first
+            ax.plot(sim.t[before], np.clip(y[before], -top, top), "-", color=COLOURS[name],
+                    lw=0.8, alpha=0.6, label=f"{name} tracked", zorder=z)  # fmt: skip
+            if (~before).any():
+                ax.plot(sim.t[~before], np.clip(y[~before], -top, top), "-", color=COLOURS[name],
+                        lw=0.3, alpha=0.07, zorder=1)  # fmt: skip
+            over = (np.abs(y) > top) & before
             if over.any():
                 ax.scatter(sim.t[over], np.sign(y[over]) * top * 0.97, marker="^", s=8,
                            color=COLOURS[name], label=f"{name} clipped" if j == 0 else None)  # fmt: skip
             touched = sim.contacts.time
             if touched.size:
                 ax.axvspan(touched.min(), touched.max(), color=COLOURS[name], alpha=0.08,
-                           label=f"{name} in contact" if j == 0 else None)  # fmt: skip
+                           label=f"{name} in contact (tracked drawn faint)" if j == 0 else None)  # fmt: skip
         for sign in (-1, 1):
             ax.axhline(sign * limits[j], color="red", lw=0.7, ls=":",
                        label="limit" if (j == 0 and sign == 1) else None)  # fmt: skip
         ax.set_ylim(-top, top)
         ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
         ax.grid(alpha=0.3)
-    axes[0].legend(ncol=4, fontsize=7, loc="upper right")
+    # The legend above the axes, outside the data.
+    axes[0].legend(ncol=4, fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.02), frameon=False)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    _margins(fig, left=1.0, right=0.15, top=0.45, bottom=0.5, hspace=0.12)
+    _margins(fig, left=1.0, right=0.15, top=0.95, bottom=0.5, hspace=0.12)
     fig.savefig(out, dpi=90)
     plt.close(fig)
 
@@ -87,7 +97,7 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.5))
     for ax, name in zip(axes, ("shortest", "avoiding"), strict=True):
         nodes = plans[name].trajectory.nodes
-        disp = np.degrees(np.diff(nodes, axis=0))
+        disp = np.diff(nodes, axis=0)  # [rad], as metrics.json
         labels, k = [], 1
         vias = n_via if name == "avoiding" else [0] * len(n_via)
         for seg, v in enumerate(vias):
@@ -108,12 +118,14 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
             )
         ax.set_xticks(x, labels, fontsize=8)
         ax.axhline(0, color="grey", lw=0.6)
-        ax.set_ylabel("angular displacement [deg]")
+        ax.set_ylabel("angular displacement [rad]")
         ax.set_title(f"{name} path", fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(ncol=6, fontsize=7)
+    axes[0].legend(ncol=7, fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.12), frameon=False)
     fig.suptitle(f"{scenario_name}: angular displacement between path positions")
-    _margins(fig, left=0.8, right=0.15, top=0.5, bottom=0.35, hspace=0.35)
+    fig.text(0.01, 0.01, "1, 2, ...: waypoints in visiting order (1-based, as in every message); "
+             "v2.1: the first via point of segment 2 (waypoint 2 to 3)", fontsize=7)  # fmt: skip
+    _margins(fig, left=0.8, right=0.15, top=0.85, bottom=0.55, hspace=0.45)
     fig.savefig(out, dpi=90)
     plt.close(fig)
 
@@ -185,29 +197,39 @@ def _draw_obstacle(ax, ob: Obstacle) -> None:
 
 
 def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
-    """Shortest path in black, obstacle path in blue, obstacles in red (the paper's Figs. 5-11)."""
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    for name in ("shortest", "avoiding"):
-        ee = plans[name].dense.ee
-        ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color=COLOURS[name], lw=1.8, label=f"{name} path")
-    for ob in scenario.obstacles:
-        _draw_obstacle(ax, ob)
-    for i, wp in enumerate(scenario.waypoints):
-        ax.scatter(*wp.position, color="green", s=25)
-        ax.text(*(wp.position + [0, 0, 0.02]), str(i + 1), fontsize=9)
-    pts = np.vstack([plans["shortest"].dense.ee, plans["avoiding"].dense.ee])
+    """Shortest path in black, obstacle path in blue, obstacles in red (the paper's Figs. 5-11),
+    waypoints numbered, the arm's base and the floor, from the floor up; in two views: a
+    three-quarter view and from above (where a detour around an obstacle shows best)."""
+    fig = plt.figure(figsize=(12, 5.5))
+    base = scenario.robot.base[:3, 3]
+    pts = np.vstack([plans["shortest"].dense.ee, plans["avoiding"].dense.ee, base[None],
+                     *[wp.position[None] for wp in scenario.waypoints]])  # fmt: skip
     centre, span = pts.mean(axis=0), max(np.ptp(pts, axis=0).max(), 0.1) * 0.6
-    ax.set(
-        xlim=(centre[0] - span, centre[0] + span),
-        ylim=(centre[1] - span, centre[1] + span),
-        zlim=(centre[2] - span, centre[2] + span),
-        xlabel="x [m]",
-        ylabel="y [m]",
-        zlabel="z [m]",
-    )
-    ax.legend(fontsize=8)
-    ax.set_title(f"{scenario_name}: end-effector paths")
-    _margins(fig, left=0.2, right=0.2, top=0.4, bottom=0.2)
+    for k, (elev, azim, view) in enumerate(
+        ((25, -60, "three-quarter view"), (89, -90, "from above"))
+    ):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        for name in ("shortest", "avoiding"):
+            ee = plans[name].dense.ee
+            ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color=COLOURS[name], lw=1.8, label=f"{name} path")
+        for ob in scenario.obstacles:
+            _draw_obstacle(ax, ob)
+        for i, wp in enumerate(scenario.waypoints):
+            ax.scatter(*wp.position, color="green", s=25, label="waypoint" if i == 0 else None)
+            ax.text(*(wp.position + [0, 0, 0.02]), str(i + 1), fontsize=9)
+        ax.scatter(*base, color="k", marker="^", s=60, label="arm's base")
+        x0, x1, y0, y1 = centre[0] - span, centre[0] + span, centre[1] - span, centre[1] + span
+        X, Y = np.meshgrid([x0, x1], [y0, y1])
+        ax.plot_surface(X, Y, np.zeros_like(X), color="0.6", alpha=0.15, linewidth=0)  # the floor
+        ax.set(xlim=(x0, x1), ylim=(y0, y1), zlim=(0.0, 2 * span), xlabel="x [m]", ylabel="y [m]",
+               zlabel="z [m]")  # fmt: skip
+        ax.view_init(elev=elev, azim=azim)
+        if k == 1:  # from above: height is not read here
+            ax.set_zticks([])
+            ax.set_zlabel("")
+        ax.set_title(view, fontsize=10)
+    fig.axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, 1.0))
+    fig.suptitle(f"{scenario_name}: end-effector paths (obstacles red, the floor grey)")
+    _margins(fig, left=0.2, right=0.2, top=0.5, bottom=0.2, wspace=0.05)
     fig.savefig(out, dpi=90)
     plt.close(fig)
