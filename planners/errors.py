@@ -49,3 +49,7 @@ class RenderError(ArmsimError):
 
 class OutputExistsError(ArmsimError):
     """The output folder exists and --force was not given."""
+
+
+class ViewError(ArmsimError):
+    """``armsim view`` cannot show a run here (no display, not a run folder)."""

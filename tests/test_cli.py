@@ -416,3 +416,44 @@ def test_every_option_has_help_and_shows_its_default():
                 assert "default" in shown, (
                     f"{name} {action.option_strings} does not show its default"
                 )
+
+
+def test_view_says_in_one_line_why_it_cannot_and_replays_where_it_can(tiny_run, monkeypatch):
+    """No display: exit 2 in one line pointing at the MP4. With a (fake) viewer: every
+    simulated sample is shown once per loop, in order."""
+    import os
+
+    import mujoco.viewer
+
+    from sim.app import view as view_module
+
+    _, _, out = tiny_run
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    res = subprocess.run(
+        [sys.executable, "-m", "sim", "view", str(out)], capture_output=True, text=True, env=env
+    )
+    assert res.returncode == 2 and "needs a display" in res.stderr and res.stderr.count("\n") == 1
+    shown = []
+
+    class Handle:
+        def __init__(self, model, data):
+            self.data = data
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def is_running(self):
+            return True
+
+        def sync(self):
+            shown.append(self.data.qpos.copy())
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", lambda m, d: Handle(m, d))
+    monkeypatch.setattr(view_module.time, "sleep", lambda s: None)
+    assert view_module.view(out, "avoiding", loops=1) == 0
+    with np.load(out / "avoiding" / "trajectory.npz") as z:
+        np.testing.assert_array_equal(np.array(shown), z["sim_q"])

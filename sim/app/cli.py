@@ -199,6 +199,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return run_cli(args)
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from sim.app.view import view
+
+    return view(Path(args.folder), args.path)
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from sim.app.report import run_cli
 
@@ -337,6 +343,17 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("folder", help="a sweep folder (armsim sweep --out)")
     rep.add_argument("--quiet", action="store_true", help="write report.md only, print nothing")
     rep.set_defaults(func=_cmd_report)
+
+    viewer = sub.add_parser(
+        "view",
+        formatter_class=_Help,
+        help="replay a run folder's motion in MuJoCo's viewer (needs a display)",
+    )
+    viewer.add_argument("folder", help="a run folder (armsim run --out)")
+    viewer.add_argument(
+        "--path", choices=("avoiding", "shortest"), default="avoiding", help="which path to play"
+    )
+    viewer.set_defaults(func=_cmd_view)
 
     model = sub.add_parser(
         "model", formatter_class=_Help, help="write the MJCF of a robot (or of a scene)"
