@@ -113,6 +113,22 @@ _OPTIONAL = (
     "description",
 )
 _JOINT_KEYS = {"position", "rpy", "axis", "type"}
+# Physical ranges of a robot file's numbers, (low, high, low excluded): what a real arm can have
+# and MuJoCo accepts (a zero force limit would be MuJoCo's "no limit"; a mass below 1 g or a
+# density below air's, a body MuJoCo refuses).
+RANGES: dict[str, Any] = {
+    "qlim": 1e3,  # [rad or m], each side
+    "max_velocity": (1e-2, 1e3, False),  # [rad/s]
+    "max_acceleration": (1e-2, 1e5, False),  # [rad/s^2]
+    "link_radii": (1e-4, 10.0, False),  # [m]
+    "armature": (0.0, 1e3, False),  # [kg m^2]
+    "damping": (0.0, 1e5, False),  # [N m s/rad]
+    "force_limit": (0.0, 1e6, True),  # [N m], > 0
+    "link_mass": (1e-3, 1e4, False),  # [kg]
+    "link_com": (-10.0, 10.0, False),  # [m]
+    "link_inertia": (1e-9, 1e4, False),  # [kg m^2]
+    "density": (1.0, 1e5, False),  # [kg/m^3]
+}
 
 
 def _transform(value: Any, where: str, ck: TableChecker) -> np.ndarray:
@@ -181,35 +197,43 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<robot>") -> Robot:
     if not isinstance(name, str) or not name.replace("_", "").isalnum():
         raise ck.fail("name", f"expected letters, digits and '_', got {name!r}")
     n, fields = _chain(data, ck)
-    qlim = ck.numbers(data["qlim"], "qlim", (n, 2))
+    qlim = ck.within(
+        ck.numbers(data["qlim"], "qlim", (n, 2)), "qlim", -RANGES["qlim"], RANGES["qlim"]
+    )
     bad = np.flatnonzero(qlim[:, 0] >= qlim[:, 1])
     if bad.size:
         i = int(bad[0])
         raise ck.fail(f"qlim[{i}]", f"lower must be < upper, got {qlim[i].tolist()}")
-    for key in ("max_velocity", "max_acceleration", "link_radii"):
-        arr = ck.numbers(data[key], key, (n,))
-        if np.any(arr <= 0):
-            raise ck.fail(key, f"every value must be > 0, got {arr.tolist()}")
-        fields[key] = frozen(arr)
-    for key in ("armature", "damping", "force_limit", "link_mass"):
+    for key in ("max_velocity", "max_acceleration", "link_radii", "armature", "damping",
+                "force_limit", "link_mass"):  # fmt: skip
         if key in data:
-            arr = ck.numbers(data[key], key, (n,))
-            if np.any(arr < 0):
-                raise ck.fail(key, f"every value must be >= 0, got {arr.tolist()}")
-            fields[key] = frozen(arr)
+            lo, hi, lo_open = RANGES[key]
+            fields[key] = frozen(ck.within(ck.numbers(data[key], key, (n,)), key, lo, hi, lo_open))
     for key in ("link_com", "link_inertia"):
         if key in data:
             if "link_mass" not in data:
                 raise ck.fail(key, "needs link_mass")
-            fields[key] = frozen(ck.numbers(data[key], key, (n, 3)))
+            lo, hi, lo_open = RANGES[key]
+            fields[key] = frozen(
+                ck.within(ck.numbers(data[key], key, (n, 3)), key, lo, hi, lo_open)
+            )
+    if "link_inertia" in data:
+        I = fields["link_inertia"]
+        for i in range(n):  # a real body's principal moments: each at most the sum of the others
+            for k in range(3):
+                if I[i, k] > I[i, (k + 1) % 3] + I[i, (k + 2) % 3]:
+                    raise ck.fail(
+                        f"link_inertia[{i}]",
+                        f"{I[i].tolist()} is no real body's: moment {k + 1} exceeds the other two's sum",
+                    )
     if "link_mass" in data:
         fields.setdefault("link_com", frozen(np.zeros((n, 3))))
         fields.setdefault("link_inertia", frozen(np.full((n, 3), 1e-4)))
     if "density" in data:
-        density = ck.numbers(data["density"], "density", ())
-        if density <= 0:
-            raise ck.fail("density", f"must be > 0, got {float(density)}")
-        fields["density"] = float(density)
+        lo, hi, lo_open = RANGES["density"]
+        fields["density"] = float(
+            ck.within(ck.numbers(data["density"], "density", ()), "density", lo, hi)
+        )
     configurations: dict[str, np.ndarray] = {}
     confs = data.get("configurations", {})
     if not isinstance(confs, dict):

@@ -80,6 +80,13 @@ _CHOICES = {"interpolation": INTERPOLATIONS, "via": VIAS, "order": ORDERS}
 # elsewhere. Measured on the Puma's shelf scene timed time-optimal with 10x its velocity
 # limits: the servo's peak force 1.46x the planned peak torque.
 SERVO_HEADROOM = 1.6
+# [limits] ranges (low, high, low excluded): a velocity below 0.01 rad/s makes a trajectory of
+# days (10^8 samples at 1 ms; 1e-9 rad/s asked for 14.7 TiB); above 1000 rad/s no servo follows.
+LIMIT_RANGES = {
+    "max_velocity": (1e-2, 1e3, False),
+    "max_acceleration": (1e-2, 1e5, False),
+    "max_torque": (0.0, 1e6, True),
+}
 
 
 def check_rpy(rpy: np.ndarray, where: str, error) -> None:
@@ -145,7 +152,9 @@ def scenario_from_dict(
             raise ck.fail(f"{key}.{problem[0]}", problem[1])
         obstacles.append(Obstacle.make(shape, position, size, euler, name=f"obstacle_{k}"))
 
-    limits = ck.keys(data.get("limits", {}), "limits", {"max_velocity", "max_acceleration", "max_torque"})
+    limits = ck.keys(
+        data.get("limits", {}), "limits", {"max_velocity", "max_acceleration", "max_torque"}
+    )
     lim = {}
     for key in ("max_velocity", "max_acceleration", "max_torque"):
         if key == "max_torque" and limits.get(key) == "actuator":
@@ -154,11 +163,12 @@ def scenario_from_dict(
             lim[key] = np.asarray(robot.force_limit, float) / SERVO_HEADROOM
         elif key in limits:
             arr = ck.vector(limits[key], f"limits.{key}", robot.n)
-            if np.any(arr <= 0):
-                raise ck.fail(f"limits.{key}", f"every value must be > 0, got {arr.tolist()}")
-            lim[key] = arr
+            lo, hi, lo_open = LIMIT_RANGES[key]
+            lim[key] = ck.within(arr, f"limits.{key}", lo, hi, lo_open)
     if "max_torque" in lim and robot.link_mass is None:
-        raise ck.fail("limits.max_torque", f"{robot.name} has no link masses: its inverse dynamics is unknown")
+        raise ck.fail(
+            "limits.max_torque", f"{robot.name} has no link masses: its inverse dynamics is unknown"
+        )
     robot = robot.with_limits(**lim)
 
     pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
@@ -194,7 +204,9 @@ def scenario_from_dict(
     if timing not in TIMING_METHODS:
         raise ck.fail("timing.method", f"expected one of {list(TIMING_METHODS)}, got {timing!r}")
     if "max_torque" in lim and timing != "time_optimal":
-        raise ck.fail("limits.max_torque", "torque limits are kept by [timing] method = \"time_optimal\" only")
+        raise ck.fail(
+            "limits.max_torque", 'torque limits are kept by [timing] method = "time_optimal" only'
+        )
     if choices["order"] == "shortest" and len(waypoints) > 10:
         raise ck.fail(
             "order",

@@ -67,6 +67,20 @@ class TableChecker:
             raise self.fail(key, f"expected {size} values, got {arr.size}")
         return arr
 
+    def within(
+        self, arr: np.ndarray, key: str, lo: float, hi: float, lo_open: bool = False
+    ) -> np.ndarray:
+        """``arr`` with every value in [lo, hi] (``lo_open``: (lo, hi]): physical ranges, named
+        in the message with the first value outside (the values quoted short)."""
+        arr = np.asarray(arr, dtype=float)
+        bad = (arr <= lo if lo_open else arr < lo) | (arr > hi)
+        if np.any(bad):
+            where = tuple(int(i) for i in np.argwhere(bad)[0])
+            at = key + "".join(f"[{i}]" for i in where) if arr.ndim else key
+            rng = f"({lo:g}, {hi:g}]" if lo_open else f"[{lo:g}, {hi:g}]"
+            raise self.fail(at, f"{float(arr[where]):.6g} is outside the range {rng}")
+        return arr
+
     def number(self, value: Any, key: str, lo: float, hi: float = math.inf, integer: bool = False):
         """One number (an integer with ``integer``) in [lo, hi]."""
         ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))

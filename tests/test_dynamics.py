@@ -134,7 +134,10 @@ def test_a_torque_limited_plan_stays_within_the_force_limits_in_simulation(shelf
     [
         ({"max_torque": "actuator", "timing": "quintic"}, "time_optimal"),
         ({"max_torque": [1.0, 1.0, 1.0], "timing": "time_optimal"}, "max_torque"),
-        ({"max_torque": [1, 1, 1, 1, -1, 1], "timing": "time_optimal"}, "> 0"),
+        (
+            {"max_torque": [1, 1, 1, 1, -1, 1], "timing": "time_optimal"},
+            r"max_torque\[4\]: -1 is outside",
+        ),
     ],
 )
 def test_bad_torque_limits_are_scenario_errors(change, match):

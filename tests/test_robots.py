@@ -90,7 +90,22 @@ def test_good_robot_file(tmp_path):
         ),
         (_with(qlim=[[3.0, -3.0], [-2.0, 2.0]]), r"qlim\[0\]: lower must be < upper"),
         (_with(max_velocity=[1.0, float("nan")]), r"max_velocity: every value must be finite"),
-        (_with(max_velocity=[1.0, -1.0]), r"max_velocity: every value must be > 0"),
+        (
+            _with(max_velocity=[1.0, -1.0]),
+            r"max_velocity\[1\]: -1 is outside the range \[0.01, 1000\]",
+        ),
+        (_with(max_velocity=[1.0, 1e300]), r"max_velocity\[1\]: 1e\+300 is outside the range"),
+        (_with(force_limit=[10.0, 0.0]), r"force_limit\[1\]: 0 is outside the range \(0, 1e\+06\]"),
+        (
+            _with(link_mass=[1.0, 1.0], link_inertia=[[0.1, 0.1, 0.1], [-0.1, 0.1, 0.1]]),
+            r"link_inertia\[1, 0\]|link_inertia\[1\]\[0\]",
+        ),  # fmt: skip
+        (
+            _with(link_mass=[1.0, 1.0], link_inertia=[[0.1, 0.1, 0.1], [0.01, 0.01, 0.1]]),
+            r"link_inertia\[1\]: .* is no real body's",
+        ),  # fmt: skip
+        (_with(density=1e-12), r"density: 1e-12 is outside the range \[1, 100000\]"),
+        (_with(qlim=[[-1e300, 1.0], [-2.0, 2.0]]), r"qlim\[0\]\[0\]: -1e\+300 is outside"),
         (_with(link_radii=[0.03]), r"link_radii: expected shape \(2,\), got \(1,\)"),
         (_with(colour="red"), r"unknown keys \['colour'\]"),
         ({k: v for k, v in GOOD.items() if k != "qlim"}, r"missing required keys \['qlim'\]"),

@@ -76,6 +76,14 @@ def test_defaults_and_limits_override():
         (_with(robot="ur5"), r"robot: unknown robot 'ur5'"),
         (_with(interpolation="spline"), r"interpolation: expected one of \['cartesian', 'joint'\]"),
         (_with(limits={"max_velocity": [1, 1]}), r"limits.max_velocity: expected 6 values, got 2"),
+        (
+            _with(limits={"max_velocity": [1e-9] * 6}),
+            r"limits.max_velocity\[0\]: 1e-09 is outside the range",
+        ),
+        (
+            _with(limits={"max_acceleration": [1e300] * 6}),
+            r"limits.max_acceleration\[0\]: 1e\+300 is outside",
+        ),
         (_with(planner={"clearance": -1}), r"planner.clearance"),
         (_with(planner={"particles": 1.5}), r"planner.particles: expected an integer"),
         (_with(planner={"speed": 1}), r"planner: unknown keys \['speed'\]"),
