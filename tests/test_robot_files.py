@@ -376,3 +376,17 @@ def test_an_imported_scene_excludes_link1_from_the_floor_only():
     touched = {int(geoms.link[c.geom[0]] or geoms.link[c.geom[1]]) for c in data.contact[: data.ncon]
                if geoms.floor[c.geom].any()}  # fmt: skip
     assert touched and 1 not in touched
+
+
+@pytest.mark.parametrize("name", ["puma560", "vx300", "ur5e", "panda"])
+def test_every_arm_by_name_has_room_to_move(name):
+    """A fifth or more of random configurations is free of self-contact and the floor by the
+    default margins (the UR5e's TOML once had none: its wrist capsules, 4.5 cm, overlapped
+    across the 10 cm wrist links, and the generator could not place a waypoint)."""
+    from planners.collision import CollisionModel, Margins
+
+    robot = get_robot(name)
+    model = CollisionModel.make(robot, ())
+    q = _random_q(robot, 4000, seed=9)
+    free = model.world(q).slack(Margins()) >= 0.0
+    assert free.mean() > 0.2, free.mean()

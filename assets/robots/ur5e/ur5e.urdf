@@ -107,19 +107,19 @@
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.045" length="0.081" />
+        <cylinder radius="0.035" length="0.06300000000000001" />
       </geometry>
     </visual>
     <visual>
       <origin xyz="0.0 0.0 0.06665" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.043300000000000005" />
+        <capsule radius="0.028000000000000004" length="0.0633" />
       </geometry>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.06665" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.043300000000000005" />
+        <capsule radius="0.028000000000000004" length="0.0633" />
       </geometry>
     </collision>
   </link>
@@ -139,19 +139,19 @@
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.045" length="0.081" />
+        <cylinder radius="0.035" length="0.06300000000000001" />
       </geometry>
     </visual>
     <visual>
       <origin xyz="0.0 0.0 0.04985" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.0097" />
+        <capsule radius="0.028000000000000004" length="0.02969999999999999" />
       </geometry>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.04985" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.0097" />
+        <capsule radius="0.028000000000000004" length="0.02969999999999999" />
       </geometry>
     </collision>
   </link>
@@ -171,19 +171,19 @@
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.045" length="0.081" />
+        <cylinder radius="0.035" length="0.06300000000000001" />
       </geometry>
     </visual>
     <visual>
       <origin xyz="0.0 0.0 0.0498" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.009599999999999997" />
+        <capsule radius="0.028000000000000004" length="0.029599999999999987" />
       </geometry>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.0498" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.009599999999999997" />
+        <capsule radius="0.028000000000000004" length="0.029599999999999987" />
       </geometry>
     </collision>
   </link>

@@ -42,21 +42,21 @@
             <body name="link4" pos="-0.3922 0.0 0.0" quat="1.0 0.0 0.0 0.0" gravcomp="1">
               <inertial pos="0.0 -0.01634 0.1315" mass="1.37" fullinertia="0.0026999999999999993 0.0020499999999999993 0.0026999999999999993 0.0 0.0 0.0" />
               <joint name="joint4" range="-6.283185307179586 6.283185307179586" armature="0.02" />
-              <geom class="visual" type="cylinder" size="0.045 0.0405" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
-              <geom class="collision" name="link4_collision1" type="capsule" size="0.036 0.021650000000000003" pos="0.0 0.0 0.06665" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
-              <geom class="visual" type="capsule" size="0.036 0.021650000000000003" pos="0.0 0.0 0.06665" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
+              <geom class="visual" type="cylinder" size="0.035 0.03150000000000001" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+              <geom class="collision" name="link4_collision1" type="capsule" size="0.028000000000000004 0.03165" pos="0.0 0.0 0.06665" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
+              <geom class="visual" type="capsule" size="0.028000000000000004 0.03165" pos="0.0 0.0 0.06665" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
               <body name="link5" pos="0.0 0.0 0.1333" quat="0.7071067811865475 0.7071067811865475 0.0 0.0" gravcomp="1">
                 <inertial pos="0.0 0.01634 0.0979" mass="1.3" fullinertia="0.0025599999999999993 0.001949999999999999 0.0025599999999999993 0.0 0.0 0.0" />
                 <joint name="joint5" range="-6.283185307179586 6.283185307179586" armature="0.02" />
-                <geom class="visual" type="cylinder" size="0.045 0.0405" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
-                <geom class="collision" name="link5_collision1" type="capsule" size="0.036 0.00485" pos="0.0 0.0 0.04985" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
-                <geom class="visual" type="capsule" size="0.036 0.00485" pos="0.0 0.0 0.04985" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
+                <geom class="visual" type="cylinder" size="0.035 0.03150000000000001" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+                <geom class="collision" name="link5_collision1" type="capsule" size="0.028000000000000004 0.014849999999999995" pos="0.0 0.0 0.04985" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
+                <geom class="visual" type="capsule" size="0.028000000000000004 0.014849999999999995" pos="0.0 0.0 0.04985" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
                 <body name="link6" pos="0.0 0.0 0.0997" quat="0.7071067811865475 -0.7071067811865475 0.0 0.0" gravcomp="1">
                   <inertial pos="0.0 0.0 0.098441" mass="0.365" fullinertia="0.00028 0.00028 0.00037 0.0 0.0 0.0" />
                   <joint name="joint6" range="-6.283185307179586 6.283185307179586" armature="0.02" />
-                  <geom class="visual" type="cylinder" size="0.045 0.0405" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
-                  <geom class="collision" name="link6_collision1" type="capsule" size="0.036 0.004799999999999999" pos="0.0 0.0 0.0498" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
-                  <geom class="visual" type="capsule" size="0.036 0.004799999999999999" pos="0.0 0.0 0.0498" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
+                  <geom class="visual" type="cylinder" size="0.035 0.03150000000000001" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+                  <geom class="collision" name="link6_collision1" type="capsule" size="0.028000000000000004 0.014799999999999994" pos="0.0 0.0 0.0498" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
+                  <geom class="visual" type="capsule" size="0.028000000000000004 0.014799999999999994" pos="0.0 0.0 0.0498" quat="0.7071067811865475 0.0 0.0 -0.7071067811865475" />
                   <site name="attachment_site" pos="0.0 0.0 0.0996" quat="1.0 0.0 0.0 0.0" size="0.01" />
                 </body>
               </body>
