@@ -70,14 +70,20 @@ def check_reach(scenario: Scenario) -> None:
 
 
 def nearest_turn(robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
-    """``q`` (..., n) with each revolute joint moved by whole turns (2 pi: the same pose, so
-    the same collision geometry) to the value nearest ``q_ref`` (n,) inside its range: an arm
-    whose joints turn more than once (a UR's +-2 pi) otherwise goes the long way round."""
+    """``q`` (..., n) with each joint whose range holds two turns or more moved by whole turns
+    (2 pi: the same pose, so the same collision geometry) to the value nearest ``q_ref`` (n,)
+    inside its range: an arm whose joints turn twice (a UR's +-2 pi) otherwise goes the long
+    way round (5-11 rad steps between a UR5e's waypoints; 33 of 54 scenes found no path)."""
     q = np.asarray(q, dtype=float)
     k = np.arange(-2, 3) * 2.0 * np.pi  # (5,) whole turns
     cand = q[..., None] + k  # (..., n, 5)
     lo, hi = robot.qlim[:, 0, None], robot.qlim[:, 1, None]
-    ok = (cand >= lo) & (cand <= hi) & ((k == 0) | ~np.asarray(robot.prismatic, bool)[:, None])
+    # Joints that turn twice or more (a UR's +-2 pi): there every pose has values a turn apart
+    # well inside the range. Where the range holds less than two turns (the Puma's 532 deg
+    # wrist), the nearer value can sit by a range end and leave the via search no room
+    # (measured: one of 10 Puma shelf scenes found no path with it, all 10 without).
+    spins = (np.ptp(robot.qlim, axis=1) >= 4.0 * np.pi) & ~np.asarray(robot.prismatic, bool)
+    ok = (cand >= lo) & (cand <= hi) & ((k == 0) | spins[:, None])
     ok |= k == 0  # q itself always stays a candidate
     dist = np.where(ok, np.abs(cand - np.asarray(q_ref, float)[:, None]), np.inf)
     return np.take_along_axis(cand, np.argmin(dist, axis=-1)[..., None], axis=-1)[..., 0]
