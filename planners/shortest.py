@@ -82,7 +82,8 @@ def nearest_turn(robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     # well inside the range. Where the range holds less than two turns (the Puma's 532 deg
     # wrist), the nearer value can sit by a range end and leave the via search no room
     # (measured: one of 10 Puma shelf scenes found no path with it, all 10 without).
-    spins = (np.ptp(robot.qlim, axis=1) >= 4.0 * np.pi) & ~np.asarray(robot.prismatic, bool)
+    # (1.9 turns: the planner's arm is narrowed by its joint margin, 2 x 0.01 rad off 4 pi.)
+    spins = (np.ptp(robot.qlim, axis=1) >= 3.8 * np.pi) & ~np.asarray(robot.prismatic, bool)
     ok = (cand >= lo) & (cand <= hi) & ((k == 0) | spins[:, None])
     ok |= k == 0  # q itself always stays a candidate
     dist = np.where(ok, np.abs(cand - np.asarray(q_ref, float)[:, None]), np.inf)

@@ -106,7 +106,11 @@ def test_search_that_fails_raises_naming_the_segment(monkeypatch):
     sc = _two_point(
         obstacles=[{"shape": "sphere", "position": [0.35, 0.0, 0.2], "size": [0.12]}],
         planner={
-            "particles": 2, "iterations": 1, "clearance": 0.01, "max_via_points": 1, "seed": 1
+            "particles": 2,
+            "iterations": 1,
+            "clearance": 0.01,
+            "max_via_points": 1,
+            "seed": 1,
         },
     )
     with pytest.raises(
@@ -173,3 +177,17 @@ def test_obstacle_path_robust_to_the_seed(demo_plans):
     assert max(lengths) / min(lengths) < 1.1, lengths
 
 
+def test_waypoint_ik_takes_the_nearest_turn_only_on_joints_that_turn_twice():
+    """A UR5e (+-2 pi joints, as planned: narrowed by the joint margin) moves a joint by a
+    whole turn towards the previous waypoint's value; the Puma's 532 deg wrist never moves."""
+    from planners.shortest import nearest_turn
+
+    ur5e = get_robot("ur5e").with_joint_margin(0.01)
+    q = np.array([1.25, -0.05, 0.13, 2.7, -1.77, 0.0])
+    turned = nearest_turn(ur5e, q, np.array([3.98, 0.03, -0.94, -0.9, -5.55, 0.0]))
+    np.testing.assert_allclose(turned, [1.25, -0.05, 0.13, 2.7 - 2 * np.pi, -1.77, 0.0])
+    np.testing.assert_array_equal(fkine(ur5e, turned), fkine(ur5e, turned))
+    assert np.abs(fkine(ur5e, turned) - fkine(ur5e, q)).max() < 1e-12  # the same pose
+    puma = get_robot("puma560").with_joint_margin(0.01)
+    q = np.array([0.0, 0.5, 0.0, 0.0, 0.0, 3.5])
+    np.testing.assert_array_equal(nearest_turn(puma, q, np.array([0, 0.5, 0, 0, 0, -2.5])), q)
