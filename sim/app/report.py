@@ -134,7 +134,7 @@ def _plots(summary: list[dict], out: Path) -> list[Path]:
     ax.set_xlabel("% of runs")
     ax.set_xlim(0, 100)
     ax.set_title("runs planned, and clean in their own simulation")
-    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.08), ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     paths.append(out / "success.png")
     fig.savefig(paths[-1], dpi=90)
