@@ -111,15 +111,15 @@
       </geometry>
     </visual>
     <visual>
-      <origin xyz="0.0 0.0 0.2159" rpy="0.0 0.0 -1.5707963267948966" />
+      <origin xyz="0.0 0.0 0.1934" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.34180000000000005" />
+        <capsule radius="0.036" length="0.2968" />
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 0.2159" rpy="0.0 0.0 -1.5707963267948966" />
+      <origin xyz="0.0 0.0 0.1934" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.036" length="0.34180000000000005" />
+        <capsule radius="0.036" length="0.2968" />
       </geometry>
     </collision>
   </link>

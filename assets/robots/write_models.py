@@ -45,11 +45,17 @@ def link_geoms(robot: Robot) -> list[list[tuple[str, np.ndarray, list[float], bo
     pulled back by r_i so that links meeting at a joint do not overlap; the hand, where the
     tool is more than 5 cm past the flange, a capsule to 4 cm short of the tool point."""
     body = robot.body_transforms()
+    length = np.linalg.norm(body[:, :3, 3], axis=1)
+    bare = length - 2 * np.asarray(robot.link_radii) < 1e-3  # links too short for a capsule
     out = []
     for i in range(robot.n):
         r = float(robot.link_radii[i])
         geoms = [("cylinder", np.eye(4), [r, 0.9 * r], False)]
-        ends = [(np.zeros(3), body[i, :3, 3], r, r)]
+        # Where the neighbour across a joint carries no capsule (a wrist), the two links on
+        # either side meet at one point: each end pulled back 2 r there, not r.
+        pull_a = 2 * r if i > 0 and bare[i - 1] else r
+        pull_b = 2 * r if i + 1 < robot.n and bare[i + 1] else r
+        ends = [(np.zeros(3), body[i, :3, 3], pull_a, pull_b)]
         if i == robot.n - 1:
             tcp = (body[i] @ robot.tool)[:3, 3]
             flange = body[i, :3, 3]

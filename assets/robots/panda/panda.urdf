@@ -15,15 +15,15 @@
       </geometry>
     </visual>
     <visual>
-      <origin xyz="0.0 0.0 0.1665" rpy="0.0 0.0 -1.5707963267948966" />
+      <origin xyz="0.0 0.0 0.1315" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.05600000000000001" length="0.193" />
+        <capsule radius="0.05600000000000001" length="0.123" />
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 0.1665" rpy="0.0 0.0 -1.5707963267948966" />
+      <origin xyz="0.0 0.0 0.1315" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.05600000000000001" length="0.193" />
+        <capsule radius="0.05600000000000001" length="0.123" />
       </geometry>
     </collision>
   </link>
@@ -69,13 +69,13 @@
     <visual>
       <origin xyz="0.04125 0.0 0.158" rpy="-0.2553756148873818 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.052000000000000005" length="0.19659187068878492" />
+        <capsule radius="0.052000000000000005" length="0.0665918706887849" />
       </geometry>
     </visual>
     <collision>
       <origin xyz="0.04125 0.0 0.158" rpy="-0.2553756148873818 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.052000000000000005" length="0.19659187068878492" />
+        <capsule radius="0.052000000000000005" length="0.0665918706887849" />
       </geometry>
     </collision>
   </link>
@@ -121,13 +121,13 @@
     <visual>
       <origin xyz="0.0 0.0 0.192" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.048" length="0.264" />
+        <capsule radius="0.048" length="0.14400000000000002" />
       </geometry>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.192" rpy="0.0 0.0 -1.5707963267948966" />
       <geometry>
-        <capsule radius="0.048" length="0.264" />
+        <capsule radius="0.048" length="0.14400000000000002" />
       </geometry>
     </collision>
   </link>
