@@ -138,10 +138,19 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
             I = inertia[i]
             if np.count_nonzero(I - np.diag(np.diag(I))):  # a full tensor, in the body's axes
                 Ib = T_i[:3, :3] @ I @ T_i[:3, :3].T
-                shape = {"fullinertia": _fmt([Ib[0, 0], Ib[1, 1], Ib[2, 2], Ib[0, 1], Ib[0, 2], Ib[1, 2]])}
+                shape = {
+                    "fullinertia": _fmt(
+                        [Ib[0, 0], Ib[1, 1], Ib[2, 2], Ib[0, 1], Ib[0, 2], Ib[1, 2]]
+                    )
+                }
             else:
                 shape = {"quat": _fmt(matrix_to_quat(T_i[:3, :3])), "diaginertia": _fmt(np.diag(I))}
-            body.add("inertial", pos=_fmt(T_i[:3, :3] @ com[i] + T_i[:3, 3]), mass=float(mass[i]), **shape)
+            body.add(
+                "inertial",
+                pos=_fmt(T_i[:3, :3] @ com[i] + T_i[:3, 3]),
+                mass=float(mass[i]),
+                **shape,
+            )
         elif not any(c.link == i + 1 for c in caps):
             # A pure wrist link has no capsule to take mass from: a small sphere's worth.
             mass = float(robot.density * 4.0 / 3.0 * math.pi * r**3)
@@ -169,18 +178,29 @@ def _add_robot(root: mjcf.RootElement, robot: Robot) -> None:
         root.contact.add("exclude", body1=f"link{i}", body2=f"link{j}")
 
 
-def _servo_gains(root: mjcf.RootElement, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """kp [N m/rad] and kv [N m s/rad] per joint from the joint-space inertia at home."""
-    model = mujoco.MjModel.from_xml_string(root.to_xml_string())
+def servo_gains(model: mujoco.MjModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """kp [N m/rad] and kv [N m s/rad] per dof (unrounded) of a SERVO_HZ servo with damping
+    ratio SERVO_DAMPING_RATIO on the joint-space inertia (armature included) at ``q``: the one
+    servo rule of the generated models, the shipped ones and the servos added to an import."""
     data = mujoco.MjData(model)
-    data.qpos[:] = robot.home
+    data.qpos[:] = q
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
     w = 2.0 * math.pi * SERVO_HZ
     m_jj = np.diag(M)
-    round4 = np.vectorize(lambda x: float(f"{x:.4g}"))
-    return round4(m_jj * w * w), round4(2.0 * SERVO_DAMPING_RATIO * m_jj * w)
+    return m_jj * w * w, 2.0 * SERVO_DAMPING_RATIO * m_jj * w
+
+
+def round4(x: np.ndarray) -> np.ndarray:
+    """To 4 significant digits (the gains as written into a model file)."""
+    return np.vectorize(lambda v: float(f"{v:.4g}"))(x)
+
+
+def _servo_gains(root: mjcf.RootElement, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """kp [N m/rad] and kv [N m s/rad] per joint from the joint-space inertia at home."""
+    kp, kv = servo_gains(mujoco.MjModel.from_xml_string(root.to_xml_string()), robot.home)
+    return round4(kp), round4(kv)
 
 
 def robot_root(robot: Robot) -> mjcf.RootElement:

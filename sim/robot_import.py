@@ -43,7 +43,7 @@ from planners.collision import CollisionModel, segment_segment_distance
 from planners.errors import RobotFileError
 from planners.robot_files import register_reader
 from planners.robots import Robot, _axis_frame, frozen
-from sim.mjcf import SERVO_HZ
+from sim.mjcf import SERVO_HZ, servo_gains
 from sim.urdf import convert_urdf
 
 DEFAULT_VELOCITY = 1.0  # [rad/s or m/s] when the file gives none
@@ -370,21 +370,17 @@ def servo_actuators(model: mujoco.MjModel, force_limit: np.ndarray | None = None
     range is the joint's widened by CTRL_SLACK: the velocity feed-forward (:mod:`sim.simulate`,
     (kv/kp) qd = 2 qd / w, 0.1 rad at pi rad/s) asks a little past a joint's range while the
     joint stays inside it, and a target clipped there drops the feed-forward."""
-    data = mujoco.MjData(model)
-    data.qpos[:] = _home(model, np.where(model.jnt_limited[:, None].astype(bool), model.jnt_range,
-                                         [-2 * math.pi, 2 * math.pi]))  # fmt: skip
-    mujoco.mj_forward(model, data)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
-    w = 2.0 * math.pi * SERVO_HZ
+    home = _home(model, np.where(model.jnt_limited[:, None].astype(bool), model.jnt_range,
+                                 [-2 * math.pi, 2 * math.pi]))  # fmt: skip
+    kp, kv = servo_gains(model, home)
     lines = ["<actuator>"]
     for j in range(model.njnt):
-        m_jj = M[model.jnt_dofadr[j], model.jnt_dofadr[j]]
+        dof = model.jnt_dofadr[j]
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
         if not name:
             raise RobotFileError(f"joint #{j} has no name: a servo added to it needs one")
         f = lambda x: repr(float(x))  # noqa: E731
-        attrs = f'name="servo_{name}" joint="{name}" kp="{f(m_jj * w * w)}" kv="{f(2 * m_jj * w)}"'
+        attrs = f'name="servo_{name}" joint="{name}" kp="{f(kp[dof])}" kv="{f(kv[dof])}"'
         if model.jnt_limited[j]:
             lo, hi = model.jnt_range[j] + [-CTRL_SLACK, CTRL_SLACK]
             attrs += f' ctrlrange="{f(lo)} {f(hi)}"'

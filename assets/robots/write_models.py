@@ -15,7 +15,6 @@ arms' own controllers do.
 
 from __future__ import annotations
 
-import math
 import sys
 import warnings
 import xml.etree.ElementTree as ET
@@ -31,7 +30,6 @@ from planners.robots import Robot  # noqa: E402
 from planners.transforms import matrix_to_quat, matrix_to_rpy  # noqa: E402
 
 SHIPPED = ("ur5e", "panda")
-SERVO_HZ = 10.0
 
 
 def _f(values) -> str:
@@ -106,19 +104,15 @@ def inertials(robot: Robot) -> list[tuple[np.ndarray, float, np.ndarray]]:
 
 
 def servo_gains(robot: Robot, xml: str) -> tuple[np.ndarray, np.ndarray]:
-    """kp, kv of a SERVO_HZ critically damped servo at home (4 significant digits)."""
+    """kp, kv of armsim's servo rule at home (:func:`sim.mjcf.servo_gains`), 4 significant
+    digits."""
     import mujoco
 
-    model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    data.qpos[:] = robot.home
-    mujoco.mj_forward(model, data)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
-    w = 2 * math.pi * SERVO_HZ
-    m = np.diag(M)
-    r4 = np.vectorize(lambda x: float(f"{x:.4g}"))
-    return r4(m * w * w), r4(2 * m * w)
+    from sim.mjcf import round4
+    from sim.mjcf import servo_gains as rule
+
+    kp, kv = rule(mujoco.MjModel.from_xml_string(xml), robot.home)
+    return round4(kp), round4(kv)
 
 
 def mjcf(robot: Robot, gains: tuple[np.ndarray, np.ndarray] | None = None) -> str:
