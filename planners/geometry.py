@@ -24,6 +24,7 @@ from planners.capsules import LinkCapsule
 from planners.choices import SHAPE_SIZES, SHAPES, SIZE_FORMS
 from planners.errors import ScenarioError
 from planners.robots import Robot
+from planners.tables import quote
 from planners.transforms import euler_to_matrix
 
 MIN_SEGMENT = 1e-3  # [m]
@@ -161,7 +162,7 @@ def obstacle_problem(shape: str, position, size, euler=None) -> tuple[str, str] 
     """What is wrong with an obstacle, as (field, message), or None: the one rule for obstacles
     (the scenario reader reports it under the obstacle's key)."""
     if not isinstance(shape, str) or shape not in SHAPE_SIZES:
-        return "shape", f"expected one of {list(SHAPES)}, got {shape!r}"
+        return "shape", f"expected one of {list(SHAPES)}, got {quote(shape)}"
     size = np.asarray(size, dtype=float).reshape(-1)
     if size.size != SHAPE_SIZES[shape]:
         k = SHAPE_SIZES[shape]

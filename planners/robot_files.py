@@ -17,7 +17,7 @@ import numpy as np
 
 from planners.errors import RobotFileError
 from planners.robots import Robot, frozen, joints_chain, mdh_chain
-from planners.tables import TableChecker
+from planners.tables import TableChecker, quote
 from planners.toml_io import read_toml
 from planners.transforms import pose
 
@@ -58,7 +58,7 @@ def get_robot(name: str) -> Robot:
     if name in shipped:
         return read_robot_toml(shipped[name])
     raise RobotFileError(
-        f"unknown robot {name!r}. Available: {list(robot_names())}, or a path to a robot file "
+        f"unknown robot {quote(name)}. Available: {list(robot_names())}, or a path to a robot file "
         "(.toml, .urdf or MJCF .xml)"
     )
 
@@ -170,7 +170,7 @@ def _chain(data: Mapping[str, Any], ck: TableChecker) -> tuple[int, dict[str, An
             raise ck.fail(f"{where}.axis", f"must not be zero, got {axes[i].tolist()}")
         kind = joint.get("type", "revolute")
         if kind not in ("revolute", "prismatic"):
-            raise ck.fail(f"{where}.type", f"expected 'revolute' or 'prismatic', got {kind!r}")
+            raise ck.fail(f"{where}.type", f"expected 'revolute' or 'prismatic', got {quote(kind)}")
         prismatic[i] = kind == "prismatic"
     base, fixed, _ = joints_chain(origins, axes)
     prismatic.setflags(write=False)
@@ -195,7 +195,7 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<robot>") -> Robot:
     ck.keys(data, "", set(_REQUIRED) | set(_OPTIONAL), set(_REQUIRED))
     name = data["name"]
     if not isinstance(name, str) or not name.replace("_", "").isalnum():
-        raise ck.fail("name", f"expected letters, digits and '_', got {name!r}")
+        raise ck.fail("name", f"expected letters, digits and '_', got {quote(name)}")
     n, fields = _chain(data, ck)
     qlim = ck.within(
         ck.numbers(data["qlim"], "qlim", (n, 2)), "qlim", -RANGES["qlim"], RANGES["qlim"]

@@ -18,7 +18,7 @@ from planners.errors import ArmsimError, ScenarioError
 from planners.geometry import Obstacle, obstacle_problem
 from planners.robot_files import is_robot_file, load_robot
 from planners.robots import Robot
-from planners.tables import TableChecker
+from planners.tables import TableChecker, quote
 from planners.toml_io import read_toml
 from planners.transforms import pose
 
@@ -89,12 +89,19 @@ LIMIT_RANGES = {
 }
 
 
-def check_rpy(rpy: np.ndarray, where: str, error) -> None:
-    """Refuse roll-pitch-yaw angles that look like degrees (any |value| > 2 pi): they are
-    radians, and 180 read as radians is a pitch of 180 rad, silently 4.07 rad after wrapping."""
+# Positions [m], each coordinate (waypoints and obstacles): no arm reaches a kilometre, and
+# beyond it the planner's and MuJoCo's single-precision rendering lose the millimetre.
+REACH = 1e3
+OBSTACLE_SIZE = 100.0  # [m], each half-size or radius: a room-sized box is 10
+
+
+def check_rpy(rpy: np.ndarray, where: str, error, what: str = "rpy") -> None:
+    """Refuse angles (roll-pitch-yaw, Euler) that look like degrees (any |value| > 2 pi): they
+    are radians, and 180 read as radians is a pitch of 180 rad, silently 4.07 rad after
+    wrapping."""
     if np.any(np.abs(rpy) > 2 * np.pi):
         raise error(
-            f"{where}: {rpy.tolist()} has a value beyond 2 pi: rpy is in radians (degrees? "
+            f"{where}: {rpy.tolist()} has a value beyond 2 pi: {what} is in radians (degrees? "
             f"{np.radians(rpy).round(6).tolist()})"
         )
 
@@ -108,11 +115,11 @@ def scenario_from_dict(
     name = data["name"]
     if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in "_-" for ch in name):
         raise ck.fail(
-            "name", f"expected letters, digits, '_' and '-' (used as a folder name), got {name!r}"
+            "name", f"expected letters, digits, '_' and '-' (used as a folder name), got {quote(name)}"
         )
     robot_spec = data["robot"]
     if not isinstance(robot_spec, str):
-        raise ck.fail("robot", f"expected a built-in name or a path, got {robot_spec!r}")
+        raise ck.fail("robot", f"expected a built-in name or a path, got {quote(robot_spec)}")
     if is_robot_file(robot_spec) and base_dir is not None and not Path(robot_spec).is_absolute():
         robot_spec = str(base_dir / robot_spec)
     try:
@@ -123,30 +130,45 @@ def scenario_from_dict(
     for key, allowed in _CHOICES.items():
         value = data.get(key, allowed[0])
         if value not in allowed:
-            raise ck.fail(key, f"expected one of {list(allowed)}, got {value!r}")
+            raise ck.fail(key, f"expected one of {list(allowed)}, got {quote(value)}")
         choices[key] = value
 
     raw_wps = data["waypoints"]
+    if isinstance(raw_wps, dict):
+        raise ck.fail("waypoints", "a single [waypoints] table: write each as [[waypoints]]")
     if not isinstance(raw_wps, list) or len(raw_wps) < 2:
         raise ck.fail("waypoints", "expected at least 2 [[waypoints]] tables")
     waypoints = []
     for i, wp in enumerate(raw_wps):
         key = f"waypoints[{i}]"
         ck.keys(wp, key, {"position", "rpy"}, {"position"})
-        position = ck.vector(wp["position"], f"{key}.position", 3)
+        position = ck.within(
+            ck.vector(wp["position"], f"{key}.position", 3), f"{key}.position", -REACH, REACH
+        )
         rpy = ck.vector(wp["rpy"], f"{key}.rpy", 3) if "rpy" in wp else None
         if rpy is not None:
             check_rpy(rpy, f"{source}: {key}.rpy", ScenarioError)
         waypoints.append(Waypoint(position, rpy))
 
     obstacles = []
-    for k, ob in enumerate(data.get("obstacles", [])):
+    raw_obs = data.get("obstacles", [])
+    if isinstance(raw_obs, dict):
+        raise ck.fail("obstacles", "a single [obstacles] table: write each as [[obstacles]]")
+    if not isinstance(raw_obs, list):
+        raise ck.fail("obstacles", f"expected [[obstacles]] tables, got {quote(raw_obs)}")
+    for k, ob in enumerate(raw_obs):
         key = f"obstacles[{k}]"
         ck.keys(ob, key, {"shape", "position", "size", "euler"}, {"shape", "position", "size"})
         shape = ob["shape"]
         size = ck.vector(ob["size"], f"{key}.size")
-        position = ck.vector(ob["position"], f"{key}.position", 3)
+        if size.size and np.all(size > 0):  # zero and negative sizes: obstacle_problem's words
+            ck.within(size, f"{key}.size", 0.0, OBSTACLE_SIZE, lo_open=True)
+        position = ck.within(
+            ck.vector(ob["position"], f"{key}.position", 3), f"{key}.position", -REACH, REACH
+        )
         euler = ck.vector(ob["euler"], f"{key}.euler", 3) if "euler" in ob else None
+        if euler is not None:
+            check_rpy(euler, f"{source}: {key}.euler", ScenarioError, "euler")
         problem = obstacle_problem(shape, position, size, euler)
         if problem is not None:
             raise ck.fail(f"{key}.{problem[0]}", problem[1])
@@ -174,7 +196,7 @@ def scenario_from_dict(
     pl = ck.keys(data.get("planner", {}), "planner", set(PlannerSettings.__dataclass_fields__))
     method = pl.get("method", PlannerSettings.method)
     if method not in search.METHODS:
-        raise ck.fail("planner.method", f"expected one of {search.method_names()}, got {method!r}")
+        raise ck.fail("planner.method", f"expected one of {search.method_names()}, got {quote(method)}")
     why_not = search.METHODS[method].available()
     if why_not is not None:
         raise ck.fail("planner.method", why_not)
@@ -199,10 +221,18 @@ def scenario_from_dict(
         ),
         method=method,
     )
+    width = robot.qlim[:, 1] - robot.qlim[:, 0]
+    if np.any(width <= 2 * planner.joint_margin):
+        j = int(np.argmin(width))
+        raise ck.fail(
+            "planner.joint_margin",
+            f"{planner.joint_margin:g} rad at both ends leaves joint {j + 1} of {robot.name} no "
+            f"range: it spans {width[j]:.4g} rad; the margin must be below {width.min() / 2:.4g}",
+        )
     tm = ck.keys(data.get("timing", {}), "timing", {"method"})
     timing = tm.get("method", TIMING_METHODS[0])
     if timing not in TIMING_METHODS:
-        raise ck.fail("timing.method", f"expected one of {list(TIMING_METHODS)}, got {timing!r}")
+        raise ck.fail("timing.method", f"expected one of {list(TIMING_METHODS)}, got {quote(timing)}")
     if "max_torque" in lim and timing != "time_optimal":
         raise ck.fail(
             "limits.max_torque", 'torque limits are kept by [timing] method = "time_optimal" only'

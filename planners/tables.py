@@ -4,9 +4,35 @@ names the file, the key and what is allowed, as ``<source>: <key>: <what is wron
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any, Callable
 
 import numpy as np
+
+QUOTE_CHARS = 80  # the most of a value an error message quotes
+_REPR = reprlib.Repr()
+_REPR.maxlist = _REPR.maxdict = 8
+_REPR.maxstring = _REPR.maxother = QUOTE_CHARS
+_REPR.maxlevel = 3
+
+
+def shorten(text: str, limit: int = 200) -> str:
+    """``text`` (a path, a name) itself if at most ``limit`` characters, else its start and
+    end around '...'."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    half = (limit - 3) // 2
+    return text[:half] + "..." + text[-half:]
+
+
+def quote(value: Any, limit: int = QUOTE_CHARS) -> str:
+    """``repr(value)`` cut to about ``limit`` characters: a message names a bad value without
+    repeating a 10 MB list (reprlib keeps the first items of each level, then '...')."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist() if value.size <= 64 else value.ravel()[:8].tolist() + ["..."]
+    text = _REPR.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _is_number(v: Any) -> bool:
@@ -46,18 +72,21 @@ class TableChecker:
         if shape is not None and len(shape) == 2 and isinstance(value, list):
             for i, row in enumerate(value):
                 if not isinstance(row, list) or len(row) != shape[1]:
-                    got = len(row) if isinstance(row, list) else repr(row)
+                    got = len(row) if isinstance(row, list) else quote(row)
                     raise self.fail(f"{key}[{i}]", f"a row takes {shape[1]} values, got {got}")
-        leaves = value if isinstance(value, list) else [value]
-        flat = [x for row in leaves for x in (row if isinstance(row, list) else [row])]
-        if (shape is None and not isinstance(value, list)) or not all(map(_is_number, flat)):
+            flat = [x for row in value for x in row]
+        elif shape == ():
+            flat = [value]
+        else:
+            flat = value if isinstance(value, list) else [[]]  # (not a list: refused below)
+        if not all(map(_is_number, flat)):
             want = "a list of numbers" if shape is None else f"numbers of shape {shape}"
-            raise self.fail(key, f"expected {want}, got {value!r}")
+            raise self.fail(key, f"expected {want}, got {quote(value)}")
         arr = np.array(value, dtype=float)
         if shape is not None and arr.shape != shape:
             raise self.fail(key, f"expected shape {shape}, got {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            raise self.fail(key, f"every value must be finite, got {value!r}")
+            raise self.fail(key, f"every value must be finite, got {quote(value)}")
         return arr
 
     def vector(self, value: Any, key: str, size: int | None = None) -> np.ndarray:
@@ -87,5 +116,5 @@ class TableChecker:
         if isinstance(value, bool) or not ok_type or not (lo <= value <= hi):
             kind = "an integer" if integer else "a number"
             rng = f">= {lo}" if hi == math.inf else f"in [{lo}, {hi}]"
-            raise self.fail(key, f"expected {kind} {rng}, got {value!r}")
+            raise self.fail(key, f"expected {kind} {rng}, got {quote(value)}")
         return value

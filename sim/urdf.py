@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from planners.errors import RobotFileError
+from planners.tables import quote
 from planners.transforms import matrix_to_quat, quat_to_matrix, rpy_to_matrix
 
 MESH_SUFFIXES = (".stl", ".obj", ".msh")
@@ -77,9 +78,9 @@ def _floats(text: str | None, n: int, default: float, where: str, path: Path) ->
     try:
         values = np.array([float(v) for v in text.split()])
     except ValueError:
-        raise RobotFileError(f"{path}: {where}: expected {n} numbers, got {text!r}") from None
+        raise RobotFileError(f"{path}: {where}: expected {n} numbers, got {quote(text)}") from None
     if values.size != n or not np.all(np.isfinite(values)):
-        raise RobotFileError(f"{path}: {where}: expected {n} finite numbers, got {text!r}")
+        raise RobotFileError(f"{path}: {where}: expected {n} finite numbers, got {quote(text)}")
     return values
 
 

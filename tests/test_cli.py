@@ -159,7 +159,8 @@ def test_bad_scenario_one_line_no_traceback(tmp_path):
     "position, message",
     [
         ("[2.0, 0.0, 0.2]", "waypoint 2 at [2.0, 0.0, 0.2] is out of reach for vx300"),
-        ("[1e300, 0.0, 0.0]", "waypoint 2 at [1e+300, 0.0, 0.0] is out of reach for vx300"),
+        ("[900.0, 0.0, 0.0]", "waypoint 2 at [900.0, 0.0, 0.0] is out of reach for vx300"),
+        ("[1e300, 0.0, 0.0]", "waypoints[1].position[0]: 1e+300 is outside the range [-1000, 1000]"),
         ("[0.0, 0.0, 0.95]", "waypoint 2 at [0.0, 0.0, 0.95] is out of reach"),
     ],
 )

@@ -14,7 +14,6 @@ unlike ``multiprocessing.Pool``, notices a worker that dies instead of waiting f
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 # The built-in demos' folder, as planners.scenario.DEMO_DIR (a test checks they agree): read
@@ -42,8 +41,10 @@ def kernel_groups(paths: list[str]) -> tuple[str, ...]:
     lines = False
     for path in [Path(p) for p in paths] or sorted(DEMO_DIR.glob("*.toml")):
         try:
+            if path.stat().st_size > 2**20:  # not worth parsing twice: the parent will judge it
+                raise ValueError(path)
             lines = lines or tomllib.loads(path.read_text()).get("interpolation") != "joint"
-        except (OSError, ValueError, AttributeError):
+        except (OSError, ValueError, AttributeError, RecursionError):
             lines = True
     return ("ik", "world", "line", "timing") if lines else ("ik", "world", "timing")
 
@@ -71,16 +72,25 @@ class Workers:
         if jobs <= 1 or n_scenarios <= 1:
             return None
         import multiprocessing
+        import signal
         from concurrent.futures import ProcessPoolExecutor
 
         size = min(jobs, n_scenarios)
         context = multiprocessing.get_context("spawn")
-        executor = ProcessPoolExecutor(
-            size, mp_context=context, initializer=_worker_init,
-            initargs=(context.Value("i", 0), size, tuple(groups)),
-        )  # fmt: skip
-        for _ in range(size):  # the pool spawns a process per task it cannot give an idle one
-            executor.submit(_ready)
+        # Spawned with Ctrl-C ignored (kept across exec; Python installs its own handler only
+        # where SIGINT is at its default): a terminal's Ctrl-C reaches every process of the
+        # group, and a worker still importing would print KeyboardInterrupt's traceback. The
+        # parent owns Ctrl-C and stops the workers with SIGTERM.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            executor = ProcessPoolExecutor(
+                size, mp_context=context, initializer=_worker_init,
+                initargs=(context.Value("i", 0), size, tuple(groups)),
+            )  # fmt: skip
+            for _ in range(size):  # the pool spawns a process per task it cannot give an idle one
+                executor.submit(_ready)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         return Workers(executor, size)
 
     def submit(self, tasks) -> None:
@@ -138,16 +148,16 @@ _number = 0  # this worker's number, 0 ... size - 1 (see _worker_init)
 def _worker_init(counter, size: int, groups) -> None:
     global _number
     import signal
-    import warnings
 
     with counter.get_lock():  # each worker its own number, for the order it warms kernels in
         _number = counter.value
         counter.value += 1
-    # The parent owns Ctrl-C and stops workers with SIGTERM; a worker leaves by SystemExit,
-    # which unwinds run_scenario (removing its temporary folder) and ends the process quietly.
+    # The parent owns Ctrl-C and stops workers with SIGTERM (_leave).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _leave)
-    warnings.filterwarnings("ignore", module="glfw")
+    from sim.app import notes
+
+    notes.install()
     from planners.kernels import set_threads
 
     # One thread per worker for the kernels' large batches: the workers already fill the cores.
@@ -166,28 +176,28 @@ def _ready() -> None:
     """The task each worker is started with (the pool spawns on demand)."""
 
 
-_busy = False  # a worker is running a scenario (see _leave)
+_busy: Path | None = None  # the output folder of the scenario this worker runs (see _leave)
 
 
 def _leave(signum, frame) -> None:
-    """A worker's SIGTERM. While it runs a scenario: SystemExit, once (the pool may signal
-    twice), which unwinds run_scenario so its temporary folder is removed. Idle or already
-    exiting there is nothing to remove: leave at once, before the exit handlers (EGL's among
-    them) could be interrupted."""
-    import signal
+    """A worker's SIGTERM: remove the temporary folder of the scenario it runs, if any, and
+    leave at once. Not by an exception: raised here, it would land wherever the worker is, and
+    inside a ctypes callback or a compiled kernel it is swallowed ("Exception ignored on
+    calling ctypes callback ... SystemExit: 143") or turned into another error; nor through
+    the exit handlers (EGL's among them), which an interrupted teardown can hang."""
+    if _busy is not None:
+        from sim.app.output import remove_own_staging
 
-    if not _busy:
-        os._exit(143)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    sys.exit(143)
+        remove_own_staging(_busy)
+    os._exit(143)
 
 
 def _starred_run(task):
     global _busy
     from sim.app.job import timed_run
 
-    _busy = True
+    _busy = Path(task[1])
     try:
         return timed_run(*task)
     finally:
-        _busy = False
+        _busy = None
