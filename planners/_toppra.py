@@ -4,6 +4,7 @@ laws (:mod:`planners.timing`) and the limits' constraints (:mod:`planners.limits
 from __future__ import annotations
 
 import importlib
+import logging
 import sys
 import types
 
@@ -42,5 +43,8 @@ def toppra():
         for name, stand_in in stand_ins.items():
             if sys.modules.get(name) is stand_in:
                 del sys.modules[name]
-    toppra.setup_logging("WARNING")
+    # toppra's log is off: its "forward pass fails ... x[i] slightly reduced" warnings (420
+    # lines for a path of rests) are retries it recovers from, and every law it returns is
+    # checked densely against the limits by planners.timing, whose failures are our errors.
+    logging.getLogger("toppra").setLevel(logging.CRITICAL + 1)
     return toppra

@@ -179,6 +179,16 @@ class CartesianSegment:
         return q, dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
 
 
+REST = 1e-3  # [s]: a zero-length segment (a repeated waypoint) is a rest this long, one step
+
+
+def rest_segment(q, step: float | None = None, note: str = "") -> QuinticSegment:
+    """A rest at ``q`` (n,) of :data:`REST` seconds (rounded up to ``step``): what a segment
+    between two equal nodes is, in every mode (no line to track, no path to time)."""
+    q = np.asarray(q, float)
+    return QuinticSegment.make(q, q, round_up(REST, step), note=note)
+
+
 def cartesian_segment(
     robot: Robot,
     q_start: np.ndarray,

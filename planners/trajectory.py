@@ -31,6 +31,7 @@ from planners.segments import (
     QuinticSegment,
     TimedLineSegment,
     cartesian_segment,
+    rest_segment,
     tight_duration,
     via_velocities,
 )
@@ -225,7 +226,9 @@ def joint_trajectory(
     if timing == "time_optimal":
         note = "time_optimal rests at every node" if via == "continuous" else ""
         segments = [
-            TimedLineSegment.make(W[k], W[k + 1], limits, note=note if k == 0 else "")
+            rest_segment(W[k])
+            if np.array_equal(W[k], W[k + 1])
+            else TimedLineSegment.make(W[k], W[k + 1], limits, note=note if k == 0 else "")
             for k in range(K)
         ]
         return assemble(segments, W, dt, "joint", "stop")
@@ -269,6 +272,25 @@ def jtraj(q0, q1, t: np.ndarray) -> Samples:
     return Samples(t, q, qd, qdd)
 
 
+SAME_POSE = 1e-9  # [m] and [rad]: a line shorter than this is no line
+
+
+def same_pose(robot: Robot, q: np.ndarray, T: np.ndarray, weights: np.ndarray) -> bool:
+    """Whether the tool at ``q`` already holds pose ``T`` (4, 4) within :data:`SAME_POSE`: in
+    position, and in orientation where ``weights`` constrain it (a position-only waypoint
+    repeated is the same waypoint whatever the tool's roll)."""
+    from planners.kinematics import fkine
+    from planners.transforms import rotation_angle
+
+    A = fkine(robot, q)
+    T = np.asarray(T, float)
+    if np.linalg.norm(A[:3, 3] - T[:3, 3]) > SAME_POSE:
+        return False
+    if not np.any(np.asarray(weights)[3:]):
+        return True
+    return bool(rotation_angle(A[:3, :3].T @ T[:3, :3]) <= SAME_POSE)
+
+
 def cartesian_trajectory(
     robot: Robot,
     q_start: np.ndarray,
@@ -301,6 +323,15 @@ def cartesian_trajectory(
     w = default_weights(robot) if weights is None else np.asarray(weights, float)
     segments, nodes, notes = [], [np.asarray(q_start, float)], []
     for k, T_end in enumerate(poses):
+        if same_pose(robot, nodes[-1], T_end, w):
+            # A repeated waypoint: a zero-length line, i.e. a rest (no line to track or time)
+            segments.append(
+                rest_segment(
+                    nodes[-1], round_to, f"segment {k + 1}: the same pose again: a rest of 1 ms"
+                )
+            )
+            nodes.append(nodes[-1])
+            continue
         try:
             seg = cartesian_segment(
                 robot,

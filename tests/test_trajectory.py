@@ -270,3 +270,24 @@ def test_cartesian_fallback_is_reported():
     )
     assert traj.kind == "mixed" and "joint interpolation used for segment 1" in traj.notes[0]
     np.testing.assert_allclose(traj.q[-1], q_end, atol=1e-12)
+
+
+@pytest.mark.parametrize("timing", ["quintic", "time_optimal"])
+def test_a_repeated_pose_is_a_rest_of_one_step(timing, caplog):
+    """A zero-length line (the same waypoint twice) is a 1 ms rest, in Cartesian and in joint
+    interpolation and under either time law: no line tracked, nothing divided by its length,
+    no library warning."""
+    r = get_robot("puma560")
+    q1 = r.home + np.array([0.3, -0.2, 0.2, 0.1, 0.3, 0.0])
+    T1 = fkine(r, q1)
+    with np.errstate(all="raise"), caplog.at_level("DEBUG"):
+        tr = cartesian_trajectory(r, r.home, [T1, T1, T1], r.limits, timing=timing)
+        joint = joint_trajectory([r.home, q1, q1, q1], r.limits, timing=timing)
+    for t in (tr, joint):
+        assert t.segment_durations[1] == t.segment_durations[2] == pytest.approx(1e-3)
+        assert t.segment_durations[0] > 0.1
+        np.testing.assert_array_equal(t.nodes[1], t.nodes[2])
+        rest = (t.t > t.node_times[1] + 1e-9) & (t.t < t.node_times[3] - 1e-9)
+        assert np.all(t.qd[rest] == 0.0) and np.all(t.q[rest] == t.nodes[1])
+    assert not [rec for rec in caplog.records if rec.levelno >= 30], caplog.text
+    assert tr.kind == "cartesian"  # a rest is no fallback
