@@ -47,7 +47,11 @@ class RenderError(ArmsimError):
     """No off-screen GL backend could be started, or the video could not be written."""
 
 
-class OutputExistsError(ArmsimError):
+class OutputError(ArmsimError):
+    """An output folder cannot be made: an unwritable place, a name the filesystem refuses."""
+
+
+class OutputExistsError(OutputError):
     """The output folder exists and --force was not given."""
 
 

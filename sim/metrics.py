@@ -3,6 +3,8 @@ Tables 2 and 3. The schema is documented in the README; ``SCHEMA_VERSION`` chang
 
 from __future__ import annotations
 
+import json
+import math
 from typing import Any
 
 import numpy as np
@@ -164,6 +166,23 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
     }
     out["clean"] = out["paths"]["avoiding"]["verdict"]["clean"]
     return out
+
+
+def to_json(metrics: dict) -> str:
+    """``metrics.json``'s text: strict JSON, every non-finite number written as null (a path
+    in a scene without obstacles has no clearance to measure: +inf in memory, null in the file;
+    JSON has no Infinity, and Python's would be read by no other parser)."""
+
+    def finite(v):
+        if isinstance(v, float):
+            return v if math.isfinite(v) else None
+        if isinstance(v, dict):
+            return {k: finite(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [finite(x) for x in v]
+        return v
+
+    return json.dumps(finite(metrics), indent=2, allow_nan=False) + "\n"
 
 
 def table(metrics: dict) -> str:

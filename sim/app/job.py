@@ -3,7 +3,6 @@ its output folder (:mod:`sim.app.output`) whole or not at all."""
 
 from __future__ import annotations
 
-import json
 import shutil
 import time
 from dataclasses import dataclass
@@ -11,9 +10,10 @@ from pathlib import Path
 
 from planners.plan import PATH_NAMES, pure_pso_study
 from planners.scenario import Scenario
-from sim.app import output
+from sim.app import output, stop
 from sim.app.render import FrameRenderer, RenderOptions, frame_steps, write_run_videos
 from sim.evaluate import evaluate
+from sim.metrics import to_json
 from sim.scene import scene_assets
 
 
@@ -34,6 +34,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     """Plan, simulate, measure, plot and render one scenario into ``out``; returns the metrics."""
     out = Path(out)
     output.refuse_existing(out, options.force)
+    output.remove_leftovers(out)  # a killed earlier run's temporary folder, if any
     ev = evaluate(scenario)
     result, sims = ev.result, ev.sims
     timing = dict(ev.timing)
@@ -57,7 +58,8 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
             _render(ev.model, sims, tmp, options, scenario.name)
             timing["render"] = time.perf_counter() - t0
         metrics = ev.metrics(study, timing)
-        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        (tmp / "metrics.json").write_text(to_json(metrics))
+        stop.check()  # a Ctrl-C a library swallowed: the folder is not put in place
         output.move_into_place(tmp, out, options.force)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
