@@ -393,58 +393,72 @@ def _user_error() -> type:
     return ArmsimError
 
 
-class Terminated(BaseException):
-    """SIGTERM (batch schedulers, ``timeout``): unwinds like Ctrl-C, so temporary output is
-    removed on the way out."""
+MESSAGE_CHARS = 400  # the longest error line printed (a message quotes values short already)
 
 
-def _on_sigterm(signum, frame) -> None:
-    raise Terminated()
+def _one_line(exc: BaseException) -> str:
+    """An exception's message as one line of at most MESSAGE_CHARS characters (MuJoCo's
+    compiler errors span lines; a library's message may repeat a whole value)."""
+    text = " ".join(str(exc).split())
+    return text if len(text) <= MESSAGE_CHARS else text[: MESSAGE_CHARS - 3] + "..."
 
 
 def main(argv: list[str] | None = None) -> int:
     import signal
-    import threading
     import warnings
 
-    warnings.filterwarnings("ignore", module="glfw")  # GLFW's "no DISPLAY" noise; we report it
     parser = build_parser()
     args = parser.parse_args(argv)
+    if not args.debug:  # every warning one line of ours (--debug: as the library writes it)
+        from sim.app import notes
+
+        notes.install()
+    else:
+        warnings.filterwarnings("ignore", module="glfw")
     if args.package_path:  # the environment carries it to the worker processes too
         dirs = [str(Path(d).resolve()) for d in args.package_path]
         os.environ["ARMSIM_PACKAGE_PATH"] = os.pathsep.join(
             dirs + [d for d in os.environ.get("ARMSIM_PACKAGE_PATH", "").split(os.pathsep) if d]
         )
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    from sim.app import stop
+
+    restore = stop.install()
     try:
         if args.command in ("model", "sweep"):  # run: after it has started its workers
             _import_mujoco()
-        return int(args.func(args))
-    except _user_error() as exc:
-        if args.debug:
+        status = int(args.func(args))
+        stop.check()  # a signal a library swallowed still ends the command as one
+        return status
+    except BaseException as exc:
+        signum = stop.received()
+        if signum is not None:  # whatever the signal came back as (see sim.app.stop)
+            if args.debug and not isinstance(exc, stop.Stopped):
+                raise
+            what = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+            print(f"armsim: {what}; nothing half-written was left", file=sys.stderr)
+            return stop.EXIT_CODES[signum]
+        if isinstance(exc, KeyboardInterrupt):  # raised by a library itself
+            print("armsim: interrupted; nothing half-written was left", file=sys.stderr)
+            return 130
+        if isinstance(exc, _user_error()):
+            if args.debug:
+                raise
+            print(f"armsim: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        if not isinstance(exc, Exception) or args.debug:  # SystemExit and the like; --debug
             raise
-        print(f"armsim: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("armsim: interrupted; nothing half-written was left", file=sys.stderr)
-        return 130
-    except Terminated:
-        print("armsim: terminated (SIGTERM); nothing half-written was left", file=sys.stderr)
-        return 143
-    except Exception as exc:  # an unexpected bug: still one line unless --debug
-        if args.debug:
-            raise
+        # an unexpected bug: still one line unless --debug
         print(
-            f"armsim: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+            f"armsim: internal error: {type(exc).__name__}: {_one_line(exc)} (rerun with --debug)",
             file=sys.stderr,
         )
         return 1
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-
+        if argv is None:  # the command itself: a signal from here on finds the work done
+            for s in stop.EXIT_CODES:
+                signal.signal(s, signal.SIG_IGN)
+        else:  # called in-process (tests): leave the caller's handlers as they were
+            restore()
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -1,0 +1,64 @@
+"""Ctrl-C and SIGTERM in the armsim process: exit 130 / 143, one line, nothing half-written.
+
+Python runs a signal handler between bytecodes, so the exception it raises lands wherever the
+main thread is: in our code it unwinds like any other, and every writer removes its temporary
+folder on the way out. But a signal that arrives inside a compiled kernel or a C library comes
+back as *their* error: numba's dispatcher as ``SystemError: CPUDispatcher(...) returned a
+result with an exception set``, matplotlib's transforms as ``ValueError: Invalid bounding
+box``, a ctypes callback swallows it ("Exception ignored"). So the handler first records the
+signal: :func:`received` tells the command line that whatever ended the command was the
+signal, and :func:`check` re-raises it at the points where work is handed on (before a result
+is moved into place), should a library have swallowed it.
+
+Ctrl-C raises :class:`Stopped`, not KeyboardInterrupt: CPython remembers a KeyboardInterrupt
+that passed through code a library ran with ``PyRun_*`` and, even when it was caught, ends the
+process by SIGINT (exit -2 instead of 130).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+
+EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+_received: int | None = None
+
+
+class Stopped(BaseException):
+    """Ctrl-C or SIGTERM: unwinds like KeyboardInterrupt (``signum`` says which)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _handler(signum, frame) -> None:
+    global _received
+    if _received is None:
+        _received = signum
+    raise Stopped(signum)
+
+
+def received() -> int | None:
+    """The first signal this process was stopped by, or None."""
+    return _received
+
+
+def check() -> None:
+    """Raise :class:`Stopped` if a signal came (one a library swallowed, say)."""
+    if _received is not None:
+        raise Stopped(_received)
+
+
+def install():
+    """Our handlers for SIGINT and SIGTERM (main thread only; elsewhere a no-op) -> a function
+    that restores the previous ones."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = {s: signal.signal(s, _handler) for s in EXIT_CODES}
+
+    def restore() -> None:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+    return restore
