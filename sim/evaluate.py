@@ -38,12 +38,13 @@ class Evaluation:
 def evaluate(scenario: Scenario) -> Evaluation:
     """Plan both paths and simulate them in the scene they were planned for."""
     timing = {}
-    t0 = time.perf_counter()
-    result = plan(scenario)
-    timing["planning"] = time.perf_counter() - t0
+    # The scene first: physics MuJoCo cannot build is refused before any planning.
     focus = [wp.position for wp in scenario.waypoints]  # the overview camera frames them too
     xml = scene_xml(scenario.robot, scenario.obstacles, focus)
     model = compile_scene(xml, scenario.robot)  # the model simulated is the file written
+    t0 = time.perf_counter()
+    result = plan(scenario)
+    timing["planning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     simulator = Simulator(model, scenario.robot)
     sims = {name: simulator.run(result.path(name).trajectory) for name in PATH_NAMES}

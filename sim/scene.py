@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from planners.errors import SimulationError
 from planners.geometry import (
     FLOOR_CONAFFINITY,
     FLOOR_CONTYPE,
@@ -28,6 +29,7 @@ from planners.geometry import (
 )
 from planners.kinematics import reach
 from planners.robots import Robot
+from planners.tables import shorten
 from planners.transforms import matrix_to_quat
 from sim.mjcf import _fmt, robot_root, to_xml
 from sim.robot_import import servo_actuators
@@ -308,13 +310,22 @@ def scene_assets(robot: Robot) -> dict[str, str]:
 
 
 def compile_scene(xml: str, robot: Robot) -> mujoco.MjModel:
-    """The compiled scene of :func:`scene_xml`'s text."""
+    """The compiled scene of :func:`scene_xml`'s text. MuJoCo refusing it (physics it cannot
+    build: a body too light, an inertia it rejects) raises SimulationError in one line naming
+    the robot, before any planning (:func:`sim.evaluate.evaluate` compiles first)."""
     assets = {k: v.encode() for k, v in scene_assets(robot).items()}
-    return (
-        mujoco.MjModel.from_xml_string(xml, assets)
-        if assets
-        else mujoco.MjModel.from_xml_string(xml)
-    )
+    try:
+        return (
+            mujoco.MjModel.from_xml_string(xml, assets)
+            if assets
+            else mujoco.MjModel.from_xml_string(xml)
+        )
+    except ValueError as exc:
+        words = " ".join(str(exc).split())
+        raise SimulationError(
+            f"{robot.name}: MuJoCo cannot build the scene: {shorten(words, 300)} (check the "
+            "robot's masses, inertias, sizes and the obstacles)"
+        ) from None
 
 
 def scene_model(

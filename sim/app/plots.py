@@ -15,6 +15,11 @@ import numpy as np  # noqa: E402
 from planners.geometry import Obstacle  # noqa: E402
 
 COLOURS = {"shortest": "black", "avoiding": "tab:blue"}
+# Figures summarise rather than draw every item past these (200 waypoints drew 200 IK panels,
+# 88 s, and 1,000 bars): one bar group per step up to MAX_BAR_STEPS, one IK panel per waypoint
+# up to MAX_IK_PANELS.
+MAX_BAR_STEPS = 40
+MAX_IK_PANELS = 8
 
 
 def _margins(fig, left: float, right: float, top: float, bottom: float, **space) -> None:
@@ -109,14 +114,15 @@ def angular_displacement_plot(out: Path, plans, n_via: list[int], scenario_name:
         x = np.arange(len(disp))
         cmap = plt.get_cmap("viridis")
         for j in range(n):
-            ax.bar(
-                x + (j - (n - 1) / 2) * width,
-                disp[:, j],
-                width,
-                color=cmap(j / max(n - 1, 1)),
-                label=f"joint {j + 1}",
-            )
-        ax.set_xticks(x, labels, fontsize=8)
+            colour = cmap(j / max(n - 1, 1))
+            if len(disp) <= MAX_BAR_STEPS:
+                ax.bar(x + (j - (n - 1) / 2) * width, disp[:, j], width, color=colour,
+                       label=f"joint {j + 1}")  # fmt: skip
+            else:  # too many steps for bars to be read: one line per joint
+                ax.plot(x, disp[:, j], ".-", ms=2, lw=0.6, color=colour, label=f"joint {j + 1}")
+        every = max(1, int(np.ceil(len(disp) / MAX_BAR_STEPS)))
+        ax.set_xticks(x[::every], labels[::every], fontsize=8 if every == 1 else 6,
+                      rotation=0 if every == 1 else 90)  # fmt: skip
         ax.axhline(0, color="grey", lw=0.6)
         ax.set_ylabel("angular displacement [rad]")
         ax.set_title(f"{name} path", fontsize=10)
@@ -135,6 +141,8 @@ def ik_convergence_plot(out: Path, order, study, solved, scenario_name: str) -> 
     global best per iteration of pure PSO (``study``), with its fitness; beside it, the solver
     the paths used (``solved``: a short PSO, then Levenberg-Marquardt) on the same axes."""
     k = len(study)
+    if k > MAX_IK_PANELS:
+        return _ik_convergence_summary(out, order, study, solved, scenario_name)
     fig, axes = plt.subplots(2, k, figsize=(3.0 * k + 1, 6), sharey="row", squeeze=False)
     for col, (i, pure, used) in enumerate(zip(order, study, solved, strict=True)):
         top, bottom = axes[0, col], axes[1, col]
@@ -169,31 +177,77 @@ def ik_convergence_plot(out: Path, order, study, solved, scenario_name: str) -> 
     plt.close(fig)
 
 
-def _draw_obstacle(ax, ob: Obstacle) -> None:
-    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
-    style = dict(color="red", alpha=0.35, linewidth=0)
-    if ob.shape == "sphere":
-        r = ob.size[0]
-        pts = np.stack([r * np.cos(u) * np.sin(v), r * np.sin(u) * np.sin(v), r * np.cos(v)], -1)
-    elif ob.shape == "box":
-        h = ob.size
-        # a box as its six faces: polygons through its 8 corners, turned and placed
-        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+def _ik_convergence_summary(out: Path, order, study, solved, scenario_name: str) -> None:
+    """:func:`ik_convergence_plot` for many waypoints: every waypoint's pure-PSO |xyz| error
+    and fitness per iteration as a thin line, their median bold, and the solver used's final
+    error per waypoint."""
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
+    for ax, key, label in ((axes[0], "axis_error", "position error [m]"),
+                           (axes[1], "fitness", "fitness (Eq. 5)")):  # fmt: skip
+        runs = [np.asarray(p.history[key]) for p in study]
+        runs = [np.linalg.norm(r, axis=1) if r.ndim == 2 else r for r in runs]
+        length = max(len(r) for r in runs)
+        grid = np.full((len(runs), length), np.nan)
+        for i, r in enumerate(runs):  # a run that stopped early holds its last value
+            grid[i, : len(r)] = r
+            grid[i, len(r) :] = r[-1]
+        grid = np.maximum(grid, 1e-12)
+        ax.semilogy(np.arange(length), grid.T, color="grey", lw=0.4, alpha=0.4)
+        ax.semilogy(np.arange(length), np.median(grid, axis=0), color="black", lw=1.8,
+                    label=f"median of {len(runs)} waypoints (pure PSO)")  # fmt: skip
+        ax.set(xlabel="iteration", ylabel=label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    final = [np.linalg.norm(u.history["lm_error"][-1, :3]) if u.history["lm_error"].size
+             else np.linalg.norm(u.history["axis_error"][-1]) for u in solved]  # fmt: skip
+    axes[2].semilogy(np.asarray(order) + 1, np.maximum(final, 1e-16), ".", color="tab:blue")
+    axes[2].set(xlabel="waypoint", ylabel="final position error [m]",
+                title="the solver used (PSO + LM)")  # fmt: skip
+    axes[2].grid(alpha=0.3)
+    fig.suptitle(f"{scenario_name}: IK convergence of {len(study)} waypoints (thin: each one)")
+    _margins(fig, left=0.8, right=0.2, top=0.6, bottom=0.6, wspace=0.3)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
 
-        c = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
-        faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
-        world = c @ ob.rotation.T + ob.position
-        ax.add_collection3d(
-            Poly3DCollection([world[f] for f in faces], facecolor="red", alpha=0.35)
-        )
-        return
+
+def _obstacle_faces(ob: Obstacle, around: int) -> list[np.ndarray]:
+    """An obstacle's surface as polygons ((k, 3) each) in the world: a box its six faces, a
+    sphere ``around`` x ``around / 2`` patches, a cylinder or capsule its side and ends (a
+    capsule drawn as the cylinder that holds it)."""
+    if ob.shape == "box":
+        c = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * ob.size
+        faces = np.array([[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4],
+                          [1, 3, 7, 5]])  # fmt: skip
+        return list((c @ ob.rotation.T + ob.position)[faces])
+    u = np.linspace(0, 2 * np.pi, around + 1)
+    if ob.shape == "sphere":
+        v = np.linspace(0, np.pi, around // 2 + 1)
+        U, V = np.meshgrid(u, v)
+        r = ob.size[0]
+        grid = np.stack([r * np.cos(U) * np.sin(V), r * np.sin(U) * np.sin(V), r * np.cos(V)], -1)
     else:
-        r, hl = ob.size
-        z = np.linspace(-hl, hl, 12)
-        uu, zz = np.meshgrid(np.linspace(0, 2 * np.pi, 24), z)
-        pts = np.stack([r * np.cos(uu), r * np.sin(uu), zz], -1)
-    world = pts @ ob.rotation.T + ob.position
-    ax.plot_surface(world[..., 0], world[..., 1], world[..., 2], **style)
+        r, hl = ob.size[0], ob.size[1] + (ob.size[0] if ob.shape == "capsule" else 0.0)
+        U, Z = np.meshgrid(u, np.linspace(-hl, hl, 2))
+        grid = np.stack([r * np.cos(U), r * np.sin(U), Z], -1)
+    quads = np.stack([grid[:-1, :-1], grid[:-1, 1:], grid[1:, 1:], grid[1:, :-1]], axis=2)
+    polygons = list(quads.reshape(-1, 4, 3))
+    if ob.shape != "sphere":  # the two ends
+        polygons += [grid[0, :-1], grid[-1, :-1]]
+    return [p @ ob.rotation.T + ob.position for p in polygons]
+
+
+def _draw_obstacles(ax, obstacles, centre: np.ndarray, span: float) -> None:
+    """Every obstacle that reaches into the view box (``centre`` (3,) +- ``span`` [m]; the
+    sum of its sizes bounds its reach) as one collection of quads (one artist:
+    500 obstacles as 500 surfaces took seconds), coarser when there are many."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    around = 24 if len(obstacles) <= 20 else 8
+    inside = [ob for ob in obstacles
+              if np.all(np.abs(ob.position - centre) <= span + np.sum(ob.size))]
+    if inside:
+        faces = [face for ob in inside for face in _obstacle_faces(ob, around)]
+        ax.add_collection3d(Poly3DCollection(faces, facecolor="red", alpha=0.35, linewidth=0))
 
 
 def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
@@ -212,11 +266,12 @@ def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
         for name in ("shortest", "avoiding"):
             ee = plans[name].dense.ee
             ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color=COLOURS[name], lw=1.8, label=f"{name} path")
-        for ob in scenario.obstacles:
-            _draw_obstacle(ax, ob)
-        for i, wp in enumerate(scenario.waypoints):
-            ax.scatter(*wp.position, color="green", s=25, label="waypoint" if i == 0 else None)
-            ax.text(*(wp.position + [0, 0, 0.02]), str(i + 1), fontsize=9)
+        _draw_obstacles(ax, scenario.obstacles, np.array([*centre[:2], span]), span)
+        wps = np.array([wp.position for wp in scenario.waypoints])
+        ax.scatter(wps[:, 0], wps[:, 1], wps[:, 2], color="green", s=25, label="waypoint")
+        if len(wps) <= MAX_BAR_STEPS:  # numbered while the numbers can be read
+            for i, p in enumerate(wps):
+                ax.text(*(p + [0, 0, 0.02]), str(i + 1), fontsize=9)
         ax.scatter(*base, color="k", marker="^", s=60, label="arm's base")
         x0, x1, y0, y1 = centre[0] - span, centre[0] + span, centre[1] - span, centre[1] + span
         X, Y = np.meshgrid([x0, x1], [y0, y1])
