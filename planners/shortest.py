@@ -52,7 +52,7 @@ def reach_problem(robot, position: np.ndarray) -> str | None:
     offset = np.asarray(position, float) - robot.base[:3, 3]
     scale = float(np.abs(offset).max())
     dist = scale * float(np.linalg.norm(offset / scale)) if scale > 0 else 0.0  # no overflow
-    if dist <= R:
+    if dist <= R + 1e-6:  # IK's position tolerance: a point on the reach's rim, rounded out
         return None
     return f"{dist:.4g} m from its base, and no configuration reaches beyond {R:.4g} m"
 

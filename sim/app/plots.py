@@ -31,6 +31,26 @@ def _margins(fig, left: float, right: float, top: float, bottom: float, **space)
                         **space)  # fmt: skip
 
 
+THIN_POINTS = 4000  # the most points a curve is drawn with (a 220 s path has 220,000)
+
+
+def _thin(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` (N,) drawn with at most :data:`THIN_POINTS` points: per bucket of samples
+    its lowest and highest (in time order), so every peak and spike a full-resolution line
+    shows is still drawn, at a pixel's width."""
+    n = len(t)
+    if n <= THIN_POINTS:
+        return t, y
+    per = int(np.ceil(n / (THIN_POINTS // 2)))
+    m = n // per * per
+    blocks = y[:m].reshape(-1, per)
+    lo, hi = blocks.argmin(axis=1), blocks.argmax(axis=1)
+    base = np.arange(len(blocks)) * per
+    idx = np.sort(np.concatenate([base + np.minimum(lo, hi), base + np.maximum(lo, hi),
+                                  np.arange(m, n)]))  # fmt: skip
+    return t[idx], y[idx]
+
+
 def _per_joint(
     out: Path, sims, plans, attr_plan: str, attr_sim: str, ylabel: str, title: str, limits
 ) -> None:
@@ -49,18 +69,18 @@ def _per_joint(
         for name in ("shortest", "avoiding"):
             traj, sim = plans[name].trajectory, sims[name]
             z = 3 if name == "avoiding" else 2  # the avoiding path drawn over the shortest
-            ax.plot(traj.t, getattr(traj, attr_plan)[:, j], "--", color=COLOURS[name], lw=1.2,
-                    label=f"{name} planned", zorder=z)  # fmt: skip
+            ax.plot(*_thin(traj.t, getattr(traj, attr_plan)[:, j]), "--", color=COLOURS[name],
+                    lw=1.2, label=f"{name} planned", zorder=z)  # fmt: skip
             y = getattr(sim, attr_sim)[:, j]
             # After a path's first contact its tracked curve is knocked about (the shortest
             # path's, by the obstacles it hits): drawn faint, so the other stays readable.
             first = sim.contacts.time.min() if sim.contacts.time.size else np.inf
             before = sim.t < first
-            ax.plot(sim.t[before], np.clip(y[before], -top, top), "-", color=COLOURS[name],
-                    lw=0.8, alpha=0.6, label=f"{name} tracked", zorder=z)  # fmt: skip
+            ax.plot(*_thin(sim.t[before], np.clip(y[before], -top, top)), "-",
+                    color=COLOURS[name], lw=0.8, alpha=0.6, label=f"{name} tracked", zorder=z)  # fmt: skip
             if (~before).any():
-                ax.plot(sim.t[~before], np.clip(y[~before], -top, top), "-", color=COLOURS[name],
-                        lw=0.3, alpha=0.07, zorder=1)  # fmt: skip
+                ax.plot(*_thin(sim.t[~before], np.clip(y[~before], -top, top)), "-",
+                        color=COLOURS[name], lw=0.3, alpha=0.07, zorder=1)  # fmt: skip
             over = (np.abs(y) > top) & before
             if over.any():
                 ax.scatter(sim.t[over], np.sign(y[over]) * top * 0.97, marker="^", s=8,
