@@ -47,6 +47,12 @@ class RenderError(ArmsimError):
     """No off-screen GL backend could be started, or the video could not be written."""
 
 
+class SweepError(ArmsimError):
+    """A sweep cannot go on as asked: another study in its folder, a database that is not one,
+    a --set that does not fit, a scheduler that does not answer or whose workers cannot see
+    the files."""
+
+
 class OutputError(ArmsimError):
     """An output folder cannot be made: an unwritable place, a name the filesystem refuses."""
 

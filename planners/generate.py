@@ -63,6 +63,7 @@ from planners.geometry import Obstacle
 from planners.kinematics import fkine
 from planners.robot_files import load_robot
 from planners.robots import Robot
+from planners.toml_io import to_toml
 from planners.transforms import matrix_to_rpy
 
 MARGIN_SLACK = 0.01  # [m] extra the generator keeps beyond every margin at the waypoints
@@ -412,34 +413,6 @@ def generate_suite(options: SuiteOptions, count: int, seed: int = 0) -> list[dic
     rng = np.random.default_rng([int(seed), 7919])
     name = load_robot(options.robot).name  # a robot file's own name, not its path
     return [generate_scenario(options, rng, f"{name}_{seed}_{i:04d}") for i in range(count)]
-
-
-def to_toml(table: dict) -> str:
-    """TOML text of a scenario table as :func:`generate_scenario` makes it (floats in full
-    round-trip precision)."""
-
-    def value(v) -> str:
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        return "[" + ", ".join(value(x) for x in v) + "]"
-
-    lines = [f"{k} = {value(v)}" for k, v in table.items() if not isinstance(v, (dict, list))]
-    lines += [
-        f"{k} = {value(v)}"
-        for k, v in table.items()
-        if isinstance(v, list) and v and not isinstance(v[0], dict)
-    ]
-    for key in ("waypoints", "obstacles"):
-        for item in table.get(key, []):
-            lines += ["", f"[[{key}]]"] + [f"{k} = {value(v)}" for k, v in item.items()]
-    for key, sub in table.items():
-        if isinstance(sub, dict):
-            lines += ["", f"[{key}]"] + [f"{k} = {value(v)}" for k, v in sub.items()]
-    return "\n".join(lines) + "\n"
 
 
 def write_suite(tables: list[dict], out: Path) -> list[Path]:

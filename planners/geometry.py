@@ -137,6 +137,7 @@ class Obstacle:
         size: as above [m].
         rotation: (3, 3) world_R_obstacle.
         name: MJCF geom name (``obstacle_<k>``).
+        euler: the scenario's ``euler`` [rad] that gave ``rotation``, or None.
     """
 
     shape: str
@@ -144,6 +145,7 @@ class Obstacle:
     size: np.ndarray
     rotation: np.ndarray
     name: str = "obstacle"
+    euler: np.ndarray | None = None  # as given [rad] (None: not turned); rotation is its matrix
 
     @staticmethod
     def make(shape: str, position, size, euler=None, name: str = "obstacle") -> Obstacle:
@@ -155,7 +157,8 @@ class Obstacle:
         size = np.asarray(size, dtype=float).reshape(-1)
         position = np.asarray(position, dtype=float).reshape(-1)
         R = np.eye(3) if euler is None else euler_to_matrix(euler)
-        return Obstacle(shape, position, size, R, name)
+        euler = None if euler is None else np.asarray(euler, dtype=float).reshape(-1)
+        return Obstacle(shape, position, size, R, name, euler)
 
 
 def obstacle_problem(shape: str, position, size, euler=None) -> tuple[str, str] | None:

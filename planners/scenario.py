@@ -52,6 +52,7 @@ class Scenario:
     planner: PlannerSettings = PlannerSettings()
     source: str = "<scenario>"
     timing: str = "quintic"  # [timing] method: "quintic" (the paper's) or "time_optimal"
+    robot_spec: str = ""  # the robot as the file names it: a built-in name, or a file's path
 
     def with_seed(self, seed: int) -> Scenario:
         return replace(self, planner=replace(self.planner, seed=int(seed)))
@@ -253,7 +254,46 @@ def scenario_from_dict(
         planner,
         source,
         timing,
+        str(Path(robot_spec).resolve()) if is_robot_file(robot_spec) else robot_spec,
     )
+
+
+def scenario_table(sc: Scenario) -> dict:
+    """The whole scenario as a TOML-ready table, every default made explicit: waypoints with
+    their orientations, obstacles, the limits in force (the robot's where the file gave none),
+    the planner's every setting and the time law. :func:`scenario_from_dict` of it gives the
+    same scenario (a run folder's ``scenario.toml`` reproduces its run; a sweep's run identity
+    hashes it)."""
+
+    def floats(a) -> list[float]:
+        return [float(x) for x in np.asarray(a, float).reshape(-1)]
+
+    limits = {
+        "max_velocity": floats(sc.robot.max_velocity),
+        "max_acceleration": floats(sc.robot.max_acceleration),
+    }
+    if sc.robot.max_torque is not None:
+        limits["max_torque"] = floats(sc.robot.max_torque)
+    planner = {k: getattr(sc.planner, k) for k in PlannerSettings.__dataclass_fields__}
+    return {
+        "name": sc.name,
+        "robot": sc.robot_spec or sc.robot.name,
+        "interpolation": sc.interpolation,
+        "via": sc.via,
+        "order": sc.order,
+        "waypoints": [
+            {"position": floats(w.position)} | ({} if w.rpy is None else {"rpy": floats(w.rpy)})
+            for w in sc.waypoints
+        ],
+        "obstacles": [
+            {"shape": o.shape, "position": floats(o.position), "size": floats(o.size)}
+            | ({} if o.euler is None else {"euler": floats(o.euler)})
+            for o in sc.obstacles
+        ],
+        "limits": limits,
+        "timing": {"method": sc.timing},
+        "planner": planner,
+    }
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -78,3 +78,31 @@ def read_toml(path: Path, error: type[ArmsimError], kind: str) -> dict:
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"{path}: cannot read the {kind} file: {exc}") from None
     return parse_toml(text, str(path), error)
+
+
+def to_toml(table: dict) -> str:
+    """TOML text of a scenario table as :func:`planners.generate.generate_scenario` and
+    :func:`planners.scenario.scenario_table` make it (floats in full round-trip precision)."""
+
+    def value(v) -> str:
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        return "[" + ", ".join(value(x) for x in v) + "]"
+
+    lines = [f"{k} = {value(v)}" for k, v in table.items() if not isinstance(v, (dict, list))]
+    lines += [
+        f"{k} = {value(v)}"
+        for k, v in table.items()
+        if isinstance(v, list) and v and not isinstance(v[0], dict)
+    ]
+    for key in ("waypoints", "obstacles"):
+        for item in table.get(key, []):
+            lines += ["", f"[[{key}]]"] + [f"{k} = {value(v)}" for k, v in item.items()]
+    for key, sub in table.items():
+        if isinstance(sub, dict):
+            lines += ["", f"[{key}]"] + [f"{k} = {value(v)}" for k, v in sub.items()]
+    return "\n".join(lines) + "\n"

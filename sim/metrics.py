@@ -3,6 +3,7 @@ Tables 2 and 3. The schema is documented in the README; ``SCHEMA_VERSION`` chang
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from typing import Any
@@ -11,12 +12,13 @@ import numpy as np
 
 from planners.ik import IKResult
 from planners.plan import PATH_NAMES, PlannedPath, PlanResult
+from planners.scenario import scenario_table
 from planners.trajectory import path_length
 from sim.mjcf import SERVO_HZ
 from sim.simulate import ROBOT_FLOOR, ROBOT_OBSTACLE, ROBOT_SELF, SimResult
 from sim.verdict import Verdict, judge, tracking_bound
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 
 
 def _list(x) -> Any:
@@ -147,6 +149,9 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
                 for o in sc.obstacles
             ],
         },
+        "definition": scenario_table(sc),  # the whole scenario: scenario.toml is it, as TOML
+        "robot_sha256": file_sha256(sc.robot_spec) if sc.robot_spec else None,
+        "versions": versions(sc.planner.method),
         "simulation": {
             "timestep_s": sims["shortest"].timestep,
             "control_rate_hz": 1.0 / sims["shortest"].timestep,
@@ -166,6 +171,65 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
     }
     out["clean"] = out["paths"]["avoiding"]["verdict"]["clean"]
     return out
+
+
+@functools.cache
+def armsim_version() -> str:
+    """armsim's version, and where it runs from a git checkout its commit
+    (``0.1.0+g1a2b3c4d5e6f``, ``.dirty`` with uncommitted changes): the code a result came
+    from (an editable install keeps its version number while its code changes)."""
+    import subprocess
+    from importlib import metadata
+    from pathlib import Path
+
+    try:
+        base = metadata.version("armsim")
+    except metadata.PackageNotFoundError:
+        base = "unknown"
+    root = Path(__file__).resolve().parent.parent
+    if not (root / ".git").exists():
+        return base
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
+                                capture_output=True, text=True, timeout=10).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return base
+    return f"{base}+g{commit}{'.dirty' if dirty else ''}" if commit else base
+
+
+def versions(method: str = "pso") -> dict:
+    """What made a run: armsim and the libraries whose numbers it depends on (OMPL when the
+    scenario's planner is ``rrtconnect``), Python and the platform."""
+    import platform
+    from importlib import metadata
+
+    def version(dist: str) -> str | None:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return None
+
+    out = {"armsim": armsim_version()}
+    out |= {name: version(dist) for name, dist in (
+        ("mujoco", "mujoco"), ("numpy", "numpy"), ("scipy", "scipy"),
+        ("numba", "numba"), ("toppra", "toppra"))}  # fmt: skip
+    if method == "rrtconnect":
+        out["ompl"] = version("ompl")
+    out["python"] = platform.python_version()
+    out["platform"] = platform.platform()
+    out["machine"] = platform.machine()
+    return out
+
+
+def file_sha256(path: str) -> str | None:
+    """The SHA-256 of a file's bytes (a robot file's), or None for a built-in robot's name."""
+    import hashlib
+    from pathlib import Path
+
+    p = Path(path)
+    return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else None
 
 
 def to_json(metrics: dict) -> str:

@@ -95,7 +95,7 @@ def test_output_layout(tiny_run):
         assert key in data.files, key
     assert data["q"].shape[1] == 5 and data["ee"].shape == (len(data["t"]), 3)
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["schema_version"] == 3
+    assert metrics["schema_version"] == 4
     assert metrics["clean"] is True and metrics["paths"]["avoiding"]["verdict"]["clean"] is True
     assert metrics["paths"]["avoiding"]["contacts"]["robot_obstacle"]["count"] == 0
     assert metrics["paths"]["shortest"]["min_planned_clearance_m"] < 0

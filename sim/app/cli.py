@@ -219,6 +219,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan (PSO), simulate (MuJoCo) and film robot-arm trajectories around obstacles.",
         formatter_class=_Help,
     )
+    from importlib import metadata
+
+    parser.add_argument(
+        "--version", action="version", version=f"armsim {metadata.version('armsim')}"
+    )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     parser.add_argument(
         "--package-path",
@@ -333,6 +338,17 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, help="local worker processes (default: the cores)")
     sw.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
     sw.add_argument("--render", action="store_true", help="render the MP4s of every run")
+    sw.add_argument(
+        "--extend",
+        action="store_true",
+        help="widen the folder's study by this command's inputs, seeds and settings",
+    )
+    sw.add_argument(
+        "--retry",
+        action="append",
+        choices=("user-error", "planning-error", "not-clean"),
+        help="re-run recorded runs of this status too (crashes are always retried; repeatable)",
+    )
     sw.add_argument(
         "--no-plots", action="store_true", help="skip every run's figures (~40 %% of a run)"
     )

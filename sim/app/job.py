@@ -9,7 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from planners.plan import PATH_NAMES, pure_pso_study
-from planners.scenario import Scenario
+from planners.scenario import Scenario, scenario_table
+from planners.toml_io import to_toml
 from sim.app import output, stop
 from sim.app.render import FrameRenderer, RenderOptions, frame_steps, write_run_videos
 from sim.evaluate import evaluate
@@ -42,6 +43,8 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     tmp = output.staging(out)
     try:
         (tmp / "scene.xml").write_text(ev.xml)
+        # the whole scenario as run: `armsim run DIR/scenario.toml` reproduces this run
+        (tmp / "scenario.toml").write_text(to_toml(scenario_table(scenario)))
         for name, text in scene_assets(scenario.robot).items():  # a converted URDF
             (tmp / name).write_text(text)
         for name in PATH_NAMES:

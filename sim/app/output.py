@@ -166,6 +166,16 @@ def remove_leftovers(out: Path) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def remove_dead_staging(folder: Path) -> None:
+    """Remove every temporary folder in ``folder`` (of any output folder there) whose process
+    no longer runs: what a sweep's driver does for its killed workers, and at its next start
+    for a killed driver's."""
+    for tmp in Path(folder).glob(".*.armsim-*-*"):
+        pid = tmp.name.rsplit(".armsim-", 1)[1].split("-", 1)[0]
+        if tmp.is_dir() and pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
 def remove_own_staging(out: Path) -> None:
     """Remove this process's temporary folders beside ``out`` (its staging and old folders):
     what a worker stopped by SIGTERM does before it leaves."""

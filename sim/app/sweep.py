@@ -2,159 +2,58 @@
 ``LocalCluster`` of worker processes by default, an existing scheduler when given), one row per
 run in ``DIR/results.sqlite``.
 
+* **A run is what it holds.** Its id hashes the parsed scenario with the run's settings and
+  seed applied, every default explicit (:func:`planners.scenario.scenario_table`), the robot
+  file's bytes and armsim's version (with its git commit in a checkout): the same content in
+  two folders is one run, an edited file a new one. The folder name keeps the scenario's name
+  and seed beside 12 hex digits of the hash.
+* **One study per folder.** ``DIR/sweep.json`` (the manifest) holds the definition: the inputs
+  with their SHA-256, the seeds, the settings, and whether runs render and plot. Rerunning the
+  same definition resumes it; another is refused in one line that names the difference, unless
+  ``--extend`` widens the study. ``--render`` (or figures) on recorded runs makes what is
+  missing.
 * Each run writes its folder as ``armsim run`` does (``DIR/runs/<run_id>/``; renders off unless
   asked) and returns one row; the driver is the only writer of the database, and commits each
   row as it arrives, so an interrupted sweep leaves a consistent database.
-* Resumable: a run whose ``run_id`` (scenario, seed and settings) is already recorded is
-  skipped.
 * A worker process that dies mid-run costs that run only: dask retries it once
   (``distributed.scheduler.allowed-failures = 1``), then it is recorded as ``crash`` with the
-  cause. An exception inside a run is caught there and recorded (``crash`` for a bug, with its
-  message).
+  cause. An exception inside a run is caught there and recorded (``crash`` for a bug). The
+  next run of the same study retries every ``crash`` (``--retry user-error`` etc. re-runs those
+  too).
 
 Row status: ``ok`` (clean in simulation), ``not clean`` (written, with faults found in
 simulation), ``planning error`` (no path, or a waypoint out of reach / in collision),
-``user error`` (a bad scenario or setting), ``crash``. The columns are :data:`COLUMNS`
-(documented in the README).
+``user error`` (a bad scenario), ``crash``. The columns are :data:`COLUMNS` (documented in the
+README). Exit codes: 0 every run of the study ok, 3 results written but some runs not clean or
+failed, 2 a user error (nothing run), 1 a bug.
 """
 
 from __future__ import annotations
 
-import hashlib
-import itertools
 import json
 import os
-import sqlite3
+import signal
 import time
-import tomllib
 import traceback
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-from planners.errors import ArmsimError, PlanningError, ScenarioError
-
-COLUMNS = {
-    "run_id": "TEXT PRIMARY KEY",
-    "scenario": "TEXT",
-    "source": "TEXT",
-    "robot": "TEXT",
-    "seed": "INTEGER",
-    "settings": "TEXT",  # JSON of the --set overrides of this run
-    "method": "TEXT",
-    "status": "TEXT",
-    "message": "TEXT",
-    "planning_s": "REAL",
-    "simulation_s": "REAL",
-    "total_s": "REAL",
-    "shortest_length_m": "REAL",
-    "avoiding_length_m": "REAL",
-    "shortest_time_s": "REAL",
-    "avoiding_time_s": "REAL",
-    "length_overhead": "REAL",
-    "time_overhead": "REAL",
-    "min_clearance_m": "REAL",
-    "contacts_obstacle": "INTEGER",
-    "contacts_floor": "INTEGER",
-    "contacts_self": "INTEGER",
-    "max_tracking_rad": "REAL",
-    "tracking_over_bound": "REAL",
-    "peak_velocity_over_limit": "REAL",
-    "peak_acceleration_over_limit": "REAL",
-    "attempts": "INTEGER",
-    "finished_at": "REAL",
-}
-STATUSES = ("ok", "not clean", "planning error", "user error", "crash")
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run: a scenario file, a seed and settings overrides (``{"planner.particles": 20}``)."""
-
-    path: str
-    seed: int
-    settings: tuple[tuple[str, Any], ...]
-    out: str
-    render: bool = False
-    plots: bool = True  # (not part of run_id: the figures do not change the results)
-
-    @property
-    def run_id(self) -> str:
-        key = json.dumps([Path(self.path).stem, self.seed, list(self.settings)], sort_keys=True)
-        digest = hashlib.sha1(key.encode()).hexdigest()[:10]
-        return f"{Path(self.path).stem}__s{self.seed}__{digest}"
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``0:4`` -> 0, 1, 2, 3 (half-open, as in Python); ``5``; ``1,3,7``."""
-    try:
-        if ":" in text:
-            lo, hi = (int(x) for x in text.split(":"))
-            if hi <= lo:
-                raise ValueError
-            return list(range(lo, hi))
-        return [int(x) for x in text.split(",")]
-    except ValueError:
-        raise ScenarioError(
-            f"--seeds: expected START:STOP (half-open), N or a comma list, got {text!r}"
-        ) from None
-
-
-def _value(text: str):
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            pass
-    return {"true": True, "false": False}.get(text, text)
-
-
-def parse_settings(items: list[str]) -> list[tuple[tuple[str, Any], ...]]:
-    """``["planner.particles=20,40", "via=stop"]`` -> the cross product of the values."""
-    axes = []
-    for item in items:
-        key, sep, values = item.partition("=")
-        if not sep or not key or not values:
-            raise ScenarioError(f"--set: expected KEY=V1[,V2...], got {item!r}")
-        axes.append([(key.strip(), _value(v.strip())) for v in values.split(",")])
-    return [tuple(combo) for combo in itertools.product(*axes)] if axes else [()]
-
-
-def scenario_files(inputs: list[str]) -> list[Path]:
-    """Scenario files from files and folders (every ``*.toml`` of a folder, sorted)."""
-    out = []
-    for item in inputs:
-        p = Path(item)
-        if p.is_dir():
-            out.extend(sorted(p.glob("*.toml")))
-        elif p.is_file():
-            out.append(p)
-        else:
-            raise ScenarioError(f"{p}: no such scenario file or folder")
-    if not out:
-        raise ScenarioError(f"no scenario files in {inputs}")
-    return out
-
-
-def load_with(path: str, seed: int, settings) -> Any:
-    """The scenario at ``path`` with the run's seed and settings applied (validated)."""
-    from planners.scenario import scenario_from_dict
-
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot read: {exc}") from None
-    for key, value in settings:
-        table = data
-        *parents, leaf = key.split(".")
-        for part in parents:
-            table = table.setdefault(part, {})
-            if not isinstance(table, dict):
-                raise ScenarioError(f"--set {key}: {part} is not a table")
-        table[leaf] = value
-    data.setdefault("planner", {})["seed"] = int(seed)
-    return scenario_from_dict(data, source=str(p), base_dir=p.parent)
+from planners.errors import ArmsimError, PlanningError, SweepError
+from sim.app.results import (  # noqa: F401  (the sweep's names, in one place for callers)
+    COLUMNS,
+    STATUSES,
+    ResultsDB,
+    attempts_of,
+    note_attempt,
+)
+from sim.app.study import (  # noqa: F401
+    Definition,
+    RunSpec,
+    load_with,
+    parse_seeds,
+    parse_settings,
+    plan_sweep,
+    settle_definition,
+)
 
 
 def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
@@ -241,71 +140,36 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
     return row
 
 
-ATTEMPTS = "attempts"  # DIR/attempts/<run_id>: one line per start of the run, by any worker
+def _probe(paths: list[str], out: str) -> str | None:
+    """Run on a worker: what it cannot do of a sweep's file work, or None."""
+    import tempfile
+
+    for p in paths:
+        if not os.access(p, os.R_OK):
+            return f"cannot read {p}"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".armsim-probe-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        return f"cannot write into {out}: {exc.strerror or exc}"
+    return None
 
 
-def note_attempt(out: Path, run_id: str) -> int:
-    """Record that a worker starts ``run_id`` -> how many times it has been started (this
-    one included). Also removes what an earlier attempt left half-written (its private
-    ``runs/.<run_id>.*`` folder, if its worker died)."""
-    import shutil
+def _connect(scheduler: str, timeout: float = 7.0):
+    """A client of the scheduler at ``scheduler``, or SweepError within ``timeout`` [s]."""
+    from distributed import Client
 
-    folder = out / ATTEMPTS
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / run_id
-    with open(path, "a") as f:  # O_APPEND: one short line per write, never interleaved
-        f.write(f"{os.getpid()} {time.time()}\n")
-    for stale in (out / "runs").glob(f".{run_id}.*"):
-        shutil.rmtree(stale, ignore_errors=True)
-    return len(path.read_text().splitlines())
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        why = " ".join(str(exc).split())[:160]
+        raise SweepError(
+            f"--scheduler {scheduler}: no Dask scheduler answered within {timeout:g} s ({why})"
+        ) from None
 
 
-def attempts_of(out: Path, run_id: str) -> int:
-    """How many times ``run_id`` was started (0 if never)."""
-    path = Path(out) / ATTEMPTS / run_id
-    return len(path.read_text().splitlines()) if path.exists() else 0
-
-
-class ResultsDB:
-    """``DIR/results.sqlite``: table ``runs`` (:data:`COLUMNS`), written by the driver only."""
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        self.conn = sqlite3.connect(self.path)
-        self.conn.execute("PRAGMA journal_mode=WAL")
-        cols = ", ".join(f'"{c}" {t}' for c, t in COLUMNS.items())
-        self.conn.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
-        self.conn.commit()
-
-    def done(self) -> set[str]:
-        return {r[0] for r in self.conn.execute("SELECT run_id FROM runs")}
-
-    def add(self, row: dict) -> None:
-        cols = list(COLUMNS)
-        marks = ", ".join("?" for _ in cols)
-        names = ", ".join(f'"{c}"' for c in cols)
-        with self.conn:  # one transaction per row: a row is there whole or not at all
-            self.conn.execute(
-                f"INSERT OR IGNORE INTO runs ({names}) VALUES ({marks})", [row.get(c) for c in cols]
-            )
-
-    def rows(self) -> list[dict]:
-        cur = self.conn.execute("SELECT * FROM runs ORDER BY run_id")
-        names = [d[0] for d in cur.description]
-        return [dict(zip(names, r, strict=True)) for r in cur]
-
-    def close(self) -> None:
-        self.conn.close()
-
-
-def plan_sweep(inputs, seeds, settings, out, render=False, plots=True) -> list[RunSpec]:
-    files = scenario_files(inputs)
-    return [
-        RunSpec(str(f), s, combo, str(out), render, plots)
-        for f in files
-        for combo in settings
-        for s in seeds
-    ]
+RETRY_CHOICES = ("user-error", "planning-error", "not-clean")
 
 
 def run_sweep(
@@ -315,42 +179,98 @@ def run_sweep(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    extend: bool = False,
+    retry: tuple[str, ...] = (),
 ) -> dict:
-    """Run the specs not yet in ``out/results.sqlite`` -> counts by status (and ``skipped``)."""
+    """Run what ``out``'s study lacks of ``specs`` -> counts by status (and ``skipped``).
+
+    Lacking: a run not recorded, a ``crash`` (always retried), a status named in ``retry``
+    (``RETRY_CHOICES``), a recorded run without the MP4s or figures its spec asks for. The
+    folder's manifest is settled first (:func:`settle_definition`); with ``scheduler`` the
+    cluster is reached (10 s at most) and a worker checks it can read the inputs and write
+    the folder before anything is recorded."""
     import logging
-    import os
 
     import dask
     from distributed import Client, LocalCluster, as_completed
     from distributed.scheduler import KilledWorker
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    db = ResultsDB(out / "results.sqlite")
-    done = db.done()
-    todo = [s for s in specs if s.run_id not in done]
-    counts = {"skipped": len(specs) - len(todo), **{s: 0 for s in STATUSES}}
-    if not todo:
-        db.close()
-        return counts
-    cluster = None
-    bar = None
-    logging.getLogger("distributed").setLevel(logging.ERROR)  # one line per message, ours
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    out = Path(out).resolve()
+    # distributed's log is off: what goes wrong reaches us as exceptions (a dead worker as
+    # KilledWorker, recorded), and its shutdown logs tracebacks of cancelled tasks
+    logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+    client = _connect(scheduler) if scheduler else None  # before anything is written
+    cluster = bar = None
+    made = not out.exists()
+    try:
         try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SweepError(f"--out {out}: cannot be made ({exc.strerror or exc})") from None
+        if client is not None:
+            why = client.submit(_probe, sorted({s.path for s in specs}), str(out), pure=False)
+            why = why.result()
+            if why is not None:
+                raise SweepError(f"--scheduler {scheduler}: a worker {why}")
+        from sim.app.output import remove_dead_staging
+
+        remove_dead_staging(out / "runs")  # a killed earlier sweep's half-written runs
+        db_path = out / "results.sqlite"
+        recorded = {}
+        if db_path.exists():  # a file that is not a database is refused before anything else
+            db = ResultsDB(db_path)
+            recorded = db.statuses()
+            db.close()
+        files = sorted({s.path for s in specs})
+        seeds = sorted({s.seed for s in specs})
+        combos = list({json.dumps(s.settings): s.settings for s in specs}.values())
+        render = any(s.render for s in specs)
+        plots = any(s.plots for s in specs)
+        definition = Definition.of(files, seeds, combos, render, plots)
+        settle_definition(out, definition, extend, bool(recorded))
+        db = ResultsDB(db_path)
+        statuses = db.statuses()
+        again = {"crash"} | {r.replace("-", " ") for r in retry}
+
+        def lacking(spec: RunSpec) -> bool:
+            status = statuses.get(spec.run_id)
+            if status is None or status in again:
+                return True
+            run = out / "runs" / spec.run_id
+            if status in ("ok", "not clean"):
+                if spec.render and not (run / "avoiding.mp4").is_file():
+                    return True
+                if spec.plots and not (run / "velocity.png").is_file():
+                    return True
+            return False
+
+        todo = [s for s in specs if lacking(s)]
+        counts = {"skipped": len(specs) - len(todo), **{s: 0 for s in STATUSES}}
+        if not todo:
+            db.close()
+            return counts
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
             threads = None  # a given scheduler's workers: their own machines, numba's default
-            if scheduler:
-                client = Client(scheduler)
-            else:
+            if client is None:
                 n = workers or os.cpu_count() or 1
                 threads = max(1, (os.cpu_count() or 1) // n)
-                cluster = LocalCluster(
-                    n_workers=n,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=40,
-                )
+                # Workers spawned with Ctrl-C ignored (kept across exec): a terminal's Ctrl-C
+                # reaches the whole process group, and each worker printed its asyncio
+                # traceback; the driver owns Ctrl-C and closes the cluster. No dashboard, and
+                # the scheduler's HTTP server (which it starts anyway) on a free port, not
+                # 8787: another cluster holding it gave "Port 8787 is already in use".
+                previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+                try:
+                    cluster = LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        scheduler_kwargs={"dashboard_address": ":0"},
+                        silence_logs=logging.CRITICAL + 1,
+                    )
+                finally:
+                    signal.signal(signal.SIGINT, previous)
                 client = Client(cluster)
             futures = {
                 client.submit(execute, s, threads, key=s.run_id, pure=False): s for s in todo
@@ -367,7 +287,7 @@ def run_sweep(
                     row = {c: None for c in COLUMNS}
                     row.update(
                         run_id=spec.run_id,
-                        scenario=Path(spec.path).stem,
+                        scenario=spec.name,
                         source=spec.path,
                         seed=spec.seed,
                         settings=json.dumps(dict(spec.settings)),
@@ -382,35 +302,70 @@ def run_sweep(
                     bar.update()
                     failed = counts["planning error"] + counts["user error"] + counts["crash"]
                     bar.set_postfix(failed=failed, not_clean=counts["not clean"], refresh=False)
-        finally:
-            if bar is not None:
-                bar.close()
-            db.close()
+        db.close()
+        return counts
+    except SweepError:
+        if made:  # refused before any run: leave nothing behind
+            import shutil
+
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
             try:
                 client.close()
             except Exception:
                 pass
-            if cluster is not None:
+        if cluster is not None:
+            try:
                 cluster.close()
+            except Exception:
+                pass
+        if (out / "runs").is_dir():  # what workers killed outright left (they are gone now)
+            from sim.app.output import remove_dead_staging
+
+            remove_dead_staging(out / "runs")
+
+
+def study_statuses(out: Path, specs: list[RunSpec]) -> dict[str, int]:
+    """How the runs of ``specs`` stand in ``out``'s database: status -> count."""
+    db = ResultsDB(Path(out) / "results.sqlite")
+    try:
+        statuses = db.statuses()
+    finally:
+        db.close()
+    counts: dict[str, int] = {}
+    for spec in specs:
+        st = statuses.get(spec.run_id, "not run")
+        counts[st] = counts.get(st, 0) + 1
     return counts
 
 
+EXIT_NOT_ALL_OK = 3  # results written, but some runs not clean or failed
+
+
 def run_cli(args) -> int:
-    """``armsim sweep``: see :func:`sim.app.cli.build_parser`."""
+    """``armsim sweep``: see :func:`sim.app.cli.build_parser`. Returns 0 when every run of
+    the command is ``ok``, 3 when some are not clean or failed (their rows say why)."""
     if args.workers is not None and args.workers < 1:
-        raise ScenarioError(f"--workers: expected >= 1, got {args.workers}")
+        raise SweepError(f"--workers: expected >= 1, got {args.workers}")
     seeds, settings = parse_seeds(args.seeds), parse_settings(args.set or [])
     specs = plan_sweep(args.inputs, seeds, settings, args.out, args.render, not args.no_plots)
-    for combo in settings:  # a bad key or value is a user error now, not one row per run later
-        load_with(specs[0].path, seeds[0], combo)
     counts = run_sweep(
         specs,
         Path(args.out),
         workers=args.workers,
         scheduler=args.scheduler,
         progress=not args.quiet,
+        extend=args.extend,
+        retry=tuple(args.retry or ()),
     )
+    study = study_statuses(Path(args.out), specs)
     if not args.quiet:
         parts = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
-        print(f"sweep: {len(specs)} runs ({parts}); results in {Path(args.out) / 'results.sqlite'}")
-    return 0
+        standing = ", ".join(f"{v} {k}" for k, v in sorted(study.items()))
+        print(f"sweep: {len(specs)} runs ({parts}); all of them now: {standing}; "
+              f"results in {Path(args.out) / 'results.sqlite'}")  # fmt: skip
+    return 0 if set(study) <= {"ok"} else EXIT_NOT_ALL_OK
