@@ -258,3 +258,114 @@ def test_version():
     res = subprocess.run([sys.executable, "-m", "sim", "--version"], capture_output=True,
                          text=True, env=ENV)  # fmt: skip
     assert res.returncode == 0 and res.stdout.startswith("armsim 0.")
+
+
+def _row(run_id: str, **values) -> dict:
+    row = {c: None for c in COLUMNS}
+    row.update({"run_id": run_id, "robot": "vx300", "settings": "{}", "shortest_fallbacks": 0,
+                "shortest_contacts_floor": 0, **values})  # fmt: skip
+    return row
+
+
+def test_report_intervals_pairs_failures_and_baselines(tmp_path):
+    from sim.app.report import bootstrap_median, reason_class, write_report
+
+    rng = np.random.default_rng(0)
+    db = ResultsDB(tmp_path / "results.sqlite")
+    times = rng.lognormal(-1.5, 0.4, 30)
+    for k, t in enumerate(times):
+        src = f"/s/scene{k}.toml"
+        db.add(_row(f"a{k}", source=src, seed=0, status="ok", settings='{"planner.method": "pso"}',
+                    planning_s=float(t), avoiding_length_m=1.0, length_overhead=1.2,
+                    time_overhead=1.1, shortest_fallbacks=int(k < 10)))  # fmt: skip
+        # the other method: twice the time on every shared scene, and the same length
+        status = "planning error" if k >= 25 else "ok"
+        db.add(_row(f"b{k}", source=src, seed=0, status=status,
+                    settings='{"planner.method": "rrtconnect"}',
+                    planning_s=2 * float(t) if status == "ok" else None,
+                    avoiding_length_m=1.0 if status == "ok" else None,
+                    length_overhead=0.9 if k < 10 else 1.3, time_overhead=1.0,
+                    shortest_fallbacks=int(k < 10),
+                    message=f"/s/scene{k}.toml: waypoint {k % 3 + 1} at [0.{k}, 0.1, 0.2] "
+                    "is in collision"))  # fmt: skip
+    db.close()
+    text, summary = write_report(tmp_path)
+    pso, rrt = summary
+    med, lo, hi = bootstrap_median(times, np.random.default_rng(1))
+    assert pso["planning_median_s"] == pytest.approx(np.median(times))
+    assert pso["planning_ci_s"][0] < pso["planning_median_s"] < pso["planning_ci_s"][1]
+    assert lo < med < hi and hi - lo < 0.5 * med  # 30 samples: a tight interval
+    assert rrt["success_pct"] == pytest.approx(100 * 25 / 30)
+    assert 60 < rrt["success_ci"][0] < 83.4 < rrt["success_ci"][1] < 95
+    # baseline runs: only where the shortest path kept its lines (k >= 10)
+    assert pso["baseline_runs"] == 20 and rrt["baseline_runs"] == 15
+    assert rrt["baseline_length_overhead"][0] == pytest.approx(1.3)
+    assert rrt["length_overhead_median"] == pytest.approx(1.3)  # 15 of 25 at 1.3
+    pair = '| {"planner.method": "pso"} | {"planner.method": "rrtconnect"} | planning time |'
+    assert f"| vx300 {pair} 25 | 2.000 (2.000–2.000) | 0 / 0 / 25 |" in text
+    assert "| path length | 25 | 1.000 (1.000–1.000) | 0 / 25 / 0 |" in text
+    assert "| planning error | waypoint N at [...] is in collision | 5 | b25 |" in text
+    assert reason_class("/x/y.toml: waypoint 3 at [1, 2] is out of reach: 2.5 m") == (
+        "waypoint N at [...] is out of reach: N m"
+    )
+    page = (tmp_path / "report.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and page.count("<table>") == 3
+    assert page.count("data:image/png;base64,") == 3 and "src=\"http" not in page
+
+
+def test_an_all_failed_sweep_reports_quietly(tmp_path, recwarn):
+    from sim.app.report import write_report
+
+    db = ResultsDB(tmp_path / "results.sqlite")
+    for k in range(3):
+        db.add(_row(f"r{k}", robot=None, status="user error", message=f"/a/b{k}.toml: bad"))
+    db.close()
+    text, summary = write_report(tmp_path)
+    assert not [w for w in recwarn.list if "matplotlib" in str(w.filename)]
+    assert "nan" not in text.lower() and "| ? |" not in text
+    assert "| (not loaded) | {} | 3 | 0.0 (0–56) |" in text
+    assert "| user error | bad | 3 | r0 |" in text
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if found := shutil.which(name):
+            return found
+    if os.environ.get("ARMSIM_REQUIRE_CHROMIUM"):  # CI installs it: there a missing one fails
+        pytest.fail("chromium is not installed (.ci/run installs Debian's chromium)")
+    pytest.skip("no chromium here (.ci/run installs it)")
+
+
+def test_report_html_renders_in_a_real_browser(tmp_path):
+    """report.html opened by headless Chromium: the screenshot shows the tables (their header
+    grey and borders) and the embedded figures (matplotlib's blue and orange, drawn only by
+    decoded images), and the page needs nothing from outside itself."""
+    from PIL import Image
+
+    from sim.app.report import write_report
+
+    browser = _chromium()
+    rng = np.random.default_rng(3)
+    db = ResultsDB(tmp_path / "results.sqlite")
+    for k in range(20):
+        for method in ("pso", "rrtconnect"):
+            db.add(_row(f"{method}{k}", source=f"/s/{k}.toml", seed=0, status="ok",
+                        settings=json.dumps({"planner.method": method}),
+                        planning_s=float(rng.lognormal(-1.5, 0.5)), avoiding_length_m=1.0,
+                        length_overhead=float(rng.uniform(1, 1.3)), time_overhead=1.1))  # fmt: skip
+    db.close()
+    write_report(tmp_path)
+    shot = tmp_path / "shot.png"
+    res = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--hide-scrollbars", f"--screenshot={shot}", "--window-size=1280,2600",
+                          (tmp_path / "report.html").as_uri()],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert shot.is_file(), res.stderr[-2000:]
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+
+    def pixels(rgb, tol=12) -> int:
+        return int(np.sum(np.all(np.abs(img - np.array(rgb)) <= tol, axis=-1)))
+
+    assert pixels((238, 238, 238), 2) > 2000  # table headers
+    assert pixels((31, 119, 180)) > 500 and pixels((255, 127, 14)) > 500  # the figures
+    assert pixels((255, 255, 255), 0) < 0.97 * img.shape[0] * img.shape[1]  # not a blank page

@@ -38,6 +38,10 @@ COLUMNS = {
     "tracking_over_bound": "REAL",
     "peak_velocity_over_limit": "REAL",
     "peak_acceleration_over_limit": "REAL",
+    "shortest_clean": "INTEGER",  # the shortest path's own verdict, obstacle contacts aside
+    "shortest_fallbacks": "INTEGER",  # its Cartesian lines that became joint quintics
+    "shortest_contacts_floor": "INTEGER",
+    "shortest_contacts_obstacle": "INTEGER",
     "attempts": "INTEGER",
     "finished_at": "REAL",
 }
@@ -81,6 +85,10 @@ class ResultsDB:
             cols = ", ".join(f'"{c}" {t}' for c, t in COLUMNS.items())
             self.conn.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
             names = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
+            for c in COLUMNS:  # a database of an earlier armsim gains the columns added since
+                if c not in names:
+                    self.conn.execute(f'ALTER TABLE runs ADD COLUMN "{c}" {COLUMNS[c]}')
+                    names.add(c)
             self.conn.commit()
         except sqlite3.DatabaseError as exc:
             raise SweepError(

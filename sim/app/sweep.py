@@ -118,6 +118,11 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
                     / av["peak_velocity_rad_s"]["limit"]
                 )
             ),
+            shortest_clean=int(not [f for f in sh["verdict"]["faults"]
+                                    if f["kind"] != "robot-obstacle"]),  # fmt: skip
+            shortest_fallbacks=sum("joint interpolation used" in n for n in sh["notes"]),
+            shortest_contacts_floor=sh["contacts"]["robot_floor"]["count"],
+            shortest_contacts_obstacle=sh["contacts"]["robot_obstacle"]["count"],
             peak_acceleration_over_limit=float(
                 np.max(
                     np.asarray(av["peak_acceleration_rad_s2"]["tracked"])
