@@ -37,8 +37,43 @@ def timed_sweep(suite, out, settings, workers, plots=True):
     return wall, rows
 
 
+def throughput(root: Path, runs: int) -> None:
+    """``runs`` generated scenes (half per arm) swept with 2 local workers and ``--no-plots``,
+    as ``armsim sweep`` runs them: the rate, the projection to 10^4 runs, and where a run's time
+    goes (its own total, planning and simulation from the database; the rest of the wall per
+    run is the driver's and dask's)."""
+    suite = root / "throughput"
+    for robot in ("puma560", "vx300"):
+        write_suite(generate_suite(SuiteOptions(robot=robot), runs // 2, seed=500), suite)
+    specs = plan_sweep([str(suite)], [0], [()], root / "tp", plots=False)
+    t0 = time.perf_counter()
+    run_sweep(specs, root / "tp", workers=2, progress=False)
+    wall = time.perf_counter() - t0
+    db = ResultsDB(root / "tp" / "results.sqlite")
+    rows = db.rows()
+    db.close()
+    total = np.array([r["total_s"] for r in rows], float)
+    plan = np.array([r["planning_s"] or 0.0 for r in rows], float)
+    sim = np.array([r["simulation_s"] or 0.0 for r in rows], float)
+    other = total - plan - sim
+    per = wall / len(rows)
+    print(f"throughput: {len(rows)} runs, 2 workers, --no-plots: {wall:.0f} s -> "
+          f"{60 / per:.1f} runs/min; 10^4 runs in {1e4 * per / 60:.0f} min (goal <= 60)")  # fmt: skip
+    print(f"  per run, in its worker: total median {np.median(total):.3f} s (mean {total.mean():.3f}), "
+          f"planning {np.median(plan):.3f}, simulation {np.median(sim):.3f}, the rest "
+          f"{np.median(other):.3f} s median / {other.mean():.3f} mean (goal <= 0.1 s)")  # fmt: skip
+    print(f"  outside the runs (cluster start, scheduling, the driver's writes): "
+          f"{wall - total.sum() / 2:.1f} s of {wall:.0f} s")  # fmt: skip
+    statuses = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    print(f"  statuses: {statuses}\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--only", choices=("throughput",), help="run one section")
+    ap.add_argument("--runs", type=int, default=400, help="runs of the throughput section")
     ap.add_argument(
         "--scenes", type=int, default=200, help="scenes in the big sweep (half per arm)"
     )
@@ -46,6 +81,10 @@ def main():
     args = ap.parse_args()
     header("sweeps: throughput, a big sweep, PSO vs RRTConnect")
     root = Path(tempfile.mkdtemp(prefix="armsim-sweep-bench-"))
+    throughput(root, args.runs)
+    if args.only == "throughput":
+        sys.stdout.flush()
+        os._exit(0)
     big = root / "suite"
     for robot in ("puma560", "vx300"):
         write_suite(generate_suite(SuiteOptions(robot=robot), args.scenes // 2, seed=100), big)

@@ -199,7 +199,18 @@ def armsim_version() -> str:
     return f"{base}+g{commit}{'.dirty' if dirty else ''}" if commit else base
 
 
+@functools.cache
+def _versions(method: str) -> tuple[tuple[str, str | None], ...]:
+    return tuple(_uncached_versions(method).items())
+
+
 def versions(method: str = "pso") -> dict:
+    """armsim's and its libraries' versions (:func:`_uncached_versions`), looked up once per
+    process."""
+    return dict(_versions(method))
+
+
+def _uncached_versions(method: str = "pso") -> dict:
     """What made a run: armsim and the libraries whose numbers it depends on (OMPL when the
     scenario's planner is ``rrtconnect``), Python and the platform."""
     import platform

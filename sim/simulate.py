@@ -157,14 +157,19 @@ class Simulator:
         qpos, qvel, qacc, force = (np.empty((N, n)) for _ in range(4))
         ee = np.empty((N, 3))
         c_step, c_g1, c_g2, c_dist = [], [], [], []
+        # The loop's names bound once (MjData's arrays are views that MuJoCo updates in place):
+        # a step's Python bookkeeping is about as long as mj_step itself.
+        step, copyto = mujoco.mj_step, np.copyto
+        d_qpos, d_qvel, d_qacc, d_force, d_ctrl = d.qpos, d.qvel, d.qacc, d.actuator_force, d.ctrl
+        site = None if self.site is None else d.site_xpos[self.site]
         for k in range(N):
-            qpos[k] = d.qpos
-            qvel[k] = d.qvel
-            ee[k] = self._tool_position()
-            d.ctrl[:] = ctrl[k]
-            mujoco.mj_step(m, d)
-            qacc[k] = d.qacc
-            force[k] = d.actuator_force
+            qpos[k] = d_qpos
+            qvel[k] = d_qvel
+            ee[k] = site if site is not None else self._tool_position()
+            copyto(d_ctrl, ctrl[k])
+            step(m, d)
+            qacc[k] = d_qacc
+            force[k] = d_force
             if d.ncon:
                 geoms = d.contact.geom
                 c_step.append(np.full(d.ncon, k))
@@ -217,11 +222,15 @@ class Simulator:
         saved = m.opt.disableflags
         m.opt.disableflags = saved | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
         out = np.empty_like(q)
+        inverse, copyto = mujoco.mj_inverse, np.copyto
+        d_qpos, d_qvel, d_qacc, d_tau = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
         try:
             for k in range(len(q)):
-                d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
-                mujoco.mj_inverse(m, d)
-                out[k] = d.qfrc_inverse
+                copyto(d_qpos, q[k])
+                copyto(d_qvel, qd[k])
+                copyto(d_qacc, qdd[k])
+                inverse(m, d)
+                out[k] = d_tau
         finally:
             m.opt.disableflags = saved
         return out
