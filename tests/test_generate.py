@@ -65,3 +65,27 @@ def test_mode_pairs_are_drawn_as_pairs():
     opts = SuiteOptions(robot="vx300", modes=(("cartesian", "stop"), ("joint", "continuous")))
     pairs = {(t["interpolation"], t["via"]) for t in generate_suite(opts, 16, seed=2)}
     assert pairs == {("cartesian", "stop"), ("joint", "continuous")}
+
+
+def test_generate_refuses_a_suite_folder_in_use_and_honours_mode_pairs(tmp_path, capsys):
+    """armsim generate into a non-empty folder is refused (it mixed 3 new and 9 old files),
+    --force replaces its scenarios; --modes pairs are drawn as given (joint/stop never appears
+    from cartesian/stop,joint/continuous)."""
+    import tomllib
+
+    from sim.app.cli import main
+
+    out = tmp_path / "suite"
+    args = ["generate", "--robot", "vx300", "--count", "12", "--seed", "1", "--out", str(out),
+            "--modes", "cartesian/stop,joint/continuous", "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    modes = {(t["interpolation"], t["via"])
+             for t in (tomllib.loads(p.read_text()) for p in out.glob("*.toml"))}  # fmt: skip
+    assert modes == {("cartesian", "stop"), ("joint", "continuous")}
+    fewer = ["generate", "--robot", "vx300", "--count", "3", "--seed", "2", "--out", str(out),
+             "--quiet"]  # fmt: skip
+    assert main(fewer) == 2
+    assert "the folder is not empty" in capsys.readouterr().err
+    assert len(list(out.glob("*.toml"))) == 12  # nothing written
+    assert main([*fewer, "--force"]) == 0
+    assert len(list(out.glob("*.toml"))) == 3  # replaced, not mixed
