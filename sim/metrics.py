@@ -4,6 +4,7 @@ Tables 2 and 3. The schema is documented in the README; ``SCHEMA_VERSION`` chang
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import math
 from typing import Any
@@ -176,8 +177,9 @@ def scenario_metrics(result: PlanResult, sims: dict[str, SimResult], study, timi
 @functools.cache
 def armsim_version() -> str:
     """armsim's version, and where it runs from a git checkout its commit
-    (``0.1.0+g1a2b3c4d5e6f``, ``.dirty`` with uncommitted changes): the code a result came
-    from (an editable install keeps its version number while its code changes)."""
+    (``0.1.0+g1a2b3c4d5e6f``; ``.dirty<hash>`` with uncommitted changes to ``planners/`` or
+    ``sim/``, the hash of that diff): the code a result came from (an editable install keeps
+    its version number while its code changes)."""
     import subprocess
     from importlib import metadata
     from pathlib import Path
@@ -192,11 +194,15 @@ def armsim_version() -> str:
     try:
         commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
                                 capture_output=True, text=True, timeout=10).stdout.strip()  # fmt: skip
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()  # fmt: skip
+        # uncommitted changes to the code itself (not to tests or docs), by their content
+        diff = subprocess.run(["git", "-C", str(root), "diff", "HEAD", "--", "planners", "sim"],
+                              capture_output=True, timeout=10).stdout  # fmt: skip
     except (OSError, subprocess.SubprocessError):
         return base
-    return f"{base}+g{commit}{'.dirty' if dirty else ''}" if commit else base
+    if not commit:
+        return base
+    dirty = f".dirty{hashlib.sha256(diff).hexdigest()[:8]}" if diff else ""
+    return f"{base}+g{commit}{dirty}"
 
 
 @functools.cache
@@ -236,7 +242,6 @@ def _uncached_versions(method: str = "pso") -> dict:
 
 def file_sha256(path: str) -> str | None:
     """The SHA-256 of a file's bytes (a robot file's), or None for a built-in robot's name."""
-    import hashlib
     from pathlib import Path
 
     p = Path(path)

@@ -196,7 +196,15 @@ def test_exit_codes_and_relative_paths(tmp_path):
     assert {r["status"] for r in rows.values()} == {"ok", "planning error"}
     assert all(Path(r["source"]).is_absolute() for r in rows.values())
     bad.unlink()
-    good = _sweep(str(suite), "--out", "good", "--no-plots", "--quiet", cwd=tmp_path)
+    import socket
+
+    with socket.socket() as held:  # another program on Dask's dashboard port: no warning
+        try:
+            held.bind(("127.0.0.1", 8787))
+            held.listen()
+        except OSError:
+            pass  # already taken by someone else: the same situation
+        good = _sweep(str(suite), "--out", "good", "--no-plots", "--quiet", cwd=tmp_path)
     assert good.returncode == 0 and good.stderr == "", good.stderr
 
 
@@ -369,3 +377,24 @@ def test_report_html_renders_in_a_real_browser(tmp_path):
     assert pixels((238, 238, 238), 2) > 2000  # table headers
     assert pixels((31, 119, 180)) > 500 and pixels((255, 127, 14)) > 500  # the figures
     assert pixels((255, 255, 255), 0) < 0.97 * img.shape[0] * img.shape[1]  # not a blank page
+
+
+def test_a_given_scheduler_checks_its_workers_first(tmp_path):
+    """--scheduler: a first task on a worker checks it can read every input and write the
+    folder (a worker elsewhere that cannot is one line before any row); then the sweep runs
+    there as it does locally."""
+    from distributed import LocalCluster
+
+    from sim.app.sweep import _probe
+
+    suite = _suite(tmp_path / "s", count=1)
+    assert _probe([str(tmp_path / "nowhere.toml")], str(tmp_path)) == (
+        f"cannot read {tmp_path / 'nowhere.toml'}"
+    )
+    assert "cannot write into" in _probe([], str(tmp_path / "no" / "such"))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"}) as cluster:  # fmt: skip
+        out = tmp_path / "study"
+        specs = plan_sweep([str(suite)], [0], [()], out, plots=False)
+        counts = run_sweep(specs, out, scheduler=cluster.scheduler_address, progress=False)
+    assert counts["skipped"] == 0 and len(_rows(out)) == 1
