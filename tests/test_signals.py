@@ -95,3 +95,39 @@ def test_signals_at_fifty_moments_are_clean(tmp_path):
     with ThreadPoolExecutor(2) as pool:  # two at a time: the machine's two cores, busy
         problems = [p for p in pool.map(lambda c: _one(*c), cases) if p]
     assert not problems, "\n".join(problems)
+
+
+def test_a_signal_swallowed_by_a_callback_is_silent_and_still_ends_the_command(capsys):
+    """A signal landing in a weakref callback (or a __del__, a ctypes callback) cannot be
+    raised there: Python printed 'Exception ignored in ...' with a traceback. Ours is silent,
+    and stop.check() raises it again; another exception there is one note line."""
+    import gc
+    import weakref
+
+    import pytest
+
+    from sim.app import stop
+
+    class Thing:
+        pass
+
+    restore = stop.install()
+    try:
+        for exc in (stop.Stopped(signal.SIGTERM), ValueError("a library's own bug")):
+            thing = Thing()
+
+            def callback(_ref, exc=exc):
+                raise exc
+
+            ref = weakref.ref(thing, callback)  # noqa: F841
+            del thing
+            gc.collect()
+        err = capsys.readouterr().err
+        assert err.startswith("armsim: note: ignored in ") and err.count("\n") == 1, err
+        assert "ValueError: a library's own bug" in err and "Traceback" not in err
+        stop._received = signal.SIGTERM  # as the handler records it
+        with pytest.raises(stop.Stopped):
+            stop.check()
+    finally:
+        stop._received = None
+        restore()

@@ -5,7 +5,8 @@ main thread is: in our code it unwinds like any other, and every writer removes 
 folder on the way out. But a signal that arrives inside a compiled kernel or a C library comes
 back as *their* error: numba's dispatcher as ``SystemError: CPUDispatcher(...) returned a
 result with an exception set``, matplotlib's transforms as ``ValueError: Invalid bounding
-box``, a ctypes callback swallows it ("Exception ignored"). So the handler first records the
+box``; a ctypes callback, a weakref callback or a ``__del__`` swallows it ("Exception ignored
+in ...", silenced by :func:`_unraisable`). So the handler first records the
 signal: :func:`received` tells the command line that whatever ended the command was the
 signal, and :func:`check` re-raises it at the points where work is handed on (before a result
 is moved into place), should a library have swallowed it.
@@ -50,15 +51,33 @@ def check() -> None:
         raise Stopped(_received)
 
 
+def _unraisable(info) -> None:
+    """``sys.unraisablehook``: Python cannot raise an exception out of a weakref callback, a
+    ``__del__`` or a ctypes callback, and prints "Exception ignored in ..." with a traceback.
+    Our own Stopped landing there is silent (the signal is recorded: :func:`check` raises it
+    again); anything else is one note."""
+    if isinstance(info.exc_value, (Stopped, KeyboardInterrupt)):
+        return
+    import sys
+
+    what = f"{type(info.exc_value).__name__}: {info.exc_value}"
+    print(f"armsim: note: ignored in {info.object!r}: {what}"[:200], file=sys.stderr)
+
+
 def install():
-    """Our handlers for SIGINT and SIGTERM (main thread only; elsewhere a no-op) -> a function
-    that restores the previous ones."""
+    """Our handlers for SIGINT and SIGTERM (main thread only; elsewhere a no-op), and the hook
+    for exceptions Python cannot raise (:func:`_unraisable`) -> a function that restores the
+    previous ones."""
+    import sys
+
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
     previous = {s: signal.signal(s, _handler) for s in EXIT_CODES}
+    hook, sys.unraisablehook = sys.unraisablehook, _unraisable
 
     def restore() -> None:
         for s, h in previous.items():
             signal.signal(s, h)
+        sys.unraisablehook = hook
 
     return restore
