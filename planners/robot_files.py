@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -68,6 +69,9 @@ def is_robot_file(spec: str | Path) -> bool:
     return Path(spec).suffix.lower() in ROBOT_SUFFIXES
 
 
+_LOADED: dict[tuple, Robot] = {}  # robot files read, by (path, mtime, size, package paths)
+
+
 def load_robot(spec: str | Path) -> Robot:
     """A name (:func:`get_robot`), or a path to a robot file: ``.toml``
     (:func:`robot_from_dict`), ``.urdf`` or MJCF ``.xml`` (read by MuJoCo's compiler,
@@ -78,10 +82,24 @@ def load_robot(spec: str | Path) -> Robot:
     suffix = path.suffix.lower()
     if not path.is_file():
         raise RobotFileError(f"{path}: no such robot file")
+    # A file read once per process while it is unchanged (a sweep loads the same arm for
+    # every run: 16 ms a URDF); a Robot is immutable, so one is shared.
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size,
+           os.environ.get("ARMSIM_PACKAGE_PATH"), os.environ.get("ROS_PACKAGE_PATH"))  # fmt: skip
+    if key in _LOADED:
+        return _LOADED[key]
     if suffix == ".toml":
-        return read_robot_toml(path)
-    if suffix in _READERS:
-        return _READERS[suffix](path)
+        robot = read_robot_toml(path)
+    elif suffix in _READERS:
+        robot = _READERS[suffix](path)
+    else:
+        robot = None
+    if robot is not None:
+        if len(_LOADED) >= 64:
+            _LOADED.pop(next(iter(_LOADED)))
+        _LOADED[key] = robot
+        return robot
     raise RobotFileError(
         f"{path}: reading a {suffix} robot takes MuJoCo's compiler, which planners/ does not "
         "import: import sim.robot_import first (armsim's commands do)"

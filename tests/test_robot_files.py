@@ -390,3 +390,22 @@ def test_every_arm_by_name_has_room_to_move(name):
     q = _random_q(robot, 4000, seed=9)
     free = model.world(q).slack(Margins()) >= 0.0
     assert free.mean() > 0.2, free.mean()
+
+
+def test_a_robot_file_is_read_once_while_unchanged(tmp_path):
+    """A sweep loads the same arm for every run: the second load is the first's Robot, and an
+    edited file is read again."""
+    import os
+
+    from planners.robot_files import load_robot
+
+    src = Path(__file__).parent / "adversarial" / "robots" / "two_joint.toml"
+    path = tmp_path / "arm.toml"
+    path.write_text(src.read_text())
+    first = load_robot(path)
+    assert load_robot(str(path)) is first
+    path.write_text(src.read_text().replace("max_velocity = [2.0, 2.0]", "max_velocity = [1.5, 2.0]"))
+    os.utime(path, ns=(0, first_mtime := path.stat().st_mtime_ns + 1))
+    again = load_robot(path)
+    assert again is not first and again.max_velocity.tolist() == [1.5, 2.0]
+    assert path.stat().st_mtime_ns == first_mtime
