@@ -207,18 +207,9 @@ def armsim_version() -> str:
 
 @functools.cache
 def _versions(method: str) -> tuple[tuple[str, str | None], ...]:
-    return tuple(_uncached_versions(method).items())
-
-
-def versions(method: str = "pso") -> dict:
-    """armsim's and its libraries' versions (:func:`_uncached_versions`), looked up once per
-    process."""
-    return dict(_versions(method))
-
-
-def _uncached_versions(method: str = "pso") -> dict:
     """What made a run: armsim and the libraries whose numbers it depends on (OMPL when the
-    scenario's planner is ``rrtconnect``), Python and the platform."""
+    scenario's planner is ``rrtconnect``), Python and the platform; looked up once per
+    process (18 ms a run otherwise)."""
     import platform
     from importlib import metadata
 
@@ -237,7 +228,12 @@ def _uncached_versions(method: str = "pso") -> dict:
     out["python"] = platform.python_version()
     out["platform"] = platform.platform()
     out["machine"] = platform.machine()
-    return out
+    return tuple(out.items())
+
+
+def versions(method: str = "pso") -> dict:
+    """:func:`_versions` as a dict (a new one each call: the caller may keep it)."""
+    return dict(_versions(method))
 
 
 def file_sha256(path: str) -> str | None:

@@ -8,7 +8,6 @@ error; the output folder is whole or absent, and nothing temporary is left besid
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -17,15 +16,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from signalling import LINES, signal_after
 
 SCENARIO = Path(__file__).parent / "adversarial" / "repeated_waypoint_joint.toml"
 TIMES = 50
-LINES = {
-    signal.SIGINT: (130, "armsim: interrupted; nothing half-written was left"),
-    signal.SIGTERM: (143, "armsim: terminated (SIGTERM); nothing half-written was left"),
-}
-
-
 def _start(root: Path, two: bool, render: bool) -> subprocess.Popen:
     scenarios = [str(SCENARIO)]
     if two:
@@ -47,12 +41,7 @@ def _one(root: Path, delay: float, signum: int, two: bool, render: bool, group: 
     command's own process only, as ``kill PID`` or ``timeout`` do); what was wrong, or None."""
     root.mkdir()
     proc = _start(root, two, render)
-    time.sleep(delay)
-    if group:
-        os.killpg(proc.pid, signum)
-    else:
-        proc.send_signal(signum)
-    _, err = proc.communicate(timeout=300)
+    err = signal_after(proc, delay, signum, group)
     where = (f"signal {signum} at {delay:.2f} s to the {'group' if group else 'command'} "
              f"({'two scenarios' if two else 'one scenario'}, render {render}): ")  # fmt: skip
     code, line = LINES[signum]

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from signalling import LINES, signal_after
 
 from planners.errors import SweepError
 from planners.generate import SuiteOptions, generate_suite, write_suite
@@ -216,16 +217,10 @@ def test_a_signal_leaves_one_line_and_a_consistent_database(tmp_path, signum, de
     proc = subprocess.Popen([sys.executable, "-m", "sim", "sweep", str(suite), "--seeds", "0:3",
                              "--out", "study", "--no-plots", "--quiet"], cwd=tmp_path, env=ENV,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
-    time.sleep(delay)
-    if group:
-        os.killpg(proc.pid, signum)
-    else:
-        proc.send_signal(signum)
-    _, err = proc.communicate(timeout=120)
-    code = {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
-    line = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    err = signal_after(proc, delay, signum, group, timeout=120)
+    code, line = LINES[signum]
     if proc.returncode != 0:  # (0: it finished first)
-        assert proc.returncode == code and err == f"armsim: {line}; nothing half-written was left\n", err
+        assert proc.returncode == code and err == f"{line}\n", err
     study = tmp_path / "study"
     with sqlite3.connect(study / "results.sqlite") as conn:
         rows = list(conn.execute("SELECT run_id, status FROM runs"))

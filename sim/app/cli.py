@@ -450,12 +450,11 @@ def main(argv: list[str] | None = None) -> int:
         if signum is not None:  # whatever the signal came back as (see sim.app.stop)
             if args.debug and not isinstance(exc, stop.Stopped):
                 raise
-            what = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
-            print(f"armsim: {what}; nothing half-written was left", file=sys.stderr)
+            print(stop.MESSAGES[signum], file=sys.stderr)
             return stop.EXIT_CODES[signum]
         if isinstance(exc, KeyboardInterrupt):  # raised by a library itself
-            print("armsim: interrupted; nothing half-written was left", file=sys.stderr)
-            return 130
+            print(stop.MESSAGES[signal.SIGINT], file=sys.stderr)
+            return stop.EXIT_CODES[signal.SIGINT]
         if isinstance(exc, _user_error()):
             if args.debug:
                 raise

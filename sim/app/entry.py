@@ -9,19 +9,15 @@ interpreter's own ~20 ms of start-up, Python's defaults apply.)"""
 import os
 import signal
 
-_LINES = {
-    signal.SIGINT: (130, b"armsim: interrupted; nothing half-written was left\n"),
-    signal.SIGTERM: (143, b"armsim: terminated (SIGTERM); nothing half-written was left\n"),
-}
+from sim.app.stop import EXIT_CODES, MESSAGES  # (signal and threading only: nothing heavy)
 
 
 def _early(signum, frame) -> None:
-    code, line = _LINES[signum]
-    os.write(2, line)
-    os._exit(code)
+    os.write(2, MESSAGES[signum].encode() + b"\n")
+    os._exit(EXIT_CODES[signum])
 
 
-for _signum in _LINES:
+for _signum in EXIT_CODES:
     signal.signal(_signum, _early)
 
 

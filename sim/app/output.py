@@ -156,13 +156,21 @@ def move_into_place(tmp: Path, out: Path, force: bool) -> None:
     raise OutputExistsError(f"{out}: other runs kept replacing it; this run's result was dropped")
 
 
+def _staging_folders(folder: Path, name: str = "*"):
+    """(path, pid) of every temporary folder :func:`staging` (or :func:`move_into_place`)
+    made in ``folder``, for output folders called ``name`` (a glob)."""
+    for tmp in Path(folder).glob(f".{name}.armsim-*-*"):
+        pid = tmp.name.rsplit(".armsim-", 1)[1].split("-", 1)[0]
+        if tmp.is_dir() and pid.isdigit():
+            yield tmp, int(pid)
+
+
 def remove_leftovers(out: Path) -> None:
-    """Remove the temporary folders :func:`staging` made beside ``out`` for processes that no
-    longer run (a killed writer's); a live process's are its own."""
+    """Remove the temporary folders made beside ``out`` for processes that no longer run (a
+    killed writer's); a live process's are its own."""
     out = Path(out)
-    for tmp in out.parent.glob(f".{glob.escape(out.name)}.armsim-*-*"):
-        pid = tmp.name[len(out.name) + len("..armsim-") :].split("-", 1)[0]
-        if tmp.is_dir() and pid.isdigit() and not _alive(int(pid)):
+    for tmp, pid in _staging_folders(out.parent, glob.escape(out.name)):
+        if not _alive(pid):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -170,9 +178,8 @@ def remove_dead_staging(folder: Path) -> None:
     """Remove every temporary folder in ``folder`` (of any output folder there) whose process
     no longer runs: what a sweep's driver does for its killed workers, and at its next start
     for a killed driver's."""
-    for tmp in Path(folder).glob(".*.armsim-*-*"):
-        pid = tmp.name.rsplit(".armsim-", 1)[1].split("-", 1)[0]
-        if tmp.is_dir() and pid.isdigit() and not _alive(int(pid)):
+    for tmp, pid in _staging_folders(folder):
+        if not _alive(pid):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -180,8 +187,9 @@ def remove_own_staging(out: Path) -> None:
     """Remove this process's temporary folders beside ``out`` (its staging and old folders):
     what a worker stopped by SIGTERM does before it leaves."""
     out = Path(out)
-    for tmp in out.parent.glob(glob.escape(_prefix(out, os.getpid())) + "*"):
-        shutil.rmtree(tmp, ignore_errors=True)
+    for tmp, pid in _staging_folders(out.parent, glob.escape(out.name)):
+        if pid == os.getpid():
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _alive(pid: int) -> bool:

@@ -42,12 +42,20 @@ def bootstrap_median(x: np.ndarray, rng: np.random.Generator) -> tuple[float, fl
     x = x[np.isfinite(x)]
     if x.size == 0:
         return (float("nan"),) * 3
-    med = float(np.median(x))
+    med = median(x)
     if x.size == 1:
         return med, med, med
     meds = np.median(x[rng.integers(0, x.size, (BOOTSTRAP, x.size))], axis=1)
     lo, hi = np.percentile(meds, [2.5, 97.5])
     return med, float(lo), float(hi)
+
+
+def median(x: np.ndarray) -> float:
+    """The median of ``x``'s finite values (nan for none): :func:`bootstrap_median`'s, without
+    the interval."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if x.size else float("nan")
 
 
 def wilson(k: int, n: int) -> tuple[float, float]:
@@ -102,8 +110,8 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "planning_median_s": med,
                 "planning_ci_s": (lo, hi),
                 "planning_p98_s": float(np.percentile(t, 98)) if t.size else float("nan"),
-                "length_overhead_median": bootstrap_median(col(planned, "length_overhead"), rng)[0],
-                "time_overhead_median": bootstrap_median(col(planned, "time_overhead"), rng)[0],
+                "length_overhead_median": median(col(planned, "length_overhead")),
+                "time_overhead_median": median(col(planned, "time_overhead")),
                 "baseline_runs": len(base),
                 "baseline_length_overhead": bootstrap_median(col(base, "length_overhead"), rng),
                 "paper_length_overhead": PAPER_LENGTH_OVERHEAD.get(robot),

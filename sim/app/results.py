@@ -53,17 +53,13 @@ ATTEMPTS = "attempts"  # DIR/attempts/<run_id>: one line per start of the run, b
 
 def note_attempt(out: Path, run_id: str) -> int:
     """Record that a worker starts ``run_id`` -> how many times it has been started (this
-    one included). Also removes what an earlier attempt left half-written (its private
-    ``runs/.<run_id>.*`` folder, if its worker died)."""
-    import shutil
-
+    one included). (What an earlier attempt left half-written, if its worker died, the run's
+    own job removes: :func:`sim.app.output.remove_leftovers`.)"""
     folder = out / ATTEMPTS
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / run_id
     with open(path, "a") as f:  # O_APPEND: one short line per write, never interleaved
         f.write(f"{os.getpid()} {time.time()}\n")
-    for stale in (out / "runs").glob(f".{run_id}.*"):
-        shutil.rmtree(stale, ignore_errors=True)
     return len(path.read_text().splitlines())
 
 

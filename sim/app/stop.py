@@ -22,6 +22,10 @@ import signal
 import threading
 
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+MESSAGES = {  # the one line each prints (sim.app.entry's early handler prints the same)
+    signal.SIGINT: "armsim: interrupted; nothing half-written was left",
+    signal.SIGTERM: "armsim: terminated (SIGTERM); nothing half-written was left",
+}
 _received: int | None = None
 
 

@@ -139,18 +139,27 @@ def scenario_files(inputs: list[str]) -> list[Path]:
 def load_with(path: str, seed: int, settings) -> Any:
     """The scenario at ``path`` with the run's seed and settings applied (validated). An error
     the settings cause is blamed on ``--set``, one the file has without them on the file."""
+    from copy import deepcopy
+
     from planners.scenario import scenario_from_dict
     from planners.toml_io import read_toml
 
     p = Path(path)
     data = read_toml(p, ScenarioError, "scenario")
+
+    def validated(table: dict, not_a_table: Exception):
+        if not isinstance(table.get("planner", {}), dict):
+            raise not_a_table
+        table.setdefault("planner", {})["seed"] = int(seed)
+        return scenario_from_dict(table, source=str(p), base_dir=p.parent)
+
+    # the file's own errors first, named as the file's
+    planner = data.get("planner")
+    alone = validated(deepcopy(data) if settings else data,
+                      ScenarioError(f"{p}: planner: expected a table, got {planner!r}"))  # fmt: skip
     if not settings:
-        if not isinstance(data.get("planner", {}), dict):
-            raise ScenarioError(f"{p}: planner: expected a table, got {data['planner']!r}")
-        data.setdefault("planner", {})["seed"] = int(seed)
-        return scenario_from_dict(data, source=str(p), base_dir=p.parent)
+        return alone
     given = ", ".join(f"{k}={v!r}" for k, v in settings)
-    load_with(path, seed, ())  # the file's own errors first, named as the file's
     for key, value in settings:
         table = data
         *parents, leaf = key.split(".")
@@ -159,11 +168,10 @@ def load_with(path: str, seed: int, settings) -> Any:
             if not isinstance(table, dict):
                 raise SweepError(f"--set {key}: {part} is not a table in {p.name}")
         table[leaf] = value
-    if not isinstance(data.get("planner", {}), dict):
-        raise SweepError(f"--set {given}: planner must stay a table")
-    data.setdefault("planner", {})["seed"] = int(seed)
     try:
-        return scenario_from_dict(data, source=str(p), base_dir=p.parent)
+        return validated(data, SweepError(f"--set {given}: planner must stay a table"))
+    except SweepError:
+        raise
     except ArmsimError as exc:
         why = str(exc).removeprefix(f"{p}: ")
         raise SweepError(f"--set {given}: {why}") from None
@@ -293,9 +301,8 @@ def plan_sweep(inputs, seeds, settings, out, render=False, plots=True) -> list[R
             except SweepError:
                 raise
             except ArmsimError:  # the file's own error: its run records it
-                key = json.dumps([Path(f).read_bytes().hex() if Path(f).is_file() else str(f),
-                                  [list(kv) for kv in combo], armsim_version()])  # fmt: skip
-                digest = hashlib.sha256(key.encode()).hexdigest()
+                key = json.dumps([[list(kv) for kv in combo], armsim_version()]).encode()
+                digest = hashlib.sha256(Path(f).read_bytes() + key).hexdigest()
                 for s in seeds:
                     spec = RunSpec(str(f), s, combo, out, render, plots, Path(f).stem,
                                    hashlib.sha256(f"{digest}{s}".encode()).hexdigest())  # fmt: skip

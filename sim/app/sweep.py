@@ -146,18 +146,20 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
 
 
 def _probe(paths: list[str], out: str) -> str | None:
-    """Run on a worker: what it cannot do of a sweep's file work, or None."""
-    import tempfile
+    """Run on a worker: what it cannot do of a sweep's file work, or None (reading every
+    input; making run folders in ``out``, as :func:`sim.app.output.check_writable` tries)."""
+    from planners.errors import OutputError
+    from sim.app.output import check_writable
 
     for p in paths:
         if not os.access(p, os.R_OK):
             return f"cannot read {p}"
+    if not Path(out).is_dir():  # the driver made it: this worker does not share its files
+        return f"cannot write into {out}: no such folder on this worker"
     try:
-        fd, probe = tempfile.mkstemp(prefix=".armsim-probe-", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        return f"cannot write into {out}: {exc.strerror or exc}"
+        check_writable(Path(out) / "runs" / "probe")
+    except OutputError as exc:
+        return str(exc)
     return None
 
 
