@@ -33,6 +33,10 @@ from planners.quintic import polyval, quintic_normalised, rest_to_rest_duration,
 from planners.robots import Robot
 from planners.timing import BETWEEN_CHECKS, path_time_law, time_optimal_law
 
+# [s] the shortest segment, one control step: a segment between two equal nodes (a repeated
+# waypoint) is a rest this long, and no time law makes a segment shorter.
+REST = 1e-3
+
 
 class Segment(Protocol):
     duration: float
@@ -134,7 +138,7 @@ def tight_duration(q0, q1, v0, v1, limits: Limits, step) -> float:
     quintic with fixed boundary velocities is within the limits."""
     T_hi = kquintic.tight_duration(
         as_input(q0), as_input(q1), as_input(v0), as_input(v1), as_input(limits.velocity),
-        as_input(limits.acceleration), max(rest_to_rest_duration(q1 - q0, limits), 1e-3),
+        as_input(limits.acceleration), max(rest_to_rest_duration(q1 - q0, limits), REST),
     )  # fmt: skip
     if T_hi < 0:
         raise TrajectoryError("no duration keeps this segment within the limits")
@@ -177,9 +181,6 @@ class CartesianSegment:
         s, sd, sdd = self.law(np.asarray(tau, float))
         q, dQ, ddQ = self.path.at(s)
         return q, dQ * sd[:, None], ddQ * (sd * sd)[:, None] + dQ * sdd[:, None]
-
-
-REST = 1e-3  # [s]: a zero-length segment (a repeated waypoint) is a rest this long, one step
 
 
 def rest_segment(q, step: float | None = None, note: str = "") -> QuinticSegment:

@@ -28,6 +28,7 @@ from planners.limits import Limits
 from planners.quintic import rest_to_rest_duration, round_up
 from planners.robots import Robot
 from planners.segments import (
+    REST,
     QuinticSegment,
     TimedLineSegment,
     cartesian_segment,
@@ -232,7 +233,7 @@ def joint_trajectory(
             for k in range(K)
         ]
         return assemble(segments, W, dt, "joint", "stop")
-    rest = np.array([max(rest_to_rest_duration(W[k + 1] - W[k], limits), 1e-3) for k in range(K)])
+    rest = np.array([max(rest_to_rest_duration(W[k + 1] - W[k], limits), REST) for k in range(K)])
     if via == "stop":
         segments = [
             QuinticSegment.make(W[k], W[k + 1], round_up(rest[k], round_to)) for k in range(K)
@@ -354,7 +355,7 @@ def cartesian_trajectory(
             if fallback_q is None:
                 raise
             end = np.asarray(fallback_q[k], float)
-            T = max(rest_to_rest_duration(end - nodes[-1], limits), 1e-3)
+            T = max(rest_to_rest_duration(end - nodes[-1], limits), REST)
             note = f"{exc}; joint interpolation used for segment {k + 1}"
             if timing == "time_optimal":
                 seg = TimedLineSegment.make(nodes[-1], end, limits, note=note)
