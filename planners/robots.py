@@ -21,8 +21,9 @@ Robots by name and from files: :mod:`planners.robot_files` (``get_robot``, ``loa
 
 from __future__ import annotations
 
+import hashlib
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from functools import cached_property
 from typing import Mapping
 
@@ -183,6 +184,15 @@ class Robot:
         return np.array(self.qlim[:, 1])
 
     @cached_property
+    def digest(self) -> str:
+        """sha256 of every field's content (arrays by dtype, shape and bytes): equal robots,
+        built apart (a scenario's limits make a new one per file), share it; any change in a
+        field gives another. A key for what is derived from the arm alone (its MJCF)."""
+        h = hashlib.sha256()
+        _feed(h, self)
+        return h.hexdigest()
+
+    @cached_property
     def chain(self) -> Chain:
         """The serial chain the kernels evaluate (module docstring). Writable copies: every
         kernel call sees the same array types, so each kernel compiles once."""
@@ -314,3 +324,28 @@ def joints_chain(origins: np.ndarray, axes: np.ndarray, tool: np.ndarray | None 
     for i in range(n):
         fixed[i] = Rt[i] @ origins[i + 1] @ R[i + 1] if i + 1 < n else Rt[i]
     return base, fixed, R[:, :3, :3]
+
+
+def _feed(h, x) -> None:
+    """Feed a value's content into hash h: dataclasses by their fields (not cached values),
+    arrays by dtype, shape and bytes, containers element by element, scalars by repr."""
+    if is_dataclass(x) and not isinstance(x, type):
+        h.update(type(x).__name__.encode())
+        for f in fields(x):
+            h.update(f.name.encode())
+            _feed(h, getattr(x, f.name))
+    elif isinstance(x, np.ndarray):
+        a = np.ascontiguousarray(x)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    elif isinstance(x, (list, tuple)):
+        h.update(f"{type(x).__name__}{len(x)}".encode())
+        for v in x:
+            _feed(h, v)
+    elif isinstance(x, Mapping):
+        h.update(f"map{len(x)}".encode())
+        for k in sorted(x, key=repr):
+            _feed(h, k)
+            _feed(h, x[k])
+    else:
+        h.update(f"{type(x).__name__}:{x!r};".encode())

@@ -239,9 +239,21 @@ def to_xml(root: mjcf.RootElement) -> str:
     return _FLOAT.sub(lambda m: repr(float(m.group())), text)
 
 
+_ROBOT_XML: dict[str, str] = {}  # robot_xml's texts by Robot.digest, the last few arms
+
+
 def robot_xml(robot: Robot) -> str:
-    """MJCF text of :func:`robot_root`."""
-    return to_xml(robot_root(robot))
+    """MJCF text of :func:`robot_root`, kept per process by the arm's content
+    (:attr:`Robot.digest`): building it with dm_control takes 20-40 ms, which every run of a
+    sweep paid for the same arm again."""
+    key = robot.digest
+    text = _ROBOT_XML.get(key)
+    if text is None:
+        text = to_xml(robot_root(robot))
+        if len(_ROBOT_XML) >= 16:
+            _ROBOT_XML.pop(next(iter(_ROBOT_XML)))
+        _ROBOT_XML[key] = text
+    return text
 
 
 def asset_path(robot_name: str) -> Path:

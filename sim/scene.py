@@ -8,7 +8,6 @@ Cameras: ``overview`` (fixed, three-quarter view) and ``side`` (fixed, from -y).
 from __future__ import annotations
 
 import itertools
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +15,6 @@ from typing import Sequence
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
 
 from planners.errors import SimulationError
 from planners.geometry import (
@@ -31,7 +29,7 @@ from planners.kinematics import reach
 from planners.robots import Robot
 from planners.tables import shorten
 from planners.transforms import matrix_to_quat
-from sim.mjcf import _fmt, robot_root, to_xml
+from sim.mjcf import _fmt, robot_xml
 from sim.robot_import import servo_actuators
 
 OBSTACLE_RGBA = (0.85, 0.15, 0.15, 0.85)
@@ -105,47 +103,72 @@ def frame_camera(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None):
     return target + distance * views[k], target
 
 
-def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> mjcf.RootElement:
+# MJCF's top-level sections in the schema's order (where a section a scene adds is placed).
+_SECTIONS = ("include", "compiler", "option", "size", "visual", "statistic", "default",
+             "extension", "custom", "asset", "worldbody", "contact", "equality", "tendon",
+             "actuator", "sensor", "keyframe")  # fmt: skip
+
+
+def _text(value) -> str:
+    """An attribute's text: floats as their shortest exact repr (a parsed model has the very
+    doubles), ints as ints, booleans as MJCF's words, sequences space-separated."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        r = repr(float(value))
+        return r[:-2] if r.endswith(".0") else r
+    return " ".join(_text(v) for v in np.ravel(np.asarray(value, dtype=object)))
+
+
+def _add(parent: ET.Element, tag: str, **attributes) -> ET.Element:
+    """A child element; attributes that are None are left out."""
+    return ET.SubElement(
+        parent, tag, {k: _text(v) for k, v in attributes.items() if v is not None}
+    )
+
+
+def _section(root: ET.Element, tag: str) -> ET.Element:
+    """The root's top-level section ``tag``, made where the schema puts it when missing."""
+    found = root.find(tag)
+    if found is not None:
+        return found
+    rank = _SECTIONS.index(tag)
+    later = [i for i, child in enumerate(root) if _SECTIONS.index(child.tag) > rank]
+    at = later[0] if later else len(root)  # before the first section the schema puts after it
+    element = ET.Element(tag)
+    root.insert(at, element)
+    return element
+
+
+def _scene_tree(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> ET.Element:
     """Robot + floor + lights + cameras + obstacles (``focus``: points the overview camera
-    frames too, the waypoints). An arm read from a file is not in it: :func:`scene_xml`
-    includes the file."""
+    frames too, the waypoints), as an element tree. A DH arm's model (:func:`robot_xml`, kept
+    per arm) is its start; an arm read from a file is not in it: :func:`scene_xml` includes
+    the file."""
     imported = robot.model_file is not None
-    if imported:
-        root = mjcf.RootElement()
-    else:
-        root = robot_root(robot)
-    root.model = f"{robot.name}_scene"
-    bits = (ALL_BITS, ALL_BITS) if imported else None
-    root.visual.headlight.set_attributes(ambient=[0.3, 0.3, 0.3], diffuse=[0.5, 0.5, 0.5])
-    root.visual.get_children("global").set_attributes(offwidth=1920, offheight=1080)
-    root.asset.add(
-        "texture",
-        name="skybox",
-        type="skybox",
-        builtin="gradient",
-        rgb1=[0.55, 0.7, 0.85],
-        rgb2=[0.1, 0.12, 0.15],
-        width=256,
-        height=256,
-    )
-    grid = root.asset.add(
-        "texture",
-        name="grid",
-        type="2d",
-        builtin="checker",
-        mark="edge",
-        rgb1=[0.78, 0.79, 0.8],
-        rgb2=[0.68, 0.69, 0.7],
-        markrgb=[0.5, 0.5, 0.5],
-        width=300,
-        height=300,
-    )
-    floor_mat = root.asset.add(
-        "material", name="grid", texture=grid, texrepeat=[4, 4], texuniform=True, reflectance=0.0
-    )
+    root = ET.Element("mujoco") if imported else ET.fromstring(robot_xml(robot))
+    root.set("model", f"{robot.name}_scene")
+    bits = (ALL_BITS, ALL_BITS) if imported else (None, None)
+    visual = _section(root, "visual")
+    _add(visual, "global", offwidth=1920, offheight=1080)
+    _add(visual, "headlight", ambient=[0.3, 0.3, 0.3], diffuse=[0.5, 0.5, 0.5])
+    asset = _section(root, "asset")
+    _add(asset, "texture", name="skybox", type="skybox", builtin="gradient",
+         rgb1=[0.55, 0.7, 0.85], rgb2=[0.1, 0.12, 0.15], width=256, height=256)  # fmt: skip
+    _add(asset, "texture", name="grid", type="2d", builtin="checker", mark="edge",
+         rgb1=[0.78, 0.79, 0.8], rgb2=[0.68, 0.69, 0.7], markrgb=[0.5, 0.5, 0.5], width=300,
+         height=300)  # fmt: skip
+    _add(asset, "material", name="grid", texture="grid", texrepeat=[4, 4], texuniform=True,
+         reflectance=0.0)  # fmt: skip
     R = reach(robot)
     base = robot.base[:3, 3]
-    root.worldbody.add(
+    world = _section(root, "worldbody")
+    _add(
+        world,
         "geom",
         name=FLOOR_GEOM,
         type="plane",
@@ -156,27 +179,14 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> 
         # the other way.
         size=[2 * R, 2 * R, R / 2],
         pos=[0.0, 0.0, FLOOR_HEIGHT] if FLOOR_HEIGHT else None,
-        material=floor_mat,
-        contype=bits[0] if bits else FLOOR_CONTYPE,
-        conaffinity=bits[1] if bits else FLOOR_CONAFFINITY,
+        material="grid",
+        contype=bits[0] or FLOOR_CONTYPE,
+        conaffinity=bits[1] or FLOOR_CONAFFINITY,
     )
-    root.worldbody.add(
-        "light",
-        name="key",
-        pos=_fmt(base + [0.5 * R, -0.5 * R, 2.5 * R]),
-        dir=[-0.2, 0.2, -1],
-        directional=True,
-        castshadow=False,
-    )
-    root.worldbody.add(
-        "light",
-        name="fill",
-        pos=_fmt(base + [-R, R, 2 * R]),
-        dir=[0.4, -0.4, -1],
-        diffuse=[0.3, 0.3, 0.3],
-        directional=True,
-        castshadow=False,
-    )
+    _add(world, "light", name="key", pos=_fmt(base + [0.5 * R, -0.5 * R, 2.5 * R]),
+         dir=[-0.2, 0.2, -1], directional=True, castshadow=False)  # fmt: skip
+    _add(world, "light", name="fill", pos=_fmt(base + [-R, R, 2 * R]), dir=[0.4, -0.4, -1],
+         diffuse=[0.3, 0.3, 0.3], directional=True, castshadow=False)  # fmt: skip
     # No shadows: on a software renderer (llvmpipe) a shadow map costs a full extra pass per
     # light (measured: 15 ms -> 50-110 ms a frame) and shows acne at affordable map sizes.
     # Cameras: "overview" framed on this scene (frame_camera), "side" on the working volume.
@@ -185,16 +195,13 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> 
         ("overview", *frame_camera(robot, obstacles, focus)),
         ("side", target + np.array([0.05 * R, -1.15 * R, 0.15 * R]), target),
     ):
-        root.worldbody.add("camera", name=name, pos=_fmt(pos), quat=_look_at(pos, look), fovy=FOVY)
+        _add(world, "camera", name=name, pos=_fmt(pos), quat=_look_at(pos, look), fovy=FOVY)
     for k, obs in enumerate(obstacles):
         # An imported arm's scene: each obstacle in a static body of its own, so the floor
         # alone (the world body's) can be excluded from link 1 (scene_xml).
-        holder = (
-            root.worldbody.add("body", name=f"{obstacle_geom_name(k)}_body")
-            if imported
-            else root.worldbody
-        )
-        holder.add(
+        holder = _add(world, "body", name=f"{obstacle_geom_name(k)}_body") if imported else world
+        _add(
+            holder,
             "geom",
             name=obstacle_geom_name(k),
             type=obs.shape,
@@ -202,8 +209,8 @@ def scene_root(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> 
             pos=_fmt(obs.position),
             quat=_fmt(matrix_to_quat(obs.rotation)),
             rgba=OBSTACLE_RGBA,
-            contype=bits[0] if bits else OBSTACLE_CONTYPE,
-            conaffinity=bits[1] if bits else OBSTACLE_CONAFFINITY,
+            contype=bits[0] or OBSTACLE_CONTYPE,
+            conaffinity=bits[1] or OBSTACLE_CONAFFINITY,
             group=1,
         )
     return root
@@ -276,26 +283,40 @@ def scene_xml(robot: Robot, obstacles: Sequence[Obstacle] = (), focus=None) -> s
     """MJCF text of the scene (loadable with ``MjModel.from_xml_path``). For a DH arm it is
     self-contained; an arm read from a file is included the Menagerie way: its MJCF by
     absolute path, a converted URDF as ``robot.xml`` beside the scene (:func:`scene_assets`),
-    with position servos added when the model has no actuators."""
-    text = to_xml(scene_root(robot, obstacles, focus))
-    if robot.model_file is None:
-        return text
-    # dm_control names its top default class "/": so may the included file; ours is empty.
-    text = re.sub(r'\s*<default>\s*<default class="/"/>\s*</default>', "", text).replace(
-        ' class="/"', ""
-    )
-    head, _, rest = text.partition(">")
-    if robot.model_xml is not None:
-        include, model = f'<include file="{ROBOT_FILE}"/>', _compile_robot(robot)
-    else:
-        path = Path(robot.model_file)
-        dirs = " ".join(f'{k}="{v}"' for k, v in _asset_dirs(path).items())
-        include, model = f'<include file="{path}"/>\n  <compiler {dirs}/>', _compile_robot(robot)
-    extra = "" if model.nu else "\n" + servo_actuators(model, robot.force_limit)
-    # Link 1 turns on the base bolted to the floor: the planner never measures it against the
-    # floor (planners.geometry), and neither does the scene.
-    extra += f'\n  <contact><exclude body1="world" body2="{robot.link_names[0]}"/></contact>'
-    return f"{head}>\n  {include}{extra}{rest}"
+    with position servos added when the model has no actuators. Written with ElementTree
+    around the arm's kept model text: through dm_control's ``mjcf`` a scene took 25-45 ms,
+    most of a sweep run's time outside planning and simulation."""
+    root = _scene_tree(robot, obstacles, focus)
+    if robot.model_file is not None:
+        if robot.model_xml is not None:
+            root.insert(0, ET.Element("include", file=ROBOT_FILE))
+        else:
+            path = Path(robot.model_file)
+            root.insert(0, ET.Element("include", file=str(path)))
+            root.insert(1, ET.Element("compiler", _asset_dirs(path)))
+        servos = _servos(robot)
+        if servos is not None:
+            _section(root, "actuator").extend(list(ET.fromstring(servos)))
+        # Link 1 turns on the base bolted to the floor: the planner never measures it against
+        # the floor (planners.geometry), and neither does the scene.
+        _add(_section(root, "contact"), "exclude", body1="world", body2=robot.link_names[0])
+    ET.indent(root, "  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+_SERVOS: dict[str, str | None] = {}  # _servos' answers by Robot.digest, the last few arms
+
+
+def _servos(robot: Robot) -> str | None:
+    """The ``<actuator>`` text of position servos for an imported arm whose model has no
+    actuators, None when it has its own (kept per arm: it compiles the arm's model)."""
+    key = robot.digest
+    if key not in _SERVOS:
+        model = _compile_robot(robot)
+        if len(_SERVOS) >= 16:
+            _SERVOS.pop(next(iter(_SERVOS)))
+        _SERVOS[key] = None if model.nu else servo_actuators(model, robot.force_limit)
+    return _SERVOS[key]
 
 
 def _compile_robot(robot: Robot) -> mujoco.MjModel:

@@ -205,3 +205,38 @@ def test_scene_geoms_say_what_each_geom_is():
             g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{cap.name}_collision")
             assert G.link[g] == cap.link and G.obstacle[g] == -1 and not G.floor[g]
         assert G.floor.sum() == 1 and G.link[G.floor].item() == 0
+
+
+def test_robot_model_text_is_kept_by_content_not_by_object():
+    """robot_xml is kept per arm content (Robot.digest): an equal arm built apart gets the
+    same text without a rebuild, a changed field (a scenario's limits) a text of its own,
+    and the kept text is what dm_control writes for that arm."""
+    from sim.mjcf import robot_root, to_xml
+
+    a, b = get_robot("puma560"), get_robot("puma560")
+    assert a is not b and a.digest == b.digest
+    slower = a.with_limits(max_velocity=0.5 * a.max_velocity)
+    assert slower.digest != a.digest
+    assert robot_xml(b) is robot_xml(a)  # kept: the same string object
+    assert robot_xml(a) == to_xml(robot_root(a))
+    assert robot_xml(slower) == to_xml(robot_root(slower)) != robot_xml(a)
+
+
+def test_scene_is_the_arm_model_plus_the_scene():
+    """The scene's text (ElementTree around the kept arm model) compiles to the arm's own
+    bodies, joints, actuators and key, with the floor, lights, cameras and obstacles added
+    in the world body after the arm's."""
+    robot = get_robot("vx300")
+    arm = mujoco.MjModel.from_xml_string(robot_xml(robot))
+    model, xml = scene_model(robot, OBSTACLES)
+    assert model.nbody == arm.nbody and model.njnt == arm.njnt and model.nu == arm.nu
+    np.testing.assert_array_equal(model.actuator_gainprm, arm.actuator_gainprm)
+    np.testing.assert_array_equal(model.key_qpos, arm.key_qpos)
+    assert model.ngeom == arm.ngeom + 1 + len(OBSTACLES) and model.nlight == 2
+    for k, ob in enumerate(OBSTACLES):
+        g = model.geom(f"obstacle_{k}")
+        np.testing.assert_array_equal(g.pos, ob.position)
+        assert mujoco.mjtGeom(g.type[0]).name.lower().endswith(ob.shape)
+    assert xml.index("<visual>") < xml.index("<default>") < xml.index("<asset>") < xml.index(
+        "<worldbody>"
+    )
