@@ -21,7 +21,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from planners.dynamics import LinkBodies, inverse_dynamics
 from planners.errors import SimulationError
+from planners.kernels import as_input
+from planners.kernels.chain import all_frames
 from planners.robots import Robot
 from planners.trajectory import Trajectory
 from planners.validity import range_violation
@@ -102,6 +105,55 @@ class SimResult:
     reference_torque: np.ndarray  # (N, n) inverse dynamics of the reference, gravity compensated
 
 
+_RNEA_BLOCK = 20_000  # samples per call of the recursion (its arrays: ~1 kB a sample)
+
+
+def model_bodies(model: mujoco.MjModel, robot: Robot) -> LinkBodies | None:
+    """Each link's mass, COM and inertia as the compiled model has them (every body welded to
+    the link's joint body merged into it), in the planner's frame X_i (read at ``home``, where
+    the link's bodies and X_i are placed by MuJoCo and by the planner's chain), with the model's
+    gravcomp, armature and damping: what ``mj_inverse`` computes with, for
+    :func:`planners.dynamics.inverse_dynamics`. None where the recursion does not cover the
+    model: a joint other than one hinge or slide per body, springs, tendons, fluid forces,
+    gravity compensated through actuators, passive forces or gravity switched off, or bodies of
+    one link with different gravcomp."""
+    n = robot.n
+    joint_body = model.jnt_bodyid
+    if (model.njnt != n or model.nv != n or model.ntendon
+            or len(set(joint_body.tolist())) != n
+            or not np.all(np.isin(model.jnt_type, [mujoco.mjtJoint.mjJNT_HINGE,
+                                                     mujoco.mjtJoint.mjJNT_SLIDE]))
+            or np.any(model.jnt_stiffness) or np.any(getattr(model, "jnt_actgravcomp", 0))
+            or model.opt.density or model.opt.viscosity
+            or model.opt.disableflags & (mujoco.mjtDisableBit.mjDSBL_GRAVITY
+                                         | mujoco.mjtDisableBit.mjDSBL_SPRING
+                                         | mujoco.mjtDisableBit.mjDSBL_DAMPER)):  # fmt: skip
+        return None
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.home
+    mujoco.mj_kinematics(model, data)
+    X = all_frames(robot.chain, as_input(np.asarray(robot.home, float)[None]))[0]  # (n + 1, 4, 4)
+    mass, com, inertia, gravcomp = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n)
+    weld = model.body_weldid
+    for i in range(n):
+        bodies = np.flatnonzero(weld == weld[joint_body[i]])
+        m_b = model.body_mass[bodies]
+        if np.ptp(model.body_gravcomp[bodies]) > 0 or m_b.sum() <= 0:
+            return None
+        x_b = data.xipos[bodies]
+        c = m_b @ x_b / m_b.sum()
+        I = np.zeros((3, 3))
+        for b, mb, x in zip(bodies, m_b, x_b, strict=True):
+            R_b = data.ximat[b].reshape(3, 3)
+            r = x - c
+            I += R_b @ np.diag(model.body_inertia[b]) @ R_b.T + mb * (r @ r * np.eye(3) - np.outer(r, r))
+        R, o = X[i + 1, :3, :3], X[i + 1, :3, 3]
+        mass[i], com[i], inertia[i] = m_b.sum(), R.T @ (c - o), R.T @ I @ R
+        gravcomp[i] = model.body_gravcomp[bodies[0]]
+    return LinkBodies(mass, com, inertia, gravcomp, model.dof_armature.copy(),
+                      model.dof_damping.copy())  # fmt: skip
+
+
 class Simulator:
     """A compiled scene and its data: the only place that steps MuJoCo.
 
@@ -129,6 +181,7 @@ class Simulator:
         self.tool_body = int(model.jnt_bodyid[n - 1])
         self.speed_bound = np.maximum(25.0 * np.asarray(robot.max_velocity, float), 50.0)
         self.geoms = SceneGeoms.of(model)
+        self.bodies = model_bodies(model, robot)
 
     def run(self, traj: Trajectory, *, feedforward: bool = True, settle: float = 0.3) -> SimResult:
         """Simulate the trajectory from rest at its start, then hold the end for ``settle`` [s].
@@ -215,8 +268,18 @@ class Simulator:
 
     def _reference_torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques (N, n) [N m] the reference itself needs, M(q) qdd + c(q, qd) (gravity is
-        compensated), by MuJoCo's inverse dynamics without contacts or limits: what the servos,
-        which feed forward velocity only, must produce from position error."""
+        compensated), as MuJoCo's inverse dynamics without contacts or limits computes them:
+        what the servos, which feed forward velocity only, must produce from position error.
+        By the vectorised recursion with this model's own mass properties (:func:`model_bodies`)
+        where it covers the model, else ``mj_inverse`` step by step (5-6 us a sample: a third of
+        a run's simulation time; the recursion takes ~1 us)."""
+        if self.bodies is not None:
+            out = np.empty_like(q)
+            for a in range(0, len(q), _RNEA_BLOCK):
+                b = slice(a, a + _RNEA_BLOCK)
+                out[b] = inverse_dynamics(self.robot, q[b], qd[b], qdd[b],
+                                          gravity=self.model.opt.gravity, bodies=self.bodies)  # fmt: skip
+            return out
         m = self.model
         d = mujoco.MjData(m)
         saved = m.opt.disableflags

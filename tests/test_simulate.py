@@ -193,3 +193,53 @@ def test_single_joint_move_matches_the_servo_model():
     ode = solve_ivp(rhs, (0, res.t[-1]), [0, 0], t_eval=res.t, max_step=dt, rtol=1e-9)
     assert np.abs(ode.y[0] - e_sim).max() <= 0.1 * peak
     assert np.abs(res.q_ref[:, 1:] - res.qpos[:, 1:]).max() < 0.2 * peak  # the others held
+
+
+ARM_FILES = ["puma560", "vx300", "panda", "ur5e", "assets/robots/puma560.urdf",
+             "assets/robots/vx300.xml", "assets/robots/panda/panda.xml",
+             "assets/robots/ur5e/ur5e.urdf"]  # fmt: skip
+
+
+@pytest.mark.parametrize("spec", ARM_FILES)
+def test_reference_torque_equals_mj_inverse(spec):
+    """The reference torque by the vectorised recursion on the compiled model's own mass
+    properties (welded bodies merged, gravcomp, armature, damping) equals MuJoCo's
+    mj_inverse sample by sample, for DH, TOML, URDF and MJCF arms, at random states."""
+    import sim.robot_import  # noqa: F401  (reads URDF and MJCF arms)
+    from planners.robot_files import load_robot
+
+    robot = load_robot(spec)
+    model, _ = scene_model(robot)
+    sim = Simulator(model, robot)
+    assert sim.bodies is not None
+    rng = np.random.default_rng(3)
+    q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (400, robot.n))
+    qd, qdd = rng.normal(0, 2, q.shape), rng.normal(0, 10, q.shape)
+    d = mujoco.MjData(model)
+    saved = model.opt.disableflags
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    ref = np.empty_like(q)
+    for k in range(len(q)):
+        d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
+        mujoco.mj_inverse(model, d)
+        ref[k] = d.qfrc_inverse
+    model.opt.disableflags = saved
+    np.testing.assert_allclose(sim._reference_torque(q, qd, qdd), ref, atol=1e-9, rtol=0)
+
+
+def test_reference_torque_falls_back_to_mj_inverse_where_the_recursion_does_not_reach():
+    """A joint spring is beyond the recursion: that model is computed by mj_inverse, and
+    still agrees with it."""
+    robot = get_robot("vx300")
+    model, _ = scene_model(robot)
+    model.jnt_stiffness[1] = 5.0
+    sim = Simulator(model, robot)
+    assert sim.bodies is None
+    q = np.tile(robot.home, (3, 1)) + 0.1
+    tau = sim._reference_torque(q, np.zeros_like(q), np.zeros_like(q))
+    d = mujoco.MjData(model)
+    d.qpos[:] = q[0]
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    mujoco.mj_inverse(model, d)
+    np.testing.assert_allclose(tau[0], d.qfrc_inverse, atol=1e-12)
+    assert abs(tau[0, 1]) > 0.1  # the spring's torque is in it
