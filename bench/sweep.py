@@ -19,6 +19,10 @@ sys.path[:] = [str(HERE.parent)] + [p for p in sys.path if Path(p or ".").resolv
 sys.path.append(str(HERE))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+# First, before numpy: one BLAS thread, inherited by the workers, as `armsim` sets it.
+import sim.app.cli  # noqa: E402, F401
+
+# isort: split
 import numpy as np  # noqa: E402
 from _util import header  # noqa: E402
 

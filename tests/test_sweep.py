@@ -238,3 +238,36 @@ def test_a_bad_setting_fails_fast_in_one_line(suite, tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "planner.particles" in res.stderr and res.stderr.strip().count("\n") == 0
     assert not (tmp_path / "o" / "results.sqlite").exists()
+
+
+def _worker_facts():
+    import os
+    import resource
+
+    import numpy as np
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(50):
+        a = np.ones((3, 20_000))  # 480 kB: above glibc's mmap threshold fixed at 128 kB
+        float((a * 2.0).sum())
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OPENBLAS_NUM_THREADS"), faults
+
+
+def test_local_workers_keep_glibcs_adaptive_malloc():
+    """Sweep workers are spawned without dask's MALLOC_TRIM_THRESHOLD_ (which also pins the
+    mmap threshold, so each large temporary array is mmapped and faulted in page by page),
+    and keep the one-thread BLAS setting: 50 rounds of 480 kB temporaries fault in about a
+    round's pages, not 50 rounds' (~12,000 pages)."""
+    from distributed import Client
+
+    from sim.app.sweep import local_cluster
+
+    cluster = local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            trim, blas, faults = client.submit(_worker_facts, pure=False).result()
+    finally:
+        cluster.close()
+    assert trim is None and blas == "1"
+    assert faults < 2_000, faults

@@ -179,6 +179,41 @@ def _connect(scheduler: str, timeout: float = 7.0):
 RETRY_CHOICES = ("user-error", "planning-error", "not-clean")
 
 
+def local_cluster(n: int):
+    """A LocalCluster of ``n`` worker processes, one thread each, as sweeps run them.
+
+    * Spawned with Ctrl-C ignored (kept across exec): a terminal's Ctrl-C reaches the whole
+      process group, and each worker printed its asyncio traceback; the driver owns Ctrl-C
+      and closes the cluster.
+    * No dashboard, and the scheduler's HTTP server (which it starts anyway) on a free port,
+      not 8787: another cluster holding it gave "Port 8787 is already in use".
+    * Without the ``MALLOC_TRIM_THRESHOLD_`` dask's nanny sets for its workers: that variable
+      also fixes glibc's mmap threshold at 128 kB, so every array above it (a run's samples)
+      came from a fresh mmap, page by page: the reference torque's recursion took 6.5x as long
+      (578k page faults for 20 calls, 2k without), a run 0.69 -> 0.61 s (bench/sweep.py).
+    """
+    import logging
+
+    import dask
+    from distributed import LocalCluster
+
+    spawn_env = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
+                                                  {}).items() if not k.startswith("MALLOC_")}  # fmt: skip
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
+            return LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                scheduler_kwargs={"dashboard_address": ":0"},
+                silence_logs=logging.CRITICAL + 1,
+            )
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def run_sweep(
     specs: list[RunSpec],
     out: Path,
@@ -199,7 +234,7 @@ def run_sweep(
     import logging
 
     import dask
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
     from distributed.scheduler import KilledWorker
 
     out = Path(out).resolve()
@@ -261,23 +296,7 @@ def run_sweep(
             if client is None:
                 n = workers or os.cpu_count() or 1
                 threads = max(1, (os.cpu_count() or 1) // n)
-                # Workers spawned with Ctrl-C ignored (kept across exec): a terminal's Ctrl-C
-                # reaches the whole process group, and each worker printed its asyncio
-                # traceback; the driver owns Ctrl-C and closes the cluster. No dashboard, and
-                # the scheduler's HTTP server (which it starts anyway) on a free port, not
-                # 8787: another cluster holding it gave "Port 8787 is already in use".
-                previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-                try:
-                    cluster = LocalCluster(
-                        n_workers=n,
-                        threads_per_worker=1,
-                        processes=True,
-                        dashboard_address=None,
-                        scheduler_kwargs={"dashboard_address": ":0"},
-                        silence_logs=logging.CRITICAL + 1,
-                    )
-                finally:
-                    signal.signal(signal.SIGINT, previous)
+                cluster = local_cluster(n)
                 client = Client(cluster)
             futures = {
                 client.submit(execute, s, threads, key=s.run_id, pure=False): s for s in todo
