@@ -271,3 +271,22 @@ def test_local_workers_keep_glibcs_adaptive_malloc():
         cluster.close()
     assert trim is None and blas == "1"
     assert faults < 2_000, faults
+
+
+def test_a_worker_started_with_dasks_malloc_setting_undoes_it():
+    """A `dask worker` of the user's own starts its processes with MALLOC_TRIM_THRESHOLD_:
+    a run's first step (adaptive_malloc) raises glibc's thresholds again, and the same
+    temporaries no longer fault in page by page (~12,000 faults before it)."""
+    code = (
+        "import sys; sys.path[:0] = [%r, %r]\n"
+        "from test_sweep import _worker_facts\n"
+        "from sim.app.sweep import adaptive_malloc\n"
+        "before = _worker_facts()[2]\n"
+        "acted = adaptive_malloc()\n"
+        "print(before, acted, _worker_facts()[2], adaptive_malloc())\n"
+    ) % (str(Path(__file__).parent), str(Path(__file__).parent.parent))
+    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()  # fmt: skip
+    before, acted, after, again = int(out[0]), out[1], int(out[2]), out[3]
+    assert before > 5_000 and acted == "True" and after < 2_000 and again == "False"

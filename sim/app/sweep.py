@@ -70,6 +70,7 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
 
     if kernel_threads is not None:
         numba.set_num_threads(max(1, min(kernel_threads, numba.config.NUMBA_NUM_THREADS)))
+    adaptive_malloc()
 
     from sim.app.job import JobOptions, run_scenario
 
@@ -177,6 +178,31 @@ def _connect(scheduler: str, timeout: float = 7.0):
 
 
 RETRY_CHOICES = ("user-error", "planning-error", "not-clean")
+
+
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
+
+
+def adaptive_malloc() -> bool:
+    """In a process started with ``MALLOC_TRIM_THRESHOLD_`` (a ``dask worker``'s nanny sets
+    it; :func:`local_cluster` does not), raise glibc's mmap and trim thresholds to 32 and
+    64 MiB, once: that variable pins the mmap threshold at 128 kB, and every larger array then
+    comes from a fresh mmap faulted in page by page. True where it acted."""
+    global _MALLOC_DONE
+    if _MALLOC_DONE or "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return False
+    _MALLOC_DONE = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.mallopt(_M_MMAP_THRESHOLD, 32 << 20)
+                    and libc.mallopt(_M_TRIM_THRESHOLD, 64 << 20))  # fmt: skip
+    except (OSError, AttributeError):  # not glibc: its own allocator, left as it is
+        return False
+
+
+_MALLOC_DONE = False
 
 
 def local_cluster(n: int):
