@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-# Most costly first (compile seconds on 2 cores, two workers at once: IK 10, the world query 7,
-# the line tracker 5, the quintics' peaks 2); worker w of W takes groups w, w + W, ... first.
-GROUPS = ("ik", "world", "timing", "line")
+# Most costly first (compile seconds on 2 cores, two workers at once: IK 10, the RRT-Connect 9,
+# the world query 7, the line tracker 5, the quintics' peaks 2); worker w of W takes groups
+# w, w + W, ... first: with two, one compiles IK, the world query and the time laws while the
+# other compiles the RRT and the line tracker.
+GROUPS = ("ik", "rrt", "world", "line", "timing")
 
 
 def _robot():
@@ -75,6 +77,7 @@ def _line() -> None:
 
 
 def _timing() -> None:
+    from planners.dynamics import inverse_dynamics
     from planners.trajectory import joint_trajectory
     from planners.transforms import rotation_log
 
@@ -82,9 +85,33 @@ def _timing() -> None:
     nodes = np.stack([robot.home, robot.home + 0.2, robot.home + 0.3])
     joint_trajectory(nodes, robot.limits, via="continuous", dt=0.001, joint_limits=robot.qlim)
     rotation_log(np.eye(3))
+    q = nodes[:2]
+    inverse_dynamics(robot, q, q, q)  # the simulator's reference torque (its chain's frames)
 
 
-_RUN = {"ik": _ik, "world": _world, "line": _line, "timing": _timing}
+def _rrt() -> None:
+    """The compiled RRT-Connect (the ``pso`` search's first stage and the ``rrt`` method) on
+    a segment blocked by a sphere, through :func:`planners.search.rrt.rrt_nodes`."""
+    from planners.plan import validity_of
+    from planners.scenario import scenario_from_dict
+    from planners.search import SegmentSearch
+    from planners.search.rrt import rrt_nodes
+
+    table = {
+        "name": "warmup",
+        "robot": "puma560",
+        "waypoints": [{"position": [0.5, -0.3, 0.4]}, {"position": [0.5, 0.3, 0.4]}],
+        "obstacles": [{"shape": "sphere", "position": [0.5, 0.0, 0.4], "size": [0.08]}],
+    }
+    scenario = scenario_from_dict(table, source="warmup")
+    validity = validity_of(scenario)
+    q_a = scenario.robot.home
+    q_b = q_a + np.where(np.arange(scenario.robot.n) == 0, 0.6, 0.0)
+    problem = SegmentSearch(scenario, validity, validity.coarse(20), q_a, q_b, 0)
+    rrt_nodes(problem, rounds=50)
+
+
+_RUN = {"ik": _ik, "world": _world, "line": _line, "timing": _timing, "rrt": _rrt}
 
 
 def warm(groups=GROUPS, worker: int = 0, workers: int = 1) -> None:

@@ -313,36 +313,33 @@ def _dispatchers():
 
 _COMPILE_ONCE = """
 from dataclasses import replace
-from numba.core import event
 from planners.plan import plan, pure_pso_study
 from planners.scenario import demo_scenarios, load_scenario
 from planners.warmup import warm
+from sim.evaluate import evaluate
 import test_kernels
 warm()
-compiled = []
-class Listener(event.Listener):
-    def on_start(self, ev):
-        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
-    def on_end(self, ev):
-        pass
-event.register("numba:compile", Listener())
+warmed = {name: set(d.overloads) for name, d in test_kernels._dispatchers()}
 for path in demo_scenarios():
     scenario = load_scenario(path)
-    pure_pso_study(plan(scenario))
+    pure_pso_study(evaluate(scenario).result)
     plan(replace(scenario, interpolation="joint", via="continuous", timing="time_optimal"))
 for name, d in test_kernels._dispatchers():
     if len(d.signatures) > 1:
         print(name, d.signatures)
-if compiled:
-    print("compiled after warm():", sorted(set(compiled)))
+later = sorted(name for name, d in test_kernels._dispatchers() if set(d.overloads) - warmed[name])
+if later:
+    print("compiled or loaded after warm():", later)
 """
 
 
 def test_every_kernel_compiles_once_and_warm_covers_what_runs_need():
-    """In a fresh process, planners.warmup.warm() and then everything a run does (the demos'
-    Cartesian lines and a joint-mode continuous variant under time_optimal, the pure-PSO
-    study): nothing compiles after warm() (it covers what runs need, so workers that warm first
-    compile everything a run needs, each kernel once), and each kernel has one type signature.
+    """In a fresh process, planners.warmup.warm() and then everything a run does (the demos
+    planned, searched around their obstacles and simulated, a joint-mode continuous variant
+    under time_optimal, the pure-PSO study): no kernel is compiled or loaded after warm() (it
+    covers what runs need, so workers that warm first compile everything a run needs, each
+    kernel once, and a run starts on loaded kernels), whatever the cache holds, and each
+    kernel has one type signature.
     A second signature means a caller passes other array types (read-only, non-contiguous) or
     a literal constant, and the first run compiles that kernel again."""
     import subprocess
@@ -364,7 +361,7 @@ import test_kernels
 warm(worker=int(sys.argv[1]), workers=2)
 for name, d in test_kernels._dispatchers():
     for sig, n in d._cache_misses.items():
-        print(name, n)
+        print(name + str(sig).replace(" ", ""), n)  # per signature: a callee may have two
 """
 
 

@@ -34,19 +34,23 @@ def scenario_count(paths: list[str]) -> int:
 def kernel_groups(paths: list[str]) -> tuple[str, ...]:
     """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs IK,
     the world query and the time laws; the line tracker only a run with Cartesian lines (the
-    default interpolation). Read with tomllib alone; an unreadable file counts as Cartesian
-    (it will be reported as the user error it is by the parent)."""
+    default interpolation), the RRT-Connect only one with obstacles (the searches start with
+    it). Read with tomllib alone; an unreadable file counts as needing both (it will be
+    reported as the user error it is by the parent)."""
     import tomllib
 
-    lines = False
+    lines = rrt = False
     for path in [Path(p) for p in paths] or sorted(DEMO_DIR.glob("*.toml")):
         try:
             if path.stat().st_size > 2**20:  # not worth parsing twice: the parent will judge it
                 raise ValueError(path)
-            lines = lines or tomllib.loads(path.read_text()).get("interpolation") != "joint"
+            table = tomllib.loads(path.read_text())
+            lines = lines or table.get("interpolation") != "joint"
+            rrt = rrt or bool(table.get("obstacles"))
         except (OSError, ValueError, AttributeError, RecursionError):
-            lines = True
-    return ("ik", "world", "line", "timing") if lines else ("ik", "world", "timing")
+            lines = rrt = True
+    # (planners.warmup.warm orders them; planners is not imported here)
+    return ("ik", "world", "timing") + (("line",) if lines else ()) + (("rrt",) if rrt else ())
 
 
 class Workers:
