@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-# Most costly first (compile seconds on 2 cores, two workers at once: IK 10, the RRT-Connect 9,
-# the world query 7, the line tracker 5, the quintics' peaks 2); worker w of W takes groups
-# w, w + W, ... first: with two, one compiles IK, the world query and the time laws while the
-# other compiles the RRT and the line tracker.
-GROUPS = ("ik", "rrt", "world", "line", "timing")
+# Compile seconds on 2 cores, two workers at once: IK 10, the RRT-Connect 9, the world query 7,
+# the line tracker 5, the time laws 2. Worker w of W takes groups w, w + W, ... first: in this
+# order two workers get IK, the line tracker and the time laws (17 s), and the RRT-Connect and
+# the world query (16 s; the RRT compiles much of the world query as its callees).
+GROUPS = ("ik", "rrt", "line", "world", "timing")
 
 
 def _robot():
