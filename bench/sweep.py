@@ -42,8 +42,8 @@ def timed_sweep(suite, out, settings, workers, plots=True):
 
 
 def throughput(root: Path, runs: int) -> None:
-    """``runs`` generated scenes (half per arm) swept with 2 local workers and ``--no-plots``,
-    as ``armsim sweep`` runs them: the rate, the projection to 10^4 runs, and where a run's time
+    """``runs`` generated scenes (half per arm) swept with 2 local workers and ``--no-plots``
+    (and without ``--arrays``), as ``armsim sweep`` runs them: the rate, the projection to 10^4 runs, and where a run's time
     goes (its own total, planning and simulation from the database; the rest of the wall per
     run is the driver's and dask's)."""
     suite = root / "throughput"
@@ -68,6 +68,9 @@ def throughput(root: Path, runs: int) -> None:
           f"{np.median(other):.3f} s median / {other.mean():.3f} mean (goal <= 0.1 s)")  # fmt: skip
     print(f"  outside the runs (cluster start, scheduling, the driver's writes): "
           f"{wall - total.sum() / 2:.1f} s of {wall:.0f} s")  # fmt: skip
+    disk = sum(f.stat().st_size for f in (root / "tp").rglob("*") if f.is_file())
+    print(f"  on disk: {disk / len(rows) / 1e3:.0f} kB a run (no --arrays) -> "
+          f"{disk / len(rows) * 1e4 / 1e9:.2f} GB for 10^4 runs")  # fmt: skip
     statuses = {}
     for r in rows:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1

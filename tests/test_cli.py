@@ -458,3 +458,19 @@ def test_view_says_in_one_line_why_it_cannot_and_replays_where_it_can(tiny_run, 
     assert view_module.view(out, "avoiding", loops=1) == 0
     with np.load(out / "avoiding" / "trajectory.npz") as z:
         np.testing.assert_array_equal(np.array(shown), z["sim_q"])
+
+
+def test_view_of_a_run_kept_without_arrays_says_how_to_make_them(tiny_run, tmp_path):
+    """A sweep run without --arrays has scene.xml and scenario.toml but no trajectory.npz:
+    one line, exit 2, naming the command that makes the run again with them."""
+    import shutil
+
+    _, _, out = tiny_run
+    run = tmp_path / "run"
+    run.mkdir()
+    for name in ("scene.xml", "scenario.toml", "metrics.json"):
+        shutil.copy(out / name, run / name)
+    res = subprocess.run([sys.executable, "-m", "sim", "view", str(run)], capture_output=True,
+                         text=True)  # fmt: skip
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert "--arrays" in res.stderr and f"armsim run {run / 'scenario.toml'}" in res.stderr

@@ -84,7 +84,7 @@ def test_sweep_on_a_local_cluster_and_resume(suite, tmp_path):
             )
             assert (r["status"] == "ok") == metrics["clean"]
             run = tmp_path / "runs" / r["run_id"]
-            assert not list(run.glob("*.png")) and (run / "avoiding" / "trajectory.npz").is_file()
+            assert not list(run.glob("*.png")) and not (run / "avoiding").exists()  # no arrays
             assert "plots" not in metrics["timing_s"]
     assert sum(r["status"] == "ok" for r in rows) >= 6
     again = run_sweep(specs, tmp_path, workers=2, progress=False)  # resumed: nothing to do

@@ -140,6 +140,16 @@ def test_one_study_per_folder_resumed_widened_or_refused(tmp_path):
     assert counts["skipped"] == 0
     assert all((out / "runs" / s.run_id / "velocity.png").is_file() for s in with_plots)
     assert json.loads((out / "sweep.json").read_text())["plots"] is True
+    # Runs keep no trajectory arrays unless asked (5-15 MB a run); asked of recorded runs,
+    # they are made, and they are the run's own bits (armsim run of its scenario.toml).
+    run = out / "runs" / with_plots[0].run_id
+    assert not list(run.rglob("*.npz")) and (run / "metrics.json").is_file()
+    with_arrays = plan_sweep([str(suite)], [0], [()], out, plots=True, arrays=True)
+    assert run_sweep(with_arrays, out, workers=2, progress=False)["skipped"] == 0
+    assert all((out / "runs" / s.run_id / p / "trajectory.npz").is_file()
+               for s in with_arrays for p in ("shortest", "avoiding"))  # fmt: skip
+    assert json.loads((out / "sweep.json").read_text())["arrays"] is True
+    assert run_sweep(with_arrays, out, workers=2, progress=False)["skipped"] == 2
 
 
 def test_crashes_are_retried_and_user_errors_on_request(tmp_path):

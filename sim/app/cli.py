@@ -352,6 +352,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument(
         "--no-plots", action="store_true", help="skip every run's figures (~40 %% of a run)"
     )
+    sw.add_argument(
+        "--arrays",
+        action="store_true",
+        help="keep every run's trajectory.npz (5-15 MB a run: 10^4 runs are ~150 GB; without "
+        "it a run keeps its metrics and scenario.toml, from which `armsim run` makes them again, "
+        "bit for bit)",
+    )
     sw.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     sw.set_defaults(func=_cmd_sweep)
 

@@ -20,12 +20,13 @@ from sim.scene import scene_assets
 
 @dataclass(frozen=True)
 class JobOptions:
-    """What a job writes besides the arrays and metrics: ``plots`` (PNG figures), ``render``
-    (MP4s, with ``render_options``); ``force`` replaces an existing folder; ``quiet`` shows
-    no progress bar."""
+    """What a job writes besides its metrics: ``arrays`` (each path's ``trajectory.npz``, ~5-15
+    MB a run), ``plots`` (PNG figures), ``render`` (MP4s, with ``render_options``); ``force``
+    replaces an existing folder; ``quiet`` shows no progress bar."""
 
     render: bool = True
     plots: bool = True
+    arrays: bool = True
     force: bool = False
     quiet: bool = False
     render_options: RenderOptions = RenderOptions()
@@ -47,7 +48,7 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
         (tmp / "scenario.toml").write_text(to_toml(scenario_table(scenario)))
         for name, text in scene_assets(scenario.robot).items():  # a converted URDF
             (tmp / name).write_text(text)
-        for name in PATH_NAMES:
+        for name in PATH_NAMES if options.arrays else ():
             (tmp / name).mkdir()
             output.write_trajectory(
                 tmp / name / "trajectory.npz", scenario.robot, result.path(name), sims[name]

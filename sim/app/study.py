@@ -37,6 +37,7 @@ class RunSpec:
     plots: bool = True  # (not part of run_id: the figures do not change the results)
     name: str = ""
     digest: str = ""
+    arrays: bool = False  # each path's trajectory.npz (~5-15 MB a run; not part of run_id)
 
     @property
     def run_id(self) -> str:
@@ -184,21 +185,23 @@ MANIFEST = "sweep.json"
 class Definition:
     """What a sweep folder studies (``DIR/sweep.json``): ``inputs`` ((absolute path, SHA-256)
     pairs), ``seeds``, ``settings`` (combinations, as lists of [key, value]); ``render`` and
-    ``plots`` say what its runs write (widened, never narrowed, by a later command)."""
+    ``plots`` and ``arrays`` say what its runs write (widened, never narrowed, by a later
+    command)."""
 
     inputs: tuple[tuple[str, str], ...]
     seeds: tuple[int, ...]
     settings: tuple[str, ...]  # each combination as canonical JSON
     render: bool = False
     plots: bool = True
+    arrays: bool = False
 
     @staticmethod
-    def of(files, seeds, settings, render: bool, plots: bool) -> Definition:
+    def of(files, seeds, settings, render: bool, plots: bool, arrays: bool = False) -> Definition:
         from sim.metrics import file_sha256
 
         inputs = tuple(sorted((str(f), file_sha256(str(f))) for f in files))
         combos = tuple(sorted(json.dumps([list(kv) for kv in c]) for c in settings))
-        return Definition(inputs, tuple(sorted(set(seeds))), combos, render, plots)
+        return Definition(inputs, tuple(sorted(set(seeds))), combos, render, plots, arrays)
 
     def differences(self, other: Definition) -> list[str]:
         """How ``other`` (this command's) differs from this one (the folder's), in words."""
@@ -227,6 +230,7 @@ class Definition:
             tuple(sorted(set(self.settings) | set(other.settings))),
             self.render or other.render,
             self.plots or other.plots,
+            self.arrays or other.arrays,
         )
 
     def write(self, out: Path) -> None:
@@ -235,7 +239,8 @@ class Definition:
         text = json.dumps({"format": 1, "armsim": armsim_version(),
                            "inputs": [list(i) for i in self.inputs], "seeds": list(self.seeds),
                            "settings": [json.loads(c) for c in self.settings],
-                           "render": self.render, "plots": self.plots}, indent=2)  # fmt: skip
+                           "render": self.render, "plots": self.plots,
+                           "arrays": self.arrays}, indent=2)  # fmt: skip
         tmp = out / f".{MANIFEST}.tmp"
         tmp.write_text(text + "\n")
         tmp.replace(out / MANIFEST)
@@ -250,7 +255,7 @@ class Definition:
             return Definition(
                 tuple(tuple(i) for i in d["inputs"]), tuple(d["seeds"]),
                 tuple(sorted(json.dumps(c) for c in d["settings"])), bool(d["render"]),
-                bool(d["plots"]),
+                bool(d["plots"]), bool(d.get("arrays", True)),  # (before --arrays: always)
             )  # fmt: skip
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SweepError(f"{path}: not a sweep manifest ({exc}); nothing was changed") from None
@@ -285,7 +290,8 @@ def settle_definition(
     return new
 
 
-def plan_sweep(inputs, seeds, settings, out, render=False, plots=True) -> list[RunSpec]:
+def plan_sweep(inputs, seeds, settings, out, render=False, plots=True,
+               arrays=False) -> list[RunSpec]:  # fmt: skip
     """Every run of scenarios x settings x seeds, each with its content identity
     (:func:`identity`); the same content twice (two folders, one file) is one run. A scenario
     file that cannot be read is one run of its own (recorded as its user error); a setting
@@ -305,12 +311,14 @@ def plan_sweep(inputs, seeds, settings, out, render=False, plots=True) -> list[R
                 digest = hashlib.sha256(Path(f).read_bytes() + key).hexdigest()
                 for s in seeds:
                     spec = RunSpec(str(f), s, combo, out, render, plots, Path(f).stem,
-                                   hashlib.sha256(f"{digest}{s}".encode()).hexdigest())  # fmt: skip
+                                   hashlib.sha256(f"{digest}{s}".encode()).hexdigest(),
+                                   arrays)  # fmt: skip
                     specs.setdefault(spec.run_id, spec)
                 continue
             for s in seeds:
                 sc = base.with_seed(s)
-                spec = RunSpec(str(f), s, combo, out, render, plots, sc.name, identity(sc))
+                spec = RunSpec(str(f), s, combo, out, render, plots, sc.name, identity(sc),
+                               arrays)  # fmt: skip
                 specs.setdefault(spec.run_id, spec)
     return list(specs.values())
 

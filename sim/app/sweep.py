@@ -91,7 +91,10 @@ def execute(spec: RunSpec, kernel_threads: int | None = None) -> dict:
         )
         out = Path(spec.out) / "runs" / spec.run_id
         m = run_scenario(
-            scenario, out, JobOptions(render=spec.render, plots=spec.plots, force=True, quiet=True)
+            scenario,
+            out,
+            JobOptions(render=spec.render, plots=spec.plots, arrays=spec.arrays, force=True,
+                       quiet=True),  # fmt: skip
         )
         sh, av = m["paths"]["shortest"], m["paths"]["avoiding"]
         track = np.asarray(av["tracking_error_rad"]["max"])
@@ -294,7 +297,8 @@ def run_sweep(
         combos = list({json.dumps(s.settings): s.settings for s in specs}.values())
         render = any(s.render for s in specs)
         plots = any(s.plots for s in specs)
-        definition = Definition.of(files, seeds, combos, render, plots)
+        arrays = any(s.arrays for s in specs)
+        definition = Definition.of(files, seeds, combos, render, plots, arrays)
         settle_definition(out, definition, extend, bool(recorded))
         db = ResultsDB(db_path)
         statuses = db.statuses()
@@ -309,6 +313,8 @@ def run_sweep(
                 if spec.render and not (run / "avoiding.mp4").is_file():
                     return True
                 if spec.plots and not (run / "velocity.png").is_file():
+                    return True
+                if spec.arrays and not (run / "avoiding" / "trajectory.npz").is_file():
                     return True
             return False
 
@@ -404,7 +410,8 @@ def run_cli(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers: expected >= 1, got {args.workers}")
     seeds, settings = parse_seeds(args.seeds), parse_settings(args.set or [])
-    specs = plan_sweep(args.inputs, seeds, settings, args.out, args.render, not args.no_plots)
+    specs = plan_sweep(args.inputs, seeds, settings, args.out, args.render, not args.no_plots,
+                       args.arrays)  # fmt: skip
     counts = run_sweep(
         specs,
         Path(args.out),

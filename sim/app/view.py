@@ -19,6 +19,11 @@ def view(run_dir: Path, path: str = "avoiding", loops: int | None = None) -> int
     run_dir = Path(run_dir)
     scene = run_dir / "scene.xml"
     npz = run_dir / path / "trajectory.npz"
+    if scene.is_file() and not npz.is_file() and (run_dir / "scenario.toml").is_file():
+        raise ViewError(
+            f"{run_dir}: no {npz.relative_to(run_dir)} (a sweep keeps arrays only with --arrays); "
+            f"`armsim run {run_dir / 'scenario.toml'} --out DIR` makes this run again with them"
+        )
     for f in (scene, npz):
         if not f.is_file():
             raise ViewError(f"{run_dir}: no {f.relative_to(run_dir)}; is it an armsim run folder?")
