@@ -150,7 +150,7 @@ def _capsules(model, data, bodies, X, path, notes) -> list[LinkCapsule]:
     return caps
 
 
-def _link_inertias(model, data, bodies, X) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def link_inertias_of(model, data, bodies, X) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per link, the bodies welded to its joint's body taken together: mass (n,) [kg], COM
     (n, 3) in X_i and the inertia (n, 3, 3) about it in X_i's axes (at the reference pose)."""
     n = len(bodies)
@@ -267,7 +267,7 @@ def robot_from_model(
     force = None
     if model.nu == n and model.actuator_forcelimited.all():
         force = frozen(np.abs(model.actuator_forcerange).max(axis=1))
-    mass, com, inertia = _link_inertias(model, data, bodies, X)
+    mass, com, inertia = link_inertias_of(model, data, bodies, X)
     robot = Robot(
         name=name, qlim=frozen(qlim), max_velocity=frozen(vel),
         max_acceleration=frozen(acc), link_radii=frozen(radii),

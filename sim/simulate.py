@@ -28,6 +28,7 @@ from planners.kernels.chain import all_frames
 from planners.robots import Robot
 from planners.trajectory import Trajectory
 from planners.validity import range_violation
+from sim.robot_import import link_inertias_of
 from sim.scene import SceneGeoms
 
 ROBOT_OBSTACLE, ROBOT_FLOOR, ROBOT_SELF, OTHER = 0, 1, 2, 3
@@ -129,27 +130,18 @@ def model_bodies(model: mujoco.MjModel, robot: Robot) -> LinkBodies | None:
                                          | mujoco.mjtDisableBit.mjDSBL_SPRING
                                          | mujoco.mjtDisableBit.mjDSBL_DAMPER)):  # fmt: skip
         return None
+    weld = model.body_weldid
+    gravcomp = np.empty(n)
+    for i in range(n):
+        bodies = np.flatnonzero(weld == weld[joint_body[i]])
+        if np.ptp(model.body_gravcomp[bodies]) > 0 or model.body_mass[bodies].sum() <= 0:
+            return None
+        gravcomp[i] = model.body_gravcomp[bodies[0]]
     data = mujoco.MjData(model)
     data.qpos[:] = robot.home
     mujoco.mj_kinematics(model, data)
     X = all_frames(robot.chain, as_input(np.asarray(robot.home, float)[None]))[0]  # (n + 1, 4, 4)
-    mass, com, inertia, gravcomp = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n)
-    weld = model.body_weldid
-    for i in range(n):
-        bodies = np.flatnonzero(weld == weld[joint_body[i]])
-        m_b = model.body_mass[bodies]
-        if np.ptp(model.body_gravcomp[bodies]) > 0 or m_b.sum() <= 0:
-            return None
-        x_b = data.xipos[bodies]
-        c = m_b @ x_b / m_b.sum()
-        I = np.zeros((3, 3))
-        for b, mb, x in zip(bodies, m_b, x_b, strict=True):
-            R_b = data.ximat[b].reshape(3, 3)
-            r = x - c
-            I += R_b @ np.diag(model.body_inertia[b]) @ R_b.T + mb * (r @ r * np.eye(3) - np.outer(r, r))
-        R, o = X[i + 1, :3, :3], X[i + 1, :3, 3]
-        mass[i], com[i], inertia[i] = m_b.sum(), R.T @ (c - o), R.T @ I @ R
-        gravcomp[i] = model.body_gravcomp[bodies[0]]
+    mass, com, inertia = link_inertias_of(model, data, weld[joint_body], X)
     return LinkBodies(mass, com, inertia, gravcomp, model.dof_armature.copy(),
                       model.dof_damping.copy())  # fmt: skip
 

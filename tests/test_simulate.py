@@ -3,6 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
+from test_dynamics import _mj_inverse  # mj_inverse sample by sample
 
 from planners import get_robot
 from planners.collision import CollisionModel
@@ -215,16 +216,8 @@ def test_reference_torque_equals_mj_inverse(spec):
     rng = np.random.default_rng(3)
     q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (400, robot.n))
     qd, qdd = rng.normal(0, 2, q.shape), rng.normal(0, 10, q.shape)
-    d = mujoco.MjData(model)
-    saved = model.opt.disableflags
-    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-    ref = np.empty_like(q)
-    for k in range(len(q)):
-        d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
-        mujoco.mj_inverse(model, d)
-        ref[k] = d.qfrc_inverse
-    model.opt.disableflags = saved
-    np.testing.assert_allclose(sim._reference_torque(q, qd, qdd), ref, atol=1e-9, rtol=0)
+    fast = sim._reference_torque(q, qd, qdd)
+    np.testing.assert_allclose(fast, _mj_inverse(model, q, qd, qdd), atol=1e-9, rtol=0)
 
 
 def test_reference_torque_falls_back_to_mj_inverse_where_the_recursion_does_not_reach():
@@ -236,10 +229,7 @@ def test_reference_torque_falls_back_to_mj_inverse_where_the_recursion_does_not_
     sim = Simulator(model, robot)
     assert sim.bodies is None
     q = np.tile(robot.home, (3, 1)) + 0.1
-    tau = sim._reference_torque(q, np.zeros_like(q), np.zeros_like(q))
-    d = mujoco.MjData(model)
-    d.qpos[:] = q[0]
-    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-    mujoco.mj_inverse(model, d)
-    np.testing.assert_allclose(tau[0], d.qfrc_inverse, atol=1e-12)
+    zero = np.zeros_like(q)
+    tau = sim._reference_torque(q, zero, zero)
+    np.testing.assert_allclose(tau, _mj_inverse(model, q, zero, zero), atol=1e-12)
     assert abs(tau[0, 1]) > 0.1  # the spring's torque is in it
