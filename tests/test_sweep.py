@@ -258,7 +258,7 @@ def test_local_workers_keep_glibcs_adaptive_malloc():
     """Sweep workers are spawned without dask's MALLOC_TRIM_THRESHOLD_ (which also pins the
     mmap threshold, so each large temporary array is mmapped and faulted in page by page),
     and keep the one-thread BLAS setting: 50 rounds of 480 kB temporaries fault in about a
-    round's pages, not 50 rounds' (~12,000 pages)."""
+    round's pages, not 50 rounds' (~12,000 pages). The scheduler steals no work."""
     from distributed import Client
 
     from sim.app.sweep import local_cluster
@@ -267,10 +267,12 @@ def test_local_workers_keep_glibcs_adaptive_malloc():
     try:
         with Client(cluster) as client:
             trim, blas, faults = client.submit(_worker_facts, pure=False).result()
+        stealing = "stealing" in cluster.scheduler.extensions  # queued runs: nothing to steal
     finally:
         cluster.close()
     assert trim is None and blas == "1"
     assert faults < 2_000, faults
+    assert not stealing
 
 
 def test_a_worker_started_with_dasks_malloc_setting_undoes_it():

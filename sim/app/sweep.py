@@ -220,6 +220,10 @@ def local_cluster(n: int):
       also fixes glibc's mmap threshold at 128 kB, so every array above it (a run's samples)
       came from a fresh mmap, page by page: the reference torque's recursion took 6.5x as long
       (578k page faults for 20 calls, 2k without), a run 0.69 -> 0.61 s (bench/sweep.py).
+    * Without work stealing: the runs wait in the scheduler's queue until a worker is free
+      (dask's queuing), so there is nothing to steal, and its balancing pass over the workers'
+      occupancy took the driver's share of the cores (with 10^4 runs queued, WorkStealing
+      was the driver's busiest frame, the driver at 13-20 % of a core).
     """
     import logging
 
@@ -230,7 +234,8 @@ def local_cluster(n: int):
                                                   {}).items() if not k.startswith("MALLOC_")}  # fmt: skip
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env,
+                              "distributed.scheduler.work-stealing": False}):  # fmt: skip
             return LocalCluster(
                 n_workers=n,
                 threads_per_worker=1,
