@@ -29,6 +29,7 @@ those differences is its ``slack`` (>= 0 free).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -247,6 +248,43 @@ class CollisionModel:
         out = self._query(q, margins, cutoff, True)
         return out[7], out[8]
 
+    def minima(
+        self,
+        q: np.ndarray,
+        segment: np.ndarray | None = None,
+        segments: int = 1,
+        margins: Margins | None = None,
+        stride: int = 64,
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Exact per-segment minima of the world query over samples q (m, n) of one motion,
+        solving the obstacles only at the samples that could hold a minimum
+        (:func:`planners.kernels.world.trajectory_minima`).
+
+        Args:
+            segment: (m,) nondecreasing segment of each sample (None: all in segment 0).
+            segments: how many segments there are (K).
+            margins: None for the obstacle, floor and self distances; else the slack against
+                these margins alone (column 0).
+            stride: every stride-th sample is measured first, to bound the minima.
+
+        Returns:
+            best (K, 3) [m] and at (K, 3) (the first sample holding each, -1 where a kind has
+            nothing), as the kernel returns them, and at how many samples the obstacles were
+            solved.
+        """
+        q = as_input(np.atleast_2d(np.asarray(q, dtype=float)))
+        if segment is None:
+            segment = np.zeros(len(q), dtype=np.int64)
+        segment = as_input(segment, dtype=np.int64)
+        # The golden-section search's bracket bounds the query's error below Lipschitz: 2 m of
+        # capsule axis at most, times the bracket's fraction.
+        tol = 1e-9 + 2.0 * kdistance.GOLDEN ** self.iterations
+        slack_only = margins is not None
+        return kworld.trajectory_minima(
+            self.robot.chain, self.kernel_world, q, segment, int(segments), self.capsule_lever,
+            _margin_array(margins if slack_only else Margins()), slack_only, int(stride), tol,
+        )  # fmt: skip
+
     def bounded_violations(
         self,
         q: np.ndarray,
@@ -276,26 +314,37 @@ class CollisionModel:
         p0, p1 = kworld.capsule_segments(self.robot.chain, self.kernel_world, q)
         return p0, p1, self.kernel_world.radius.copy()
 
-    @property
-    def lever(self) -> np.ndarray:
-        """(n,) [m/rad, or m/m for a prismatic joint] a bound of how far any capsule point
-        moves per unit of joint i's motion (certified motion, planners.kernels.rrt): joint i
-        turns frames X_{i+1} ... X_n about the z axis of X_i, so a capsule endpoint p fixed in
-        X_f (f > i) lies within sum_{j=i}^{f-1} |t_j| + |p| of that axis (t_j the translation
-        of the fixed transform F_j; for a prismatic joint the largest extension is added). An
-        endpoint in X_i itself is on joint i's axis (the capsule rule) and does not move."""
+    @cached_property
+    def capsule_lever(self) -> np.ndarray:
+        """(C, n) [m/rad, or m/m for a prismatic joint] per capsule, a bound of how far any of
+        its points moves per unit of joint i's motion (certified motion, planners.kernels.rrt):
+        joint i turns frames X_{i+1} ... X_n about the z axis of X_i, so a capsule endpoint p
+        fixed in X_f (f > i) lies within sum_{j=i}^{f-1} |t_j| + |p| of that axis (t_j the
+        translation of the fixed transform F_j; for a prismatic joint the largest extension is
+        added, and a point moves by the extension itself: 1). An endpoint in X_i itself is on
+        joint i's axis (the capsule rule) and does not move; a capsule fixed in X_0 has a row
+        of zeros."""
         c, robot = self.robot.chain, self.robot
         t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
         t = t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
-        frames = self.kernel_world.cap_frame.reshape(-1)
-        radius = np.linalg.norm(self.kernel_world.cap_point.reshape(-1, 3), axis=1)
-        lever = np.zeros(robot.n)
+        frames = self.kernel_world.cap_frame  # (C, 2)
+        radius = np.linalg.norm(self.kernel_world.cap_point, axis=2)  # (C, 2)
+        lever = np.zeros((len(frames), robot.n))
         for i in range(robot.n):
-            moved = frames > i
-            if moved.any():
-                reach = np.array([t[i:f].sum() for f in frames[moved]]) + radius[moved]
-                lever[i] = 1.0 if c.prismatic[i] else reach.max()
+            for k, f in enumerate(frames):
+                moved = f > i
+                if moved.any():
+                    reach = max(t[i:e].sum() + r for e, r in zip(f[moved], radius[k][moved]))
+                    lever[k, i] = 1.0 if c.prismatic[i] else reach
         return lever
+
+    @cached_property
+    def lever(self) -> np.ndarray:
+        """(n,) the largest of :attr:`capsule_lever` over the capsules: a bound of how far any
+        capsule point moves per unit of joint i's motion."""
+        if not len(self.kernel_world.cap_frame):
+            return np.zeros(self.robot.n)
+        return self.capsule_lever.max(axis=0)
 
     @property
     def floor_caps(self) -> np.ndarray:

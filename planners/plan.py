@@ -21,7 +21,7 @@ from planners.ik import POSITION_ONLY, IKOptions, IKResult, solve_ik_batch
 from planners.pso import RING_CONSTRICTION, PSOOptions
 from planners.scenario import Scenario
 from planners.shortest import check_reach, shortest_trajectory, solve_waypoints, visiting_order
-from planners.trajectory import Trajectory, path_length, segment_index
+from planners.trajectory import Trajectory, path_length
 from planners.validity import JOINT_RANGE_TOL, DenseCheck, Validity
 
 PATH_NAMES = ("shortest", "avoiding")
@@ -74,11 +74,11 @@ class PlannedPath:
 
     @property
     def min_floor_distance(self) -> float:
-        return float(self.dense.world.floor.min())
+        return float(self.dense.floor.min())
 
     @property
     def min_self_distance(self) -> float:
-        return float(self.dense.world.self.min())
+        return float(self.dense.self.min())
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,19 +110,11 @@ class PlanResult:
         return self.avoiding.total_time / max(self.shortest.total_time, 1e-12)
 
 
-def _segment_minima(values: np.ndarray, t: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Smallest of values (N,) at times t (N,) within each segment between ``times``."""
-    idx = segment_index(times, t)
-    out = np.full(len(times) - 1, np.inf)
-    np.minimum.at(out, idx, values)
-    return out
-
-
 def summarise(name: str, validity: Validity, traj: Trajectory, q_wp, vias) -> PlannedPath:
     """A :class:`PlannedPath` from its trajectory, measured densely."""
-    dense = validity.dense(traj)
     index = np.concatenate([[0], np.cumsum([len(v) + 1 for v in vias])])
     times = traj.node_times[index]
+    dense = validity.dense(traj, times)
     return PlannedPath(
         name=name,
         q_waypoints=np.asarray(q_wp),
@@ -134,9 +126,9 @@ def summarise(name: str, validity: Validity, traj: Trajectory, q_wp, vias) -> Pl
         ee_path_length=path_length(dense.ee),
         min_clearance=dense.min_clearance,
         dense=dense,
-        segment_clearance=_segment_minima(dense.clearance, dense.t, times),
-        segment_slack=_segment_minima(dense.slack, dense.t, times),
-        segment_range_violation=-_segment_minima(-dense.range_violation, dense.t, times),
+        segment_clearance=dense.obstacle,
+        segment_slack=dense.segment_slack,
+        segment_range_violation=dense.segment_range_violation,
     )
 
 

@@ -15,9 +15,10 @@ from typing import Sequence
 
 import numpy as np
 
-from planners.collision import CollisionModel, Margins, WorldDistances
+from planners.collision import CollisionModel, Margins
 from planners.geometry import Obstacle
 from planners.robots import Robot
+from planners.trajectory import segment_index
 
 JOINT_RANGE_TOL = 1e-9  # [rad] a planned sample may lie this far outside the joint range
 DENSE_DT = 0.001  # [s] a trajectory is checked at least every millisecond ...
@@ -40,30 +41,48 @@ def range_violation(q: np.ndarray, qlim: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class DenseCheck:
-    """Dense samples of a trajectory with their distances: ``t`` (N,), ``q`` (N, n), ``ee``
-    (N, 3); ``world`` the smallest obstacle / floor / self distance per sample [m];
-    ``slack`` (N,) min over kinds of distance - margin [m] (>= 0 free); ``range_violation``
-    (N,) how far the sample lies outside the joint range [rad] (0 inside)."""
+    """Dense samples of a trajectory and the smallest distances over them: ``t`` (N,), ``q``
+    (N, n), ``ee`` (N, 3); ``segment`` (N,) which segment each sample lies in (between the
+    times :meth:`Validity.dense` was given); per segment (K,) the smallest ``obstacle``,
+    ``floor`` and ``self`` distance [m] over its samples (+inf where there is nothing of a
+    kind), exact: the same as measuring every sample (:meth:`CollisionModel.minima`);
+    ``range_violation`` (N,) how far each sample lies outside the joint range [rad] (0 inside);
+    ``margins`` the margins the slack is taken against; ``measured``: how many samples the
+    minima needed measured."""
 
     t: np.ndarray
     q: np.ndarray
     ee: np.ndarray
-    world: WorldDistances
-    slack: np.ndarray
+    segment: np.ndarray
+    obstacle: np.ndarray
+    floor: np.ndarray
+    self: np.ndarray
     range_violation: np.ndarray
+    margins: Margins
+    measured: int = 0
 
     @property
-    def clearance(self) -> np.ndarray:
-        """(N,) smallest obstacle distance per sample [m]."""
-        return self.world.obstacle
+    def segment_slack(self) -> np.ndarray:
+        """(K,) per segment the smallest distance - margin over every kind [m] (>= 0 free)."""
+        m = self.margins
+        return np.minimum(np.minimum(self.obstacle - m.obstacle, self.floor - m.floor),
+                          self.self - m.self)  # fmt: skip
+
+    @property
+    def segment_range_violation(self) -> np.ndarray:
+        """(K,) per segment how far its worst sample lies outside the joint range [rad]."""
+        out = np.zeros(len(self.obstacle))
+        np.maximum.at(out, self.segment, self.range_violation)
+        return out
 
     @property
     def min_clearance(self) -> float:
-        return float(self.clearance.min()) if self.clearance.size else float("inf")
+        """Smallest obstacle distance [m] (+inf without obstacles)."""
+        return float(self.obstacle.min()) if self.obstacle.size else float("inf")
 
     @property
     def min_slack(self) -> float:
-        return float(self.slack.min()) if self.slack.size else float("inf")
+        return float(self.segment_slack.min()) if self.obstacle.size else float("inf")
 
     @property
     def free(self) -> bool:
@@ -149,22 +168,31 @@ class Validity:
 
     # --- trajectories ---------------------------------------------------------------------
 
-    def dense(self, traj, dt: float = DENSE_DT, ee_step: float = DENSE_EE_STEP) -> DenseCheck:
-        """Sample every dt, subdivide where the end effector moves more than ee_step, and
-        measure every kind of distance at every sample."""
+    def dense(self, traj, times: np.ndarray | None = None, dt: float = DENSE_DT,
+              ee_step: float = DENSE_EE_STEP) -> DenseCheck:  # fmt: skip
+        """Sample every dt, subdivide where the end effector moves more than ee_step, and find
+        the smallest distance of every kind over the samples of each segment between the
+        sorted ``times`` [s] (None: the whole trajectory is one segment)."""
         t, q, ee = self._samples(traj, dt, ee_step)
-        world = self.world.world(q)
-        return DenseCheck(t, q, ee, world, world.slack(self.margins), self.range_violation(q))
+        if times is None or len(times) < 2:
+            segment, K = np.zeros(len(t), dtype=np.int64), 1
+        else:
+            segment, K = segment_index(np.asarray(times, dtype=float), t), len(times) - 1
+        best, _, measured = self.world.minima(q, segment, K)
+        return DenseCheck(t, q, ee, segment, best[:, 0].copy(), best[:, 1].copy(),
+                          best[:, 2].copy(), self.range_violation(q), self.margins,
+                          measured)  # fmt: skip
 
     def free(self, traj) -> FreeCheck:
-        """Whether a trajectory is free on :meth:`dense`'s samples, from the slack alone (the
-        world query's slack-only pass skips the pairs that cannot lower it): a search's test
-        of a candidate, where the per-kind distances of every sample are not needed."""
+        """Whether a trajectory is free on :meth:`dense`'s samples, from the slack alone (its
+        exact minimum, with the sample that holds it): a search's test of a candidate, where
+        the per-kind distances are not needed."""
         _, q, _ = self._samples(traj, DENSE_DT, DENSE_EE_STEP)
-        slack = self.slack(q)
-        k = int(np.argmin(slack))
-        free = float(slack[k]) >= 0.0 and float(self.range_violation(q).max()) <= JOINT_RANGE_TOL
-        return FreeCheck(free, float(slack[k]), q[k])
+        best, at, _ = self.world.minima(q, margins=self.margins)
+        k = max(int(at[0, 0]), 0)
+        slack = float(best[0, 0])
+        free = slack >= 0.0 and float(self.range_violation(q).max()) <= JOINT_RANGE_TOL
+        return FreeCheck(free, slack, q[k])
 
     def _samples(self, traj, dt: float, ee_step: float):
         """Samples (t, q, tool positions) of a trajectory every dt, subdivided where the tool

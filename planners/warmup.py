@@ -58,6 +58,8 @@ def _world() -> None:
     world.slack_and_tool(q, margins)
     world.tool_positions(q)
     world.capsule_segments(q)
+    world.minima(q, np.zeros(3, dtype=np.int64), 1)
+    world.minima(q, margins=margins)
     world.bounded_violations(
         q[None], np.arange(3), np.zeros(1), np.full(1, np.inf), (10.0, 1000.0), margins, 0.02
     )

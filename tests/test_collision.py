@@ -158,3 +158,145 @@ def test_the_compiled_slack_equals_the_distances_minus_their_margins():
                                       world.self - margins.self]), axis=0)  # fmt: skip
         if model.self_pairs.size:
             assert set(binding.tolist()) == {0, 1, 2}, name
+
+
+def _wandering(robot, rng, m, holds=True):
+    """m joint samples (m, n) of a path that wanders through random configurations in small
+    steps, resting now and then (repeated rows), as a trajectory's dense samples do."""
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    knots = rng.uniform(lo, hi, (6, robot.n))
+    s = np.linspace(0.0, len(knots) - 1, m)
+    q = np.stack([np.interp(s, np.arange(len(knots)), knots[:, j]) for j in range(robot.n)], 1)
+    if holds:
+        rest = rng.integers(0, m - 40)
+        q[rest : rest + 30] = q[rest]
+    return q
+
+
+def _worlds():
+    """Worlds of every shape, one with a box against the base (whose capsule no joint moves:
+    the same distance at every sample, so a minimum held by many samples at once)."""
+    return {
+        "puma560": [
+            Obstacle.make("box", [0.45, 0.1, 0.35], [0.06, 0.2, 0.05], [0.0, 0.3, 0.5]),
+            Obstacle.make("cylinder", [-0.2, 0.45, 0.3], [0.04, 0.25]),
+            Obstacle.make("sphere", [0.3, -0.4, 0.6], [0.07]),
+            Obstacle.make("capsule", [0.0, -0.5, 0.2], [0.03, 0.2], [0.7, 0.0, 0.0]),
+        ],
+        "vx300": [
+            Obstacle.make("box", [0.12, 0.0, 0.05], [0.03, 0.1, 0.05]),  # beside the base
+            Obstacle.make("box", [0.3, 0.25, 0.2], [0.01, 0.2, 0.2]),  # a thin wall
+        ],
+        "panda": [Obstacle.make("cylinder", [0.4, 0.0, 0.4], [0.05, 0.3], [1.2, 0.0, 0.0])],
+    }
+
+
+def test_minima_are_those_of_measuring_every_sample():
+    """CollisionModel.minima (branch and bound on certified motion) gives, per segment, the
+    same minimum of every kind, and of the slack, as the world query of every sample, and the
+    same first sample holding it, to the bit; while solving the obstacles at few samples."""
+    from planners.collision import Margins
+
+    margins = Margins(0.02, 0.01, 0.005)
+    rng = np.random.default_rng(11)
+    solved = total = 0
+    for name, obstacles in _worlds().items():
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, obstacles)
+        for trial in range(3):
+            q = _wandering(robot, rng, 3000)
+            K = 4
+            segment = np.sort(rng.integers(0, K, len(q)))
+            segment[:K] = np.arange(K)  # every segment has samples
+            segment = np.sort(segment)
+            every = model.world(q)
+            slack = model.slack(q, margins)
+            best, at, measured = model.minima(q, segment, K, stride=int(rng.integers(8, 100)))
+            for c, kind in enumerate([every.obstacle, every.floor, every.self]):
+                for k in range(K):
+                    rows = np.flatnonzero(segment == k)
+                    j = rows[np.argmin(kind[rows])]
+                    assert best[k, c] == kind[j] and at[k, c] == j, (name, trial, c, k)
+            one, first, _ = model.minima(q, margins=margins)
+            assert one[0, 0] == slack.min() and first[0, 0] == np.argmin(slack), (name, trial)
+            solved += measured
+            total += len(q)
+    assert solved < 0.5 * total  # what it is for: most samples' obstacles never solved
+
+
+def test_minima_of_an_empty_world_and_of_no_samples():
+    robot = get_robot("vx300")
+    model = CollisionModel.make(robot, [], floor=False)
+    q = _wandering(robot, np.random.default_rng(2), 200)
+    best, at, _ = model.minima(q)
+    assert best[0, 0] == np.inf and at[0, 0] == -1 and best[0, 1] == np.inf
+    assert best[0, 2] == model.world(q).self.min()
+    best, at, measured = CollisionModel.make(robot, _worlds()["vx300"]).minima(q[:0])
+    assert np.all(best == np.inf) and np.all(at == -1) and measured == 0
+
+
+def test_capsule_lever_bounds_every_capsule_point():
+    """No point of capsule c moves farther than sum_i capsule_lever[c, i] |dq_i| between two
+    configurations (what the minima and the RRT's certified lines rest on); the capsules fixed
+    in the base have a row of zeros, and lever is the largest over the capsules."""
+    rng = np.random.default_rng(3)
+    for name in ("puma560", "vx300", "panda", "ur5e"):
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, [])
+        lever = model.capsule_lever
+        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (500, robot.n))
+        b = a + rng.normal(0.0, 0.3, a.shape)
+        pa0, pa1, _ = model.capsule_segments(a)
+        pb0, pb1, _ = model.capsule_segments(b)
+        u = rng.random((1, 1, 1))
+        moved = np.linalg.norm((pb0 + u * (pb1 - pb0)) - (pa0 + u * (pa1 - pa0)), axis=-1)
+        ends = np.maximum(np.linalg.norm(pb0 - pa0, axis=-1), np.linalg.norm(pb1 - pa1, axis=-1))
+        bound = np.abs(b - a) @ lever.T  # (500, C)
+        assert np.all(np.maximum(moved, ends) <= bound + 1e-12), name
+        fixed = np.all(model.kernel_world.cap_frame == 0, axis=1)
+        assert np.all(lever[fixed] == 0) and np.all(lever[~fixed].sum(axis=1) > 0)
+        assert np.array_equal(model.lever, lever.max(axis=0))
+
+
+def test_the_closest_pair_hint_changes_no_distance():
+    """The query measures the previous configuration's closest pair first: a trajectory's
+    samples queried together give the same bits as each sample queried alone."""
+    rng = np.random.default_rng(8)
+    for name, obstacles in _worlds().items():
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, obstacles)
+        q = _wandering(robot, rng, 400)
+        together = model.world(q)
+        alone = [model.world(row[None]) for row in q]
+        for field in ("obstacle", "obstacle_index", "obstacle_link", "floor", "self"):
+            assert np.array_equal(getattr(together, field),
+                                  np.concatenate([getattr(w, field) for w in alone])), field  # fmt: skip
+
+
+def test_box_and_cylinder_lower_bounds_stay_below_the_distance():
+    """Beyond the cutoff a box or cylinder answers its lower bound, the SDF at the capsule's
+    middle less half its length (the SDF is 1-Lipschitz): never above the exact distance, and
+    never below the bounding sphere's bound (the distance of the middles less half the length
+    and the obstacle's circumradius), which it replaced."""
+    from planners.kernels import distance as kd
+
+    rng = np.random.default_rng(9)
+    obstacles = [Obstacle.make("box", [0.1, 0.0, 0.2], [0.02, 0.3, 0.2], [0.3, 0.2, 0.1]),
+                 Obstacle.make("cylinder", [0.0, 0.2, 0.1], [0.05, 0.3], [1.0, 0.0, 0.0])]  # fmt: skip
+    shape = np.array([kd.BOX, kd.CYLINDER])
+    position = np.stack([o.position for o in obstacles])
+    rotation = np.stack([o.rotation for o in obstacles])
+    size = np.array([[0.02, 0.3, 0.2], [0.05, 0.3, 0.0]])
+    circumradius = [np.linalg.norm(size[0]), np.hypot(0.05, 0.3)]
+    tighter = 0
+    for _ in range(1000):
+        a, b = rng.uniform(-0.8, 0.8, 3), rng.uniform(-0.8, 0.8, 3)
+        r = rng.uniform(0.0, 0.05)
+        for o in range(2):
+            exact = kd.capsule_obstacle(*a, *b, r, shape, position, rotation, size, o, 60, np.inf)
+            lower = kd.capsule_obstacle(*a, *b, r, shape, position, rotation, size, o, 60, -np.inf)
+            sphere = (np.linalg.norm(0.5 * (a + b) - position[o]) - 0.5 * np.linalg.norm(b - a)
+                      - circumradius[o] - r)  # fmt: skip
+            assert sphere - 1e-12 <= lower <= exact + 1e-12
+            tighter += lower > sphere + 0.05
+    assert tighter > 500  # by centimetres, mostly (the plate and the long cylinder)

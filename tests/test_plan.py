@@ -4,7 +4,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planners import PlanningError, fkine, get_robot
-from planners.plan import plan
+from planners.plan import plan, validity_of
 from planners.scenario import demo_scenarios, load_scenario, scenario_from_dict
 from planners.shortest import visiting_order
 
@@ -18,7 +18,9 @@ def test_demo_shortest_collides_obstacle_path_clears(demo):
     scenario, result = demo
     assert result.shortest.min_clearance < 0  # the point of the demo
     assert result.avoiding.min_clearance >= scenario.planner.clearance
-    assert np.all(result.avoiding.dense.clearance >= scenario.planner.clearance)
+    every = validity_of(scenario).distances(result.avoiding.dense.q)  # every sample, measured
+    assert np.all(every.obstacle >= scenario.planner.clearance)
+    assert every.obstacle.min() == result.avoiding.min_clearance
     assert result.length_overhead > 1.0
     assert len(result.shortest.segment_durations) == len(result.avoiding.segment_durations) == 4
     assert result.shortest.total_time == pytest.approx(result.shortest.segment_durations.sum())
@@ -152,7 +154,7 @@ def test_property_clear_path_or_planning_error(frac, radius, seed):
         # A small ball across an open line has an obvious detour over it: that must be found.
         assert radius >= 0.045
         return
-    assert np.all(result.avoiding.dense.clearance >= 0.01)
+    assert np.all(validity_of(sc).distances(result.avoiding.dense.q).obstacle >= 0.01)
     lo, hi = robot.qlim.T
     assert np.all((result.avoiding.dense.q >= lo - 1e-9) & (result.avoiding.dense.q <= hi + 1e-9))
 

@@ -138,8 +138,8 @@ def capsule_obstacle(ax, ay, az, bx, by, bz, radius, shape, position, rotation, 
                      iterations, cutoff):  # fmt: skip
     """Signed distance [m] of the capsule [a, b] (radius) to obstacle o of the packed arrays
     shape (O,) codes, position (O, 3), rotation (O, 3, 3) world_R_obstacle, size (O, 3) (as
-    planners.geometry.Obstacle). Boxes and cylinders whose bounding-sphere lower bound exceeds
-    ``cutoff`` return that bound. Reads entries, never slices (a slice of an array the caller
+    planners.geometry.Obstacle). Boxes and cylinders whose lower bound (the SDF at the axis's
+    middle less half its length) exceeds ``cutoff`` return that bound. Reads entries, never slices (a slice of an array the caller
     owns costs a reference-count round trip, on the hottest path of planning)."""
     kind = shape[o]
     cx, cy, cz = position[o, 0], position[o, 1], position[o, 2]
@@ -157,13 +157,11 @@ def capsule_obstacle(ax, ay, az, bx, by, bz, radius, shape, position, rotation, 
     lbx = rotation[o, 0, 0] * (bx - cx) + rotation[o, 1, 0] * (by - cy) + rotation[o, 2, 0] * (bz - cz)
     lby = rotation[o, 0, 1] * (bx - cx) + rotation[o, 1, 1] * (by - cy) + rotation[o, 2, 1] * (bz - cz)
     lbz = rotation[o, 0, 2] * (bx - cx) + rotation[o, 1, 2] * (by - cy) + rotation[o, 2, 2] * (bz - cz)
-    if kind == BOX:
-        bound = math.sqrt(s0**2 + s1**2 + s2**2)
-    else:
-        bound = math.hypot(s0, s1)
+    # The SDF is 1-Lipschitz: no point of the axis is nearer than its middle's SDF less half
+    # its length (tighter than a bounding sphere, most of all for walls and plates).
     mx, my, mz = 0.5 * (lax + lbx), 0.5 * (lay + lby), 0.5 * (laz + lbz)
     half_len = 0.5 * math.sqrt((lbx - lax) ** 2 + (lby - lay) ** 2 + (lbz - laz) ** 2)
-    lower = math.sqrt(mx * mx + my * my + mz * mz) - half_len - bound - radius
+    lower = sdf(kind, mx, my, mz, s0, s1, s2) - half_len - radius
     if lower > cutoff:
         return lower
     return min_sdf_along_segment(kind, lax, lay, laz, lbx, lby, lbz, s0, s1, s2, iterations) - radius

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.world import configuration_query
+from planners.kernels.world import configuration_query, scratch
 
 MIN_SLACK = 0.0  # [m]
 # Near contact the certified step shrinks with the slack; below this step [m of motion bound]
@@ -46,16 +46,16 @@ def _uniform(state):
 
 
 @kernel
-def _slack(chain, world, q, k, margins, cutoff, frames, T, p0, p1):
+def _slack(chain, world, q, k, margins, cutoff, work):
     slack_only = q.shape[0] >= 0  # True, as a variable (configuration_query compiles once)
-    return configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf, frames,
-                               T, p0, p1)[7]  # fmt: skip
+    return configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf,
+                               work)[7]  # fmt: skip
 
 
 @kernel
-def certified(chain, world, a, b, lever, margins, cutoff, line, frames, T, p0, p1):
+def certified(chain, world, a, b, lever, margins, cutoff, line, work):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring),
-    stepping at least MIN_STEP [m] of motion bound at a time; line (1, n) is scratch."""
+    stepping at least MIN_STEP [m] of motion bound at a time; line (1, n) and work (a world Scratch) are scratch."""
     n = a.shape[0]
     bound = 0.0  # the motion bound of the whole line [m]
     for i in range(n):
@@ -65,7 +65,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, frames, T, p0, p
     while True:
         for i in range(n):
             line[row, i] = a[i] + t * (b[i] - a[i])
-        s = _slack(chain, world, line, row, margins, cutoff, frames, T, p0, p1)
+        s = _slack(chain, world, line, row, margins, cutoff, work)
         if s < MIN_SLACK:
             return False
         if t >= 1.0:
@@ -86,7 +86,7 @@ def _weighted(lever, a, b):
 
 @kernel
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
-            line, frames, T, p0, p1):  # fmt: skip
+            line, work):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
     target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added)."""
     n = nodes.shape[1]
@@ -101,8 +101,7 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     f = 1.0 if reached else step / best
     for i in range(n):
         q_new[i] = nodes[near, i] + f * (target[i] - nodes[near, i])
-    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, frames, T,
-                     p0, p1):  # fmt: skip
+    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work):
         return TRAPPED
     k = count[0]
     for i in range(n):
@@ -134,10 +133,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     tree). ``shortcuts``: shortcut attempts on the path found."""
     n = q_a.shape[0]
     C = world.cap_frame.shape[0]
-    frames = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    p0 = np.empty((C, 3))
-    p1 = np.empty((C, 3))
+    work = scratch(n, C, world.shape.shape[0])
     line = np.empty((1, n))
     q_new = np.empty(n)
     q_rand = np.empty(n)
@@ -153,7 +149,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     length = 0
     rounds = 0
     side = 0
-    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, frames, T, p0, p1):
+    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work):
         path[0] = q_a
         path[1] = q_b
         return path[:2].copy(), rounds
@@ -162,13 +158,13 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
             q_rand[i] = lower[i] + _uniform(state) * (upper[i] - lower[i])
         A, B = side, 1 - side
         status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
-                         margins, cutoff, q_new, line, frames, T, p0, p1)  # fmt: skip
+                         margins, cutoff, q_new, line, work)  # fmt: skip
         if status != TRAPPED:
             target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
             status = ADVANCED
             while status == ADVANCED:
                 status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                                 lever, margins, cutoff, q_new, line, frames, T, p0, p1)  # fmt: skip
+                                 lever, margins, cutoff, q_new, line, work)  # fmt: skip
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
                 # The trees met at their last nodes (the node A added, and B's that reached it).
@@ -194,12 +190,11 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     if length == 0:
         return np.empty((0, n)), rounds
     return _shortcut(chain, world, path[:length].copy(), lever, margins, cutoff, shortcuts,
-                     state, line, frames, T, p0, p1), rounds  # fmt: skip
+                     state, line, work), rounds  # fmt: skip
 
 
 @kernel
-def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, frames, T, p0,
-              p1):  # fmt: skip
+def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work):
     """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
     line between them is certified, then every node removed whose neighbours connect."""
     n = path.shape[1]
@@ -221,7 +216,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
         for d in range(n):
             a[d] = pts[i, d] + u * (pts[i + 1, d] - pts[i, d])
             b[d] = pts[j, d] + v * (pts[j + 1, d] - pts[j, d])
-        if not certified(chain, world, a, b, lever, margins, cutoff, line, frames, T, p0, p1):
+        if not certified(chain, world, a, b, lever, margins, cutoff, line, work):
             continue
         # pts[: i + 1], a, b, pts[j + 1:]
         out = np.empty((i + 1 + 2 + m - j - 1, n))
@@ -242,8 +237,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
     last = 0
     k = 1
     while k < m - 1:
-        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, frames,
-                     T, p0, p1):  # fmt: skip
+        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, work):
             keep[k] = False
         else:
             last = k

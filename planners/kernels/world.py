@@ -48,6 +48,32 @@ class World(NamedTuple):
     pairs: np.ndarray
 
 
+class Scratch(NamedTuple):
+    """Working arrays of one world query (:func:`scratch`), reused from one configuration to
+    the next: ``frames`` (n + 1, 4, 4), ``T`` (4, 4), capsule endpoints ``p0``, ``p1`` (C, 3),
+    ``hint`` (2,) int64: the (capsule, obstacle) pair that was closest at the previous
+    configuration (-1: none yet), measured first at the next; ``pair`` (C, O) [m] each pair's
+    distance at the last configuration (exact, or a lower bound where it could not be the
+    closest)."""
+
+    frames: np.ndarray
+    T: np.ndarray
+    p0: np.ndarray
+    p1: np.ndarray
+    hint: np.ndarray
+    pair: np.ndarray
+
+
+@kernel
+def scratch(n, C, O):
+    """A :class:`Scratch` for a chain of n joints, C capsules and O obstacles, with no hint."""
+    hint = np.empty(2, dtype=np.int64)
+    hint[0] = -1
+    hint[1] = -1
+    return Scratch(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((C, 3)),
+                   np.empty((C, 3)), hint, np.empty((C, O)))  # fmt: skip
+
+
 @kernel
 def capsule_endpoints(world, frames, p0, p1):
     """World endpoints p0, p1 (C, 3) of every capsule from one configuration's frames (entries
@@ -77,14 +103,106 @@ def _sphere_gap(p0, p1, i, j):
 
 
 @kernel
-def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling, frames, T,
-                        p0, p1):  # fmt: skip
-    """The world query of configuration q[k] (q (m, n)); frames, T, p0, p1 are scratch.
+def arm_pose(chain, world, q, k, work):
+    """Forward kinematics of configuration q[k] (q (m, n)) into ``work`` (a :class:`Scratch`):
+    its frames, the tool frame T and every capsule's endpoints p0, p1."""
+    frames_of(chain, q, k, work.frames)
+    tool_frame(chain, work.frames, work.T)
+    capsule_endpoints(world, work.frames, work.p0, work.p1)
+
+
+@kernel
+def floor_distance(world, p0, p1):
+    """The smallest floor distance [m] of the capsules p0, p1 (C, 3) and its capsule (+inf
+    without floor capsules)."""
+    floor, floor_cap = np.inf, 0
+    radii = world.radius
+    for j in range(world.floor_caps.shape[0]):
+        f = world.floor_caps[j]
+        v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
+        if v < floor:
+            floor, floor_cap = v, f
+    return floor, floor_cap
+
+
+@kernel
+def self_distance(world, p0, p1, limit):
+    """The smallest distance [m] between the capsule pairs that collide, and its pair, exact
+    below ``limit`` [m] (a pair whose bounding-sphere gap reaches min(limit, the smallest so
+    far) is skipped; +inf without pairs)."""
+    self_d, self_pair = np.inf, 0
+    radii = world.radius
+    for j in range(world.pairs.shape[0]):
+        i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
+        r01 = radii[i0] + radii[i1]
+        if _sphere_gap(p0, p1, i0, i1) - r01 >= min(self_d, limit):
+            continue
+        v = segment_segment(
+            p0[i0, 0], p0[i0, 1], p0[i0, 2], p1[i0, 0], p1[i0, 1], p1[i0, 2],
+            p0[i1, 0], p0[i1, 1], p0[i1, 2], p1[i1, 0], p1[i1, 1], p1[i1, 2],
+        ) - r01  # fmt: skip
+        if v < self_d:
+            self_d, self_pair = v, j
+    return self_d, self_pair
+
+
+@kernel
+def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
+    """The smallest obstacle distance [m] of the capsules p0, p1 (C, 3), its obstacle and its
+    capsule; exact below min(cutoff, limit) [m] (``cutoff``: boxes and cylinders whose lower
+    bound exceeds it return that bound; ``limit``: pairs that cannot come below it are not
+    solved; +inf without obstacles).
+
+    Each pair's value (exact, or a lower bound where it cannot be the closest) is written to
+    ``pair`` (C, O). The pair in ``hint`` (2,) (capsule, obstacle; -1: none) is measured
+    first, and ``hint`` is set to the closest pair: where consecutive configurations are near (a trajectory's
+    samples, a line's steps) it is mostly the closest again, and its distance lets every other
+    pair stop at its cheap lower bound. Which pair is measured first changes no result below
+    min(cutoff, limit): the minimum is the same value, with the same pair (the first in the
+    loop's order among equals)."""
+    C, O = world.cap_frame.shape[0], world.shape.shape[0]
+    obstacle, obstacle_index, obstacle_cap = np.inf, 0, 0
+    radii = world.radius
+    exact = min(cutoff, limit)
+    hc, ho = hint[0], hint[1]
+    hinted = np.inf
+    if hc >= 0 and hc < C and ho < O:
+        hinted = capsule_obstacle(
+            p0[hc, 0], p0[hc, 1], p0[hc, 2], p1[hc, 0], p1[hc, 1], p1[hc, 2], radii[hc],
+            world.shape, world.position, world.rotation, world.size, ho, world.iterations,
+            exact,
+        )  # fmt: skip
+        if hinted > exact:  # perhaps a lower bound only: bounds nothing
+            hinted, hc = np.inf, -1
+    else:
+        hc = -1
+    for c in range(C):
+        for o in range(O):
+            if c == hc and o == ho:
+                v = hinted
+            else:
+                v = capsule_obstacle(
+                    p0[c, 0], p0[c, 1], p0[c, 2], p1[c, 0], p1[c, 1], p1[c, 2], radii[c],
+                    world.shape, world.position, world.rotation, world.size, o,
+                    world.iterations, min(exact, min(obstacle, hinted)),
+                )  # fmt: skip
+            pair[c, o] = v
+            if v < obstacle:
+                obstacle, obstacle_index, obstacle_cap = v, o, c
+    if O > 0:
+        hint[0], hint[1] = obstacle_cap, obstacle_index
+    return obstacle, obstacle_index, obstacle_cap
+
+
+@kernel
+def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling, work):
+    """The world query of configuration q[k] (q (m, n)); ``work`` is a :class:`Scratch` (its
+    hint: :func:`obstacle_distance`).
 
     Args:
         margins: (3,) [m] obstacle, floor and self margins (for the slack).
         cutoff: obstacle distances are exact below it (boxes and cylinders whose
-            bounding-sphere lower bound exceeds it return that bound).
+            lower bound exceeds it return that bound).
         slack_only: only the slack need be exact: a pair that cannot lower the smallest slack
             so far (or ``ceiling`` [m], +inf for none) is skipped, so the per-kind minima may
             then be larger than the truth (never smaller). Without it every per-kind minimum is
@@ -95,46 +213,17 @@ def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling
         (obstacle [m], its obstacle, its capsule, floor [m], its capsule, self [m], its pair,
         slack [m], tool x, y, z [m]); +inf distances where there is nothing of a kind.
     """
-    C, O = world.cap_frame.shape[0], world.shape.shape[0]
-    P, F = world.pairs.shape[0], world.floor_caps.shape[0]
     mo, mf, ms = margins[0], margins[1], margins[2]
-    obstacle = floor = self_d = np.inf
-    obstacle_index = obstacle_cap = floor_cap = self_pair = 0
-    frames_of(chain, q, k, frames)
-    tool_frame(chain, frames, T)
-    capsule_endpoints(world, frames, p0, p1)
-    radii = world.radius
+    arm_pose(chain, world, q, k, work)
+    p0, p1, T = work.p0, work.p1, work.T
     s = ceiling if slack_only else np.inf  # the smallest slack so far (or the ceiling)
-    for j in range(F):
-        f = world.floor_caps[j]
-        v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
-        if v < floor:
-            floor, floor_cap = v, f
+    floor, floor_cap = floor_distance(world, p0, p1)
     s = min(s, floor - mf)
-    for j in range(P):
-        i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
-        # Bounding spheres first: a pair that cannot beat what is needed is not solved.
-        need = min(self_d, s + ms) if slack_only else self_d
-        r01 = radii[i0] + radii[i1]
-        if _sphere_gap(p0, p1, i0, i1) - r01 >= need:
-            continue
-        v = segment_segment(
-            p0[i0, 0], p0[i0, 1], p0[i0, 2], p1[i0, 0], p1[i0, 1], p1[i0, 2],
-            p0[i1, 0], p0[i1, 1], p0[i1, 2], p1[i1, 0], p1[i1, 1], p1[i1, 2],
-        ) - r01  # fmt: skip
-        if v < self_d:
-            self_d, self_pair = v, j
+    self_d, self_pair = self_distance(world, p0, p1, s + ms if slack_only else np.inf)
     s = min(s, self_d - ms)
-    for c in range(C):
-        for o in range(O):
-            need = min(obstacle, s + mo) if slack_only else obstacle
-            v = capsule_obstacle(
-                p0[c, 0], p0[c, 1], p0[c, 2], p1[c, 0], p1[c, 1], p1[c, 2], radii[c],
-                world.shape, world.position, world.rotation, world.size, o, world.iterations,
-                min(cutoff, need),
-            )  # fmt: skip
-            if v < obstacle:
-                obstacle, obstacle_index, obstacle_cap = v, o, c
+    obstacle, obstacle_index, obstacle_cap = obstacle_distance(
+        world, p0, p1, cutoff, s + mo if slack_only else np.inf, work.hint, work.pair
+    )
     # The true slack, not the ceiling: min over the kinds' (possibly inexact above it) minima.
     slack = min(floor - mf, self_d - ms, obstacle - mo)
     return (obstacle, obstacle_index, obstacle_cap, floor, floor_cap, self_d, self_pair, slack,
@@ -157,14 +246,11 @@ def query(chain, world, q, margins, cutoff, slack_only):
     o_index, o_cap = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
     f_cap, pair = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
     tip = np.empty((m, 3))
-    frames = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    p0 = np.empty((C, 3))
-    p1 = np.empty((C, 3))
+    work = scratch(n, C, world.shape.shape[0])
     for k in range(m):
         (obstacle[k], o_index[k], o_cap[k], floor[k], f_cap[k], self_d[k], pair[k], slack[k],
          tip[k, 0], tip[k, 1], tip[k, 2]) = configuration_query(
-            chain, world, q, k, margins, cutoff, slack_only, np.inf, frames, T, p0, p1,
+            chain, world, q, k, margins, cutoff, slack_only, np.inf, work,
         )  # fmt: skip
     return obstacle, o_index, o_cap, floor, f_cap, self_d, pair, slack, tip
 
@@ -191,17 +277,14 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
     done = np.ones(L, dtype=np.bool_)
     lower = np.empty(L)
     ceiling = 0.0
-    frames = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    p0 = np.empty((C, 3))
-    p1 = np.empty((C, 3))
+    work = scratch(n, C, world.shape.shape[0])
     for l in range(L):
         path = q[l]
         total, worst = 0.0, 0.0
         lower[l] = base_value[l]
         for j in order:
             s = configuration_query(
-                chain, world, path, j, margins, cutoff, slack_only, ceiling, frames, T, p0, p1,
+                chain, world, path, j, margins, cutoff, slack_only, ceiling, work,
             )[7]  # fmt: skip
             v = max(-s, 0.0)
             violation[l, j] = v
@@ -227,3 +310,142 @@ def capsule_segments(chain, world, q):
         frames_of(chain, q, k, frames)
         capsule_endpoints(world, frames, p0[k], p1[k])
     return p0, p1
+
+
+@kernel
+def _keep(best, at, s, c, v, j):
+    """best[s, c], at[s, c] = v, j where v is smaller (or as small, at an earlier sample)."""
+    if v < best[s, c] or (v == best[s, c] and j < at[s, c]):
+        best[s, c], at[s, c] = v, j
+
+
+@kernel
+def _capsule_minima(pair, near, j):
+    """near[j, c] = min over obstacles of pair[c, :] (C, O)."""
+    for c in range(pair.shape[0]):
+        v = np.inf
+        for o in range(pair.shape[1]):
+            v = min(v, pair[c, o])
+        near[j, c] = v
+
+
+@kernel
+def _may_reach(near, anchor, lever, q, j, target, tol):
+    """Whether some moving capsule's obstacle distance at sample j could be at most ``target``
+    + ``tol`` [m], from its distance at sample ``anchor`` (near (m, C)) less its motion bound
+    (lever (C, n); a capsule no joint moves has a row of zeros and is left to the caller)."""
+    for c in range(near.shape[1]):
+        bound = 0.0
+        moving = False
+        for i in range(q.shape[1]):
+            bound += lever[c, i] * abs(q[j, i] - q[anchor, i])
+            moving = moving or lever[c, i] > 0.0
+        if moving and near[anchor, c] - bound <= target + tol:
+            return True
+    return False
+
+
+@kernel(nogil=True)
+def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, stride, tol):
+    """Exact per-segment minima of the world query over a trajectory's samples q (m, n),
+    solving the obstacles (the costly part: golden-section searches) only at the samples that
+    could hold a minimum (branch and bound on certified motion).
+
+    Every sample gets its forward kinematics and its exact floor and self distances, and the
+    capsules no joint moves (fixed in the base) keep the same obstacle distances, measured
+    once. Between
+    two configurations no point of capsule c moves more than ``sum_i lever[c, i] |dq_i|`` (the
+    bound :mod:`planners.kernels.rrt` certifies its edges with, per capsule: 0 for a capsule
+    no joint moves), so its obstacle distances change by no more than that. A first pass measures every ``stride``-th sample whole (and the last),
+    which bounds each minimum from above; the second walks the samples in order and solves a
+    sample's obstacles only where their lower bound, from the last sample solved, does not
+    exceed by more than ``tol`` [m] (the query's own error: its golden-section bracket) what
+    its segment's minimum could still be. A sample left out therefore cannot hold a smaller
+    value: the minima, and the first sample holding each, are those of measuring every sample.
+
+    Args:
+        segment: (m,) int64, nondecreasing: the segment (0 ... K - 1) each sample belongs to.
+        lever: (C, n) the motion bound's weights per capsule
+            (planners.collision.CollisionModel.capsule_lever).
+        margins: (3,) [m] obstacle, floor and self margins (used with slack_only).
+        slack_only: minimise only the slack (min over kinds of distance - margin), as the
+            query computes it; else the obstacle, floor and self distances.
+
+    Returns:
+        best (K, 3) [m]: per segment the smallest obstacle, floor and self distance (slack_only:
+        the slack in column 0, the other columns +inf); at (K, 3) int64: the first sample
+        holding each (-1 where a kind has nothing); the number of samples whose obstacles were
+        solved.
+    """
+    m, n = q.shape
+    C, O = world.cap_frame.shape[0], world.shape.shape[0]
+    mo, mf, ms = margins[0], margins[1], margins[2]
+    best = np.full((K, 3), np.inf)
+    at = np.full((K, 3), -1, dtype=np.int64)
+    # Where solved: each capsule's smallest obstacle distance (exact, or a lower bound where it
+    # could not be the smallest).
+    near = np.full((m, C), np.inf)
+    solved = np.zeros(m, dtype=np.bool_)
+    work = scratch(n, C, world.shape.shape[0])
+    if m == 0:
+        return best, at, 0
+    # The capsules fixed in the base: the same endpoints, so the same distances, everywhere.
+    still = np.inf
+    if O > 0:
+        arm_pose(chain, world, q, 0, work)
+        for c in range(C):
+            if world.cap_frame[c, 0] == 0 and world.cap_frame[c, 1] == 0:
+                for o in range(O):
+                    still = min(still, capsule_obstacle(
+                        work.p0[c, 0], work.p0[c, 1], work.p0[c, 2], work.p1[c, 0],
+                        work.p1[c, 1], work.p1[c, 2], world.radius[c], world.shape,
+                        world.position, world.rotation, world.size, o, world.iterations, np.inf,
+                    ))  # fmt: skip
+    first = np.arange(0, m, max(1, stride))
+    for r in range(first.shape[0] + 1):
+        j = first[r] if r < first.shape[0] else m - 1
+        if solved[j]:
+            continue
+        out = configuration_query(chain, world, q, j, margins, np.inf, slack_only, np.inf, work)
+        _capsule_minima(work.pair, near, j)
+        solved[j] = True
+        if slack_only:
+            _keep(best, at, segment[j], 0, out[7], j)
+        else:
+            _keep(best, at, segment[j], 0, out[0], j)
+            _keep(best, at, segment[j], 1, out[3], j)
+            _keep(best, at, segment[j], 2, out[5], j)
+    anchor = 0
+    for j in range(1, m):
+        if solved[j]:
+            anchor = j
+            continue
+        s = segment[j]
+        arm_pose(chain, world, q, j, work)
+        floor = floor_distance(world, work.p0, work.p1)[0]
+        self_d = self_distance(world, work.p0, work.p1, np.inf)[0]
+        rest = min(floor - mf, self_d - ms, still - mo)  # the slack but for moving capsules
+        if slack_only:
+            target = min(best[s, 0], rest) + mo  # obstacles matter only below this
+        else:
+            _keep(best, at, s, 1, floor, j)
+            _keep(best, at, s, 2, self_d, j)
+            target = best[s, 0]
+        if O > 0 and _may_reach(near, anchor, lever, q, j, target, tol):
+            v = obstacle_distance(world, work.p0, work.p1, np.inf, target + tol, work.hint,
+                                  work.pair)[0]  # fmt: skip
+            _capsule_minima(work.pair, near, j)
+            solved[j] = True
+            anchor = j
+            if not slack_only:
+                _keep(best, at, s, 0, v, j)
+            else:
+                rest = min(rest, v - mo)
+        elif not slack_only:
+            _keep(best, at, s, 0, still, j)  # the moving capsules are farther than the minimum
+        if slack_only:
+            _keep(best, at, s, 0, rest, j)
+    measured = 0
+    for j in range(m):
+        measured += solved[j]
+    return best, at, measured
