@@ -334,7 +334,7 @@ class CollisionModel:
             for k, f in enumerate(frames):
                 moved = f > i
                 if moved.any():
-                    reach = max(t[i:e].sum() + r for e, r in zip(f[moved], radius[k][moved]))
+                    reach = max(t[i:e].sum() + r for e, r in zip(f[moved], radius[k][moved], strict=True))
                     lever[k, i] = 1.0 if c.prismatic[i] else reach
         return lever
 

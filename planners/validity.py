@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from planners.collision import CollisionModel, Margins
+from planners.collision import CollisionModel, Margins, WorldDistances
 from planners.geometry import Obstacle
 from planners.robots import Robot
 from planners.trajectory import segment_index

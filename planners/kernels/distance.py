@@ -139,8 +139,9 @@ def capsule_obstacle(ax, ay, az, bx, by, bz, radius, shape, position, rotation, 
     """Signed distance [m] of the capsule [a, b] (radius) to obstacle o of the packed arrays
     shape (O,) codes, position (O, 3), rotation (O, 3, 3) world_R_obstacle, size (O, 3) (as
     planners.geometry.Obstacle). Boxes and cylinders whose lower bound (the SDF at the axis's
-    middle less half its length) exceeds ``cutoff`` return that bound. Reads entries, never slices (a slice of an array the caller
-    owns costs a reference-count round trip, on the hottest path of planning)."""
+    middle less half its length) exceeds ``cutoff`` return that bound. Reads entries, never
+    slices (a slice of an array the caller owns costs a reference-count round trip, on the
+    hottest path of planning)."""
     kind = shape[o]
     cx, cy, cz = position[o, 0], position[o, 1], position[o, 2]
     s0, s1, s2 = size[o, 0], size[o, 1], size[o, 2]

@@ -351,16 +351,16 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
     solving the obstacles (the costly part: golden-section searches) only at the samples that
     could hold a minimum (branch and bound on certified motion).
 
-    Every sample gets its forward kinematics and its exact floor and self distances, and the
-    capsules no joint moves (fixed in the base) keep the same obstacle distances, measured
-    once. Between
-    two configurations no point of capsule c moves more than ``sum_i lever[c, i] |dq_i|`` (the
-    bound :mod:`planners.kernels.rrt` certifies its edges with, per capsule: 0 for a capsule
-    no joint moves), so its obstacle distances change by no more than that. A first pass measures every ``stride``-th sample whole (and the last),
-    which bounds each minimum from above; the second walks the samples in order and solves a
-    sample's obstacles only where their lower bound, from the last sample solved, does not
-    exceed by more than ``tol`` [m] (the query's own error: its golden-section bracket) what
-    its segment's minimum could still be. A sample left out therefore cannot hold a smaller
+    Every sample gets its forward kinematics and its exact floor and self distances; the
+    capsules fixed in the base keep the same obstacle distances, measured once. Between two
+    configurations no point of capsule c moves more than ``sum_i lever[c, i] |dq_i|`` (the
+    bound :mod:`planners.kernels.rrt` certifies its edges with, per capsule), so its obstacle
+    distances change by no more than that. A first pass measures every ``stride``-th sample
+    whole (and the last), which bounds each minimum from above; the second walks the samples
+    in order and solves a sample's obstacles only where their lower bound, from the last
+    sample solved, does not exceed by more than ``tol`` [m] (the query's own error: its
+    golden-section bracket) what its segment's minimum could still be. A sample left out
+    therefore cannot hold a smaller
     value: the minima, and the first sample holding each, are those of measuring every sample.
 
     Args:
