@@ -7,9 +7,10 @@ fixed transforms from it to the end of the chain, which bounds the distance of e
 point from its axis; 1 for a prismatic joint). A capsule's distance to an obstacle or the floor
 changes by at most that much, and the distance between two of the arm's capsules by at most
 twice that. So where a configuration's slack (the world query's distance less the margins) is
-s > 0, the line is free for a joint step whose bound is below s / 2: the check walks the line in
-such steps, each computed from the slack where it stands. This certifies the whole line, not
-samples of it, down to steps of MIN_STEP; a slack below MIN_SLACK [m] counts as blocked.
+s > 0, the line is free within a motion bound of s / 2 of it, on both sides: the check splits
+the line until the slacks of its points cover it (:func:`certified`). This certifies the whole
+line, not samples of it, down to intervals of MIN_STEP; a slack below MIN_SLACK [m] counts as
+blocked.
 
 RRT-Connect (Kuffner and LaValle 2000): two trees from the ends; each round a random
 configuration in the box extends one tree by at most ``step`` (in the lever-weighted L1 metric,
@@ -53,27 +54,57 @@ def _slack(chain, world, q, k, margins, cutoff, work):
 
 
 @kernel
+def _slack_at(chain, world, a, b, t, margins, cutoff, line, work):
+    """The slack [m] at a + t (b - a) (line (1, n): scratch)."""
+    row = a.shape[0] - a.shape[0]  # 0, as a variable
+    for i in range(a.shape[0]):
+        line[row, i] = a[i] + t * (b[i] - a[i])
+    return _slack(chain, world, line, row, margins, cutoff, work)
+
+
+@kernel
 def certified(chain, world, a, b, lever, margins, cutoff, line, work):
-    """Whether the straight joint line from a to b (n,) is free everywhere (module docstring),
-    stepping at least MIN_STEP [m] of motion bound at a time; line (1, n) and work (a world Scratch) are scratch."""
+    """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
+    line (1, n) and work (a world Scratch) are scratch.
+
+    A point of slack s certifies the line within s / 2 [m of motion bound] of it on both sides,
+    so an interval between two measured points is free once their slacks together cover its
+    bound. Intervals are split at their middles breadth first: a blocked line is mostly found
+    at its first few points, a free one certified with about one point per slack's width. An
+    interval shorter than MIN_STEP whose ends are free counts as free."""
     n = a.shape[0]
     bound = 0.0  # the motion bound of the whole line [m]
     for i in range(n):
         bound += lever[i] * abs(b[i] - a[i])
-    row = n - n
-    t = 0.0
-    while True:
-        for i in range(n):
-            line[row, i] = a[i] + t * (b[i] - a[i])
-        s = _slack(chain, world, line, row, margins, cutoff, work)
-        if s < MIN_SLACK:
+    s0 = _slack_at(chain, world, a, b, 0.0, margins, cutoff, line, work)
+    if s0 < MIN_SLACK:
+        return False
+    if bound <= 0.0:
+        return True
+    s1 = _slack_at(chain, world, a, b, 1.0, margins, cutoff, line, work)
+    if s1 < MIN_SLACK:
+        return False
+    # A queue of intervals (t0, t1, s0, s1), breadth first; it never holds more than twice
+    # the leaves of the split down to MIN_STEP.
+    cap = 4 * (int(bound / MIN_STEP) + 2)
+    queue = np.empty((cap, 4))
+    head, tail = 0, 1
+    queue[0, 0], queue[0, 1], queue[0, 2], queue[0, 3] = 0.0, 1.0, s0, s1
+    while head < tail:
+        t0, t1, sa, sb = queue[head, 0], queue[head, 1], queue[head, 2], queue[head, 3]
+        head += 1
+        length = bound * (t1 - t0)
+        if sa + sb >= 2.0 * length or length <= MIN_STEP:
+            continue
+        tm = 0.5 * (t0 + t1)
+        sm = _slack_at(chain, world, a, b, tm, margins, cutoff, line, work)
+        if sm < MIN_SLACK:
             return False
-        if t >= 1.0:
-            return True
-        if bound <= 0.0:
-            t = 1.0
-        else:
-            t = min(1.0, t + max(0.5 * s, MIN_STEP) / bound)
+        queue[tail, 0], queue[tail, 1], queue[tail, 2], queue[tail, 3] = t0, tm, sa, sm
+        queue[tail + 1, 0], queue[tail + 1, 1], queue[tail + 1, 2], queue[tail + 1, 3] = (
+            tm, t1, sm, sb)  # fmt: skip
+        tail += 2
+    return True
 
 
 @kernel
