@@ -48,3 +48,55 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         if fine > 1e-4:
             assert ok
     assert min(kinds.values()) > 30, kinds
+
+
+def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatch):
+    """Where an end has less slack than SEARCH_MARGIN, the RRT-Connect certifies its path with
+    half that slack more than the margins (with none, it grazed the margins, and the dense
+    check of the timed path found it a hair inside); with room, SEARCH_MARGIN more."""
+    import planners.search.rrt as srrt
+    from planners.plan import validity_of
+    from planners.scenario import scenario_from_dict
+    from planners.search import SegmentSearch
+    from planners.search.base import SEARCH_MARGIN
+
+    table = {
+        "name": "t",
+        "robot": "puma560",
+        "waypoints": [{"position": [0.5, -0.3, 0.4]}, {"position": [0.5, 0.3, 0.4]}],
+        "obstacles": [{"shape": "sphere", "position": [0.5, 0.0, 0.4], "size": [0.08]}],
+    }
+    sc = scenario_from_dict(table, source="t.toml")
+    validity = validity_of(sc)
+    coarse = validity.coarse(20)
+    robot = sc.robot
+    q_b = robot.home + np.where(np.arange(robot.n) == 0, 0.6, 0.0)
+    # q_a: on the line from home towards a blocked configuration, 2 mm of slack left.
+    blocked = robot.home.copy()
+    lo, hi = 0.0, 1.0
+    far = q_b
+    for trial in np.random.default_rng(0).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (50, robot.n)):
+        if coarse.slack(trial[None])[0] < 0:
+            blocked = trial
+            break
+    assert coarse.slack(robot.home[None])[0] > SEARCH_MARGIN and coarse.slack(blocked[None])[0] < 0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        s = coarse.slack((robot.home + mid * (blocked - robot.home))[None])[0]
+        lo, hi = (mid, hi) if s > 0.002 else (lo, mid)
+    q_a = robot.home + lo * (blocked - robot.home)
+    end_slack = float(coarse.slack(np.stack([q_a, far])).min())
+    assert 0.0 < end_slack < SEARCH_MARGIN
+    seen = []
+    real = srrt.krrt.rrt_connect
+
+    def spy(chain, world, a, b, lower, upper, lever, margins, *rest):
+        seen.append(margins.copy())
+        return real(chain, world, a, b, lower, upper, lever, margins, *rest)
+
+    monkeypatch.setattr(srrt.krrt, "rrt_connect", spy)
+    srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, q_a, far, 0), rounds=10)
+    srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, robot.home, far, 0), rounds=10)
+    bare = coarse.margin_array
+    np.testing.assert_allclose(seen[0], bare + 0.5 * end_slack, atol=1e-12)
+    np.testing.assert_allclose(seen[1], bare + SEARCH_MARGIN, atol=1e-12)

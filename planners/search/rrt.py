@@ -17,13 +17,17 @@ SHORTCUTS = 200
 
 def rrt_nodes(problem: SegmentSearch, rounds: int | None = None) -> np.ndarray | None:
     """Nodes (k, n) from q_a to q_b of a path certified free with SEARCH_MARGIN more than the
-    margins (or the margins themselves where the ends have less), or None where none was found
-    in ``rounds`` (default ROUNDS)."""
+    margins (where an end has less: half its slack more), or None where none was found in
+    ``rounds`` (default ROUNDS)."""
     robot, coarse = problem.robot, problem.coarse
     wider = coarse.widened(SEARCH_MARGIN)
     ends = np.stack([problem.q_a, problem.q_b])
     if np.any(wider.slack(ends) < krrt.MIN_SLACK):
-        wider = coarse  # the ends themselves must be free
+        # The ends themselves must be free; the path between them still keeps some extra
+        # clearance, or it grazes the margin and the dense check of the final trajectory (exact
+        # distances, every millisecond) finds it a hair inside.
+        extra = 0.5 * float(coarse.slack(ends).min())
+        wider = coarse.widened(extra) if extra > 0.0 else coarse
     seed = int(np.random.default_rng([problem.scenario.planner.seed, problem.k]).integers(2**62))
     nodes, _ = krrt.rrt_connect(
         robot.chain, coarse.world.kernel_world, as_input(problem.q_a), as_input(problem.q_b),
