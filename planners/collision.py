@@ -94,6 +94,13 @@ class Margins:
     def widened(self, extra: float) -> Margins:
         return Margins(self.obstacle + extra, self.floor + extra, self.self + extra)
 
+    def slack(self, obstacle, floor, self_distance) -> np.ndarray:
+        """Min over the kinds of distance - margin [m] (>= 0 keeps every margin), elementwise
+        over arrays of each kind's smallest distance [m]."""
+        return np.minimum(
+            np.minimum(obstacle - self.obstacle, floor - self.floor), self_distance - self.self
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class WorldDistances:
@@ -112,10 +119,7 @@ class WorldDistances:
 
     def slack(self, margins: Margins) -> np.ndarray:
         """(m,) min over kinds of distance - margin [m]: >= 0 means free."""
-        return np.minimum(
-            np.minimum(self.obstacle - margins.obstacle, self.floor - margins.floor),
-            self.self - margins.self,
-        )
+        return margins.slack(self.obstacle, self.floor, self.self)
 
     def describe(self, i: int, margins: Margins, obstacle_names=()) -> str:
         """What configuration i comes too close to, in words (the tightest kind first), e.g.

@@ -47,8 +47,8 @@ class DenseCheck:
     ``floor`` and ``self`` distance [m] over its samples (+inf where there is nothing of a
     kind), exact: the same as measuring every sample (:meth:`CollisionModel.minima`);
     ``range_violation`` (N,) how far each sample lies outside the joint range [rad] (0 inside);
-    ``margins`` the margins the slack is taken against; ``measured``: how many samples the
-    minima needed measured."""
+    ``margins`` the margins the slack is taken against; ``measured``: at how many samples the
+    minima needed the obstacles solved."""
 
     t: np.ndarray
     q: np.ndarray
@@ -64,9 +64,7 @@ class DenseCheck:
     @property
     def segment_slack(self) -> np.ndarray:
         """(K,) per segment the smallest distance - margin over every kind [m] (>= 0 free)."""
-        m = self.margins
-        return np.minimum(np.minimum(self.obstacle - m.obstacle, self.floor - m.floor),
-                          self.self - m.self)  # fmt: skip
+        return self.margins.slack(self.obstacle, self.floor, self.self)
 
     @property
     def segment_range_violation(self) -> np.ndarray:

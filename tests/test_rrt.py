@@ -74,7 +74,6 @@ def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatc
     # q_a: on the line from home towards a blocked configuration, 2 mm of slack left.
     blocked = robot.home.copy()
     lo, hi = 0.0, 1.0
-    far = q_b
     for trial in np.random.default_rng(0).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (50, robot.n)):
         if coarse.slack(trial[None])[0] < 0:
             blocked = trial
@@ -85,7 +84,7 @@ def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatc
         s = coarse.slack((robot.home + mid * (blocked - robot.home))[None])[0]
         lo, hi = (mid, hi) if s > 0.002 else (lo, mid)
     q_a = robot.home + lo * (blocked - robot.home)
-    end_slack = float(coarse.slack(np.stack([q_a, far])).min())
+    end_slack = float(coarse.slack(np.stack([q_a, q_b])).min())
     assert 0.0 < end_slack < SEARCH_MARGIN
     seen = []
     real = srrt.krrt.rrt_connect
@@ -95,8 +94,8 @@ def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatc
         return real(chain, world, a, b, lower, upper, lever, margins, *rest)
 
     monkeypatch.setattr(srrt.krrt, "rrt_connect", spy)
-    srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, q_a, far, 0), rounds=10)
-    srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, robot.home, far, 0), rounds=10)
+    srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, q_a, q_b, 0), rounds=10)
+    srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, robot.home, q_b, 0), rounds=10)
     bare = coarse.margin_array
     np.testing.assert_allclose(seen[0], bare + 0.5 * end_slack, atol=1e-12)
     np.testing.assert_allclose(seen[1], bare + SEARCH_MARGIN, atol=1e-12)

@@ -155,9 +155,9 @@ def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
 
     Each pair's value (exact, or a lower bound where it cannot be the closest) is written to
     ``pair`` (C, O). The pair in ``hint`` (2,) (capsule, obstacle; -1: none) is measured
-    first, and ``hint`` is set to the closest pair: where consecutive configurations are near (a trajectory's
-    samples, a line's steps) it is mostly the closest again, and its distance lets every other
-    pair stop at its cheap lower bound. Which pair is measured first changes no result below
+    first, and ``hint`` is set to the closest pair: where consecutive configurations are near
+    (a trajectory's samples, a line's steps) it is mostly the closest again, and its distance
+    lets every other pair stop at its cheap lower bound. Which pair is measured first changes no result below
     min(cutoff, limit): the minimum is the same value, with the same pair (the first in the
     loop's order among equals)."""
     C, O = world.cap_frame.shape[0], world.shape.shape[0]
@@ -330,17 +330,17 @@ def _capsule_minima(pair, near, j):
 
 
 @kernel
-def _may_reach(near, anchor, lever, q, j, target, tol):
+def _may_reach(near, anchor, lever, moving, q, j, target, tol):
     """Whether some moving capsule's obstacle distance at sample j could be at most ``target``
     + ``tol`` [m], from its distance at sample ``anchor`` (near (m, C)) less its motion bound
-    (lever (C, n); a capsule no joint moves has a row of zeros and is left to the caller)."""
+    (lever (C, n)); the capsules no joint moves (``moving`` (C,) False) are left to the caller."""
     for c in range(near.shape[1]):
+        if not moving[c]:
+            continue
         bound = 0.0
-        moving = False
         for i in range(q.shape[1]):
             bound += lever[c, i] * abs(q[j, i] - q[anchor, i])
-            moving = moving or lever[c, i] > 0.0
-        if moving and near[anchor, c] - bound <= target + tol:
+        if near[anchor, c] - bound <= target + tol:
             return True
     return False
 
@@ -360,8 +360,8 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
     in order and solves a sample's obstacles only where their lower bound, from the last
     sample solved, does not exceed by more than ``tol`` [m] (the query's own error: its
     golden-section bracket) what its segment's minimum could still be. A sample left out
-    therefore cannot hold a smaller
-    value: the minima, and the first sample holding each, are those of measuring every sample.
+    therefore cannot hold a smaller value: the minima, and the first sample holding each, are
+    those of measuring every sample.
 
     Args:
         segment: (m,) int64, nondecreasing: the segment (0 ... K - 1) each sample belongs to.
@@ -389,12 +389,17 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
     work = scratch(n, C, world.shape.shape[0])
     if m == 0:
         return best, at, 0
-    # The capsules fixed in the base: the same endpoints, so the same distances, everywhere.
+    # The capsules no joint moves (fixed in the base, a row of zero levers): the same
+    # endpoints, so the same distances, everywhere.
+    moving = np.zeros(C, dtype=np.bool_)
+    for c in range(C):
+        for i in range(n):
+            moving[c] = moving[c] or lever[c, i] > 0.0
     still = np.inf
     if O > 0:
         arm_pose(chain, world, q, 0, work)
         for c in range(C):
-            if world.cap_frame[c, 0] == 0 and world.cap_frame[c, 1] == 0:
+            if not moving[c]:
                 for o in range(O):
                     still = min(still, capsule_obstacle(
                         work.p0[c, 0], work.p0[c, 1], work.p0[c, 2], work.p1[c, 0],
@@ -431,7 +436,7 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
             _keep(best, at, s, 1, floor, j)
             _keep(best, at, s, 2, self_d, j)
             target = best[s, 0]
-        if O > 0 and _may_reach(near, anchor, lever, q, j, target, tol):
+        if O > 0 and _may_reach(near, anchor, lever, moving, q, j, target, tol):
             v = obstacle_distance(world, work.p0, work.p1, np.inf, target + tol, work.hint,
                                   work.pair)[0]  # fmt: skip
             _capsule_minima(work.pair, near, j)
