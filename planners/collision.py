@@ -47,6 +47,11 @@ from planners.kernels import distance as kdistance
 from planners.kernels import world as kworld
 from planners.robots import Robot
 
+# [m] the via-point search's penalties measure each sample's slack exactly up to this much, so
+# that a free sample certifies its neighbours (twice the motion between them) without their
+# query: 5-15 % of a cluttered plan, the same bits (measured on seed 31's families).
+SKIP_CEILING = 0.1
+
 
 def _rows(*arrays) -> tuple[tuple[int, ...], list[np.ndarray]]:
     """Broadcast (..., 3) arrays together -> the leading shape and each as contiguous (N, 3)."""
@@ -298,17 +303,18 @@ class CollisionModel:
         weights: tuple[float, float],
         margins: Margins,
         cutoff: float | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ceiling: float = SKIP_CEILING,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Violations max(-slack, 0) (L, N) of L paths sampled at q (L, N, n), each path's
         samples taken in ``order`` (N,) only while base + weights[0] mean + weights[1] max of
         its violations so far stays below its bound (L,): -> (violation (L, N), done (L,),
-        lower bound (L,)); see :func:`planners.kernels.world.bounded_violations`. Where a path
+        lower bound (L,), samples measured (L,)); see :func:`planners.kernels.world.bounded_violations`. Where a path
         is done its violations are those of :meth:`slack`, bit for bit."""
         q = as_input(q)
         return kworld.bounded_violations(
             self.robot.chain, self.kernel_world, q, as_input(order, np.int64), as_input(base), as_input(bound),
             float(weights[0]), float(weights[1]), _margin_array(margins),
-            np.inf if cutoff is None else float(cutoff), True,
+            np.inf if cutoff is None else float(cutoff), True, self.lever, float(ceiling),
         )  # fmt: skip
 
     def capsule_segments(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

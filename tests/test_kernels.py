@@ -143,7 +143,7 @@ def test_bounded_violations_stop_only_where_the_penalty_cannot_win():
             penalty = base + w[0] * v_all.mean(axis=1) + w[1] * v_all.max(axis=1)
             bound = np.where(rng.random(L) < 0.5, np.inf, penalty * rng.uniform(0.5, 1.5, L))
             order = rng.permutation(N)
-            v, done, lower = cm.bounded_violations(q, order, base, bound, w, margins, 0.02)
+            v, done, lower, _ = cm.bounded_violations(q, order, base, bound, w, margins, 0.02)
             assert done.any() and (~done).any()
             np.testing.assert_array_equal(v[done], v_all[done])
             assert np.all(done[np.isinf(bound)])
@@ -151,6 +151,42 @@ def test_bounded_violations_stop_only_where_the_penalty_cannot_win():
             assert np.all(lower[~done] <= penalty[~done] * (1 + 1e-12))
             taken = v[~done] > 0
             assert np.all(v_all[~done][taken] == v[~done][taken])  # what it took is exact
+
+
+def test_bounded_violations_skip_only_samples_their_neighbours_certify():
+    """On sampled polylines (the search's particles: neighbouring samples close in joint space),
+    skipping samples whose neighbour's slack covers the motion changes no bit of the
+    violations, the stops or the bounds against measuring every sample (ceiling 0 never
+    skips); and it does skip, more the higher the ceiling."""
+    w = (10.0, 1000.0)
+    skipped = {}
+    for name in ("puma560", "vx300"):
+        for table in generate_suite(SuiteOptions(robot=name, obstacles=3), 3, seed=23):
+            sc = scenario_from_dict(table, source="x")
+            cm = CollisionModel.make(sc.robot, sc.obstacles)
+            r = sc.robot
+            rng = np.random.default_rng(5)
+            L, V, S = 40, 3, 24
+            start = rng.uniform(r.qlim[:, 0], r.qlim[:, 1], (L, 1, r.n))
+            nodes = np.clip(start + rng.normal(0.0, 0.3, (L, V + 2, r.n)), *r.qlim.T)
+            s = np.linspace(0.0, 1.0, S, endpoint=False)
+            a, b = nodes[:, :-1], nodes[:, 1:]
+            q = (a[:, :, None] + s[None, None, :, None] * (b - a)[:, :, None]).reshape(L, -1, r.n)
+            q = np.concatenate([q, nodes[:, -1:]], axis=1)
+            N = q.shape[1]
+            k = np.arange(N)
+            order = np.argsort(np.abs(k % S - S / 2) + (k == N - 1) * S, kind="stable")
+            margins = Margins(0.02, 0.01, 0.01)
+            base = rng.uniform(0.5, 1.5, L)
+            bound = np.where(rng.random(L) < 0.5, np.inf, base + rng.uniform(0.0, 50.0, L))
+            every = cm.bounded_violations(q, order, base, bound, w, margins, 0.02, ceiling=0.0)
+            assert np.all(every[3][every[1]] == N)  # ceiling 0: nothing certified, all measured
+            for ceiling in (0.05, 0.3):
+                got = cm.bounded_violations(q, order, base, bound, w, margins, 0.02, ceiling)
+                for x, y in zip(got[:3], every[:3], strict=True):
+                    np.testing.assert_array_equal(x, y)
+                skipped[ceiling] = skipped.get(ceiling, 0) + int((every[3] - got[3]).sum())
+    assert 0 < skipped[0.05] < skipped[0.3]
 
 
 def test_lm_answers_do_not_depend_on_the_batch():

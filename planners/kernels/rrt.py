@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.world import configuration_query, scratch
+from planners.kernels.world import configuration_query, motion_bound, scratch
 
 MIN_SLACK = 0.0  # [m]
 # Near contact the certified step shrinks with the slack; below this step [m of motion bound]
@@ -72,10 +72,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
     bound. Intervals are split at their middles breadth first: a blocked line is mostly found
     at its first few points, a free one certified with about one point per slack's width. An
     interval shorter than MIN_STEP whose ends are free counts as free."""
-    n = a.shape[0]
-    bound = 0.0  # the motion bound of the whole line [m]
-    for i in range(n):
-        bound += lever[i] * abs(b[i] - a[i])
+    bound = motion_bound(lever, a, b)  # of the whole line [m]
     s0 = _slack_at(chain, world, a, b, 0.0, margins, cutoff, line, work)
     if s0 < MIN_SLACK:
         return False
@@ -108,14 +105,6 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
 
 
 @kernel
-def _weighted(lever, a, b):
-    d = 0.0
-    for i in range(a.shape[0]):
-        d += lever[i] * abs(a[i] - b[i])
-    return d
-
-
-@kernel
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
             line, work):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
@@ -125,7 +114,7 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
         return TRAPPED
     best, near = np.inf, 0
     for k in range(count[0]):
-        d = _weighted(lever, nodes[k], target)
+        d = motion_bound(lever, nodes[k], target)
         if d < best:
             best, near = d, k
     reached = best <= step

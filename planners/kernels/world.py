@@ -255,9 +255,24 @@ def query(chain, world, q, margins, cutoff, slack_only):
     return obstacle, o_index, o_cap, floor, f_cap, self_d, pair, slack, tip
 
 
+@kernel
+def motion_bound(lever, a, b):
+    """sum_i lever_i |a_i - b_i| [m]: how far any point of the arm moves along the straight
+    joint line from a to b (n,) at most (lever (n,): planners.kernels.rrt's certified motion)."""
+    d = 0.0
+    for i in range(a.shape[0]):
+        d += lever[i] * abs(a[i] - b[i])
+    return d
+
+
+# A sample whose slack's lower bound exceeds this [m] is free without being measured: far above
+# any rounding of the query, so that skipping it changes no bit.
+SKIP_GUARD = 1e-9
+
+
 @kernel(nogil=True)
 def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, max_weight,
-                       margins, cutoff, slack_only):  # fmt: skip
+                       margins, cutoff, slack_only, lever, ceiling):  # fmt: skip
     """The clearance penalty of the via-point search, stopping early per particle.
 
     q (L, N, n): N samples of each of L particles' paths. Each particle's violations
@@ -266,26 +281,44 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
     (N,) while base_value + mean_weight sum(v) / N + max_weight max(v), a lower bound of its
     fitness, stays below bound (L,) (with a 1e-12 relative guard).
 
+    A sample next to one already taken (j - 1 or j + 1) is not measured where their slack
+    bounds its own above zero: the slack changes by at most twice the motion bound between
+    them (``lever`` (n,), the pair of two moving capsules), so its violation is 0 exactly.
+    The query's slack is exact below ``ceiling`` [m] (a larger one measures more pairs and
+    certifies farther), and a skipped sample passes its bound on.
+
     Returns:
         violation (L, N) at the samples' own positions (0 where not taken), done (L,) whether
-        every sample was taken, and lower (L,): the lower bound where a particle stopped
-        (>= its bound), else the last one.
+        every sample was taken, lower (L,): the lower bound where a particle stopped (>= its
+        bound), else the last one, and measured (L,): at how many samples the query ran.
     """
     L, N, n = q.shape
     C = world.cap_frame.shape[0]
     violation = np.zeros((L, N))
     done = np.ones(L, dtype=np.bool_)
     lower = np.empty(L)
-    ceiling = 0.0
+    measured = np.zeros(L, dtype=np.int64)
     work = scratch(n, C, world.shape.shape[0])
+    known = np.empty(N)  # a lower bound of each sample's slack [m]; -inf: none yet
     for l in range(L):
         path = q[l]
         total, worst = 0.0, 0.0
         lower[l] = base_value[l]
+        known[:] = -np.inf
         for j in order:
+            floor = -np.inf
+            if j > 0 and known[j - 1] > SKIP_GUARD:
+                floor = known[j - 1] - 2.0 * motion_bound(lever, path[j], path[j - 1])
+            if j + 1 < N and known[j + 1] > SKIP_GUARD:
+                floor = max(floor, known[j + 1] - 2.0 * motion_bound(lever, path[j], path[j + 1]))
+            if floor > SKIP_GUARD:
+                known[j] = floor
+                continue  # v = 0: nothing it adds, and the bound already held without it
             s = configuration_query(
                 chain, world, path, j, margins, cutoff, slack_only, ceiling, work,
             )[7]  # fmt: skip
+            measured[l] += 1
+            known[j] = min(s, ceiling)
             v = max(-s, 0.0)
             violation[l, j] = v
             total += v
@@ -294,7 +327,7 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
             if lower[l] * (1.0 - 1e-12) >= bound[l]:
                 done[l] = False
                 break
-    return violation, done, lower
+    return violation, done, lower, measured
 
 
 @kernel

@@ -102,7 +102,7 @@ def polyline_fitness(robot, coarse: Validity, q_a, q_b, n_via: int, samples: int
             # graze), stopping once its penalty lower bound reaches its personal best; a
             # particle that takes every sample gets the same bits as from all at once.
             i = live[todo]
-            violation, done, lower = world.bounded_violations(
+            violation, done, lower, _ = world.bounded_violations(
                 q[todo], order, value[i], bound[i], PENALTY, margins, cutoff=margins.obstacle
             )
             full, j = violation[done], i[done]
