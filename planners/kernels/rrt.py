@@ -13,7 +13,10 @@ line, not samples of it, down to intervals of MIN_STEP; a slack below MIN_SLACK 
 blocked.
 
 RRT-Connect (Kuffner and LaValle 2000): two trees from the ends; each round a random
-configuration in the box extends one tree by at most ``step`` (in the lever-weighted L1 metric,
+configuration in the box (drawn in the box widened by FACE of each joint's range on both sides,
+then clipped to it, so that about 1 draw in 6 per joint lies on a face of the box: a detour
+that only exists with a joint at its limit, over a shelf's top, is otherwise a set of measure
+zero the trees never reach) extends one tree by at most ``step`` (in the lever-weighted L1 metric,
 metres of motion bound) and the other tree is grown greedily towards the new node; the trees
 swap roles every round. Shortcutting, as OMPL's ``PathSimplifier`` does: random pairs of points
 along the path joined by a certified line, then nodes removed where their neighbours connect.
@@ -33,6 +36,11 @@ MIN_SLACK = 0.0  # [m]
 # final path is checked densely).
 MIN_STEP = 0.01
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
+# The random configurations' share of the box's faces (module docstring). Measured on the
+# families of seeds 31 and 41 (240 scenes): the Puma shelf scenes' slowest plans 7.8 -> 3.7 s
+# and 7.4 -> 5.8 s (the RRT-Connect reached paths along joint 2's limit that it had missed in
+# 20,000 rounds), every other family's median within 10 %.
+FACE = 0.1
 
 
 @kernel
@@ -106,17 +114,29 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
 
 @kernel
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
-            line, work):  # fmt: skip
+            line, work, start):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
-    target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added)."""
+    target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added).
+
+    ``start`` >= 0 names that node: after an ADVANCED step towards the same target, the node
+    it added is the nearest (it lies ``step`` closer than the nearest before, in the metric the
+    step is measured in), so growing on towards it needs no search (-1: search)."""
     n = nodes.shape[1]
     if count[0] >= nodes.shape[0]:
         return TRAPPED
     best, near = np.inf, 0
-    for k in range(count[0]):
-        d = motion_bound(lever, nodes[k], target)
-        if d < best:
-            best, near = d, k
+    if start >= 0:
+        near = start
+        best = motion_bound(lever, nodes[near], target)
+    else:
+        for k in range(count[0]):  # entries read one by one, each distance left once too far
+            d = 0.0
+            for i in range(n):
+                d += lever[i] * abs(nodes[k, i] - target[i])
+                if d >= best:
+                    break
+            if d < best:
+                best, near = d, k
     reached = best <= step
     f = 1.0 if reached else step / best
     for i in range(n):
@@ -166,6 +186,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
         trees[0, 0, i] = q_a[i]
         trees[1, 0, i] = q_b[i]
     path = np.empty((2 * max_nodes, n))
+    search = -1  # _extend's start: the nearest node, searched for
     length = 0
     rounds = 0
     side = 0
@@ -174,17 +195,21 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
         path[1] = q_b
         return path[:2].copy(), rounds
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (returned)
-        for i in range(n):
-            q_rand[i] = lower[i] + _uniform(state) * (upper[i] - lower[i])
+        for i in range(n):  # in the widened box, clipped to the box: its faces get a share
+            w = upper[i] - lower[i]
+            x = lower[i] + (_uniform(state) * (1.0 + 2.0 * FACE) - FACE) * w
+            q_rand[i] = min(max(x, lower[i]), upper[i])
         A, B = side, 1 - side
         status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
-                         margins, cutoff, q_new, line, work)  # fmt: skip
+                         margins, cutoff, q_new, line, work, search)  # fmt: skip
         if status != TRAPPED:
             target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
-            status = ADVANCED
+            status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
+                             lever, margins, cutoff, q_new, line, work, search)  # fmt: skip
             while status == ADVANCED:
                 status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                                 lever, margins, cutoff, q_new, line, work)  # fmt: skip
+                                 lever, margins, cutoff, q_new, line, work,
+                                 counts[B][0] - 1)  # fmt: skip
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
                 # The trees met at their last nodes (the node A added, and B's that reached it).
