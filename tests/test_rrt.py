@@ -99,3 +99,62 @@ def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatc
     bare = coarse.margin_array
     np.testing.assert_allclose(seen[0], bare + 0.5 * end_slack, atol=1e-12)
     np.testing.assert_allclose(seen[1], bare + SEARCH_MARGIN, atol=1e-12)
+
+
+def test_a_passage_narrower_than_the_search_margin_is_tried_at_the_narrow_margin(monkeypatch):
+    """Where the RRT-Connect finds nothing with the search margin, it tries once more with
+    NARROW_MARGIN of extra clearance, and only then."""
+    import planners.search.rrt as srrt
+
+    calls = []
+
+    def fake(problem, rounds=None, extra=srrt.SEARCH_MARGIN):
+        calls.append(extra)
+        return None if extra == srrt.SEARCH_MARGIN else np.zeros((2, 3))
+
+    monkeypatch.setattr(srrt, "rrt_nodes", fake)
+    assert srrt.narrow_nodes(None) is not None and calls == [srrt.SEARCH_MARGIN, srrt.NARROW_MARGIN]
+    calls.clear()
+    monkeypatch.setattr(srrt, "rrt_nodes", lambda p, rounds=None, extra=0: calls.append(extra) or np.ones((2, 3)))
+    assert srrt.narrow_nodes(None)[0, 0] == 1.0 and len(calls) == 1
+
+
+def test_a_detour_only_open_at_a_joint_limit_is_found():
+    """A plate across the swing of joint 1 that the arm clears by 1 mm only with joint 2 at its
+    upper limit (2 mm below it, it is blocked): a passage of measure zero to uniform sampling
+    (without the box's faces, 5 of these 8 seeds found nothing in 20,000 rounds). Each seed
+    finds it within 2,000 rounds, and its path is certified: every fine sample keeps the
+    margins."""
+    robot = get_robot("puma560")
+    home = robot.home.copy()
+    lower, upper = home.copy(), home.copy()  # two joints free, the others fixed at home
+    lower[:2] = -1.0, home[1] - 0.3
+    upper[:2] = 1.0, home[1] + 0.6
+    margins = Margins(0.02, 0.01, 0.005)
+    m = np.array([margins.obstacle, margins.floor, margins.self])
+
+    def plate(h):
+        return CollisionModel.make(robot, [Obstacle.make("box", [0.55, 0.0, h / 2], [0.35, 0.01, h / 2])])
+
+    def swing_slack(model, q1):
+        q = np.tile(home, (801, 1))
+        q[:, 0], q[:, 1] = np.linspace(-1.0, 1.0, 801), q1
+        return model.slack(q, margins).min()
+
+    lo, hi = 0.1, 2.0
+    for _ in range(50):  # the plate's top where the swing at the limit keeps 1 mm of slack
+        h = 0.5 * (lo + hi)
+        lo, hi = (h, hi) if swing_slack(plate(h), upper[1]) > 0.001 else (lo, h)
+    model = plate(lo)
+    assert swing_slack(model, upper[1] - 0.002) < 0.0 < swing_slack(model, upper[1])
+    q_a, q_b = home.copy(), home.copy()
+    q_a[:2], q_b[:2] = (-0.9, lower[1]), (0.9, lower[1])
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+    for seed in range(8):
+        nodes, rounds = krrt.rrt_connect(
+            robot.chain, model.kernel_world, q_a, q_b, lower, upper, model.lever, m,
+            float(margins.obstacle), 0.2, 8000, 2000, 50, seed,
+        )  # fmt: skip
+        assert len(nodes) and rounds <= 2000, seed
+        fine = np.concatenate([a + t * (b - a) for a, b in zip(nodes[:-1], nodes[1:], strict=True)])
+        assert model.slack(fine, margins).min() >= -krrt.MIN_STEP

@@ -8,8 +8,8 @@ path length [m] + TIME_WEIGHT x the polyline's stop-mode duration [s] + 10 x (me
 violation [m]) + 1000 x (worst violation [m]); a candidate is accepted only if its final,
 densely sampled trajectory keeps every margin everywhere and no sample leaves the joint range.
 
-The swarm starts from a free path: the certified RRT-Connect's (:mod:`planners.search.rrt`),
-whose via points (resampled to at most ``max_via_points``) seed a small constriction swarm
+The swarm starts from a free path: the certified RRT-Connect's (:mod:`planners.search.rrt`,
+with the search margin, else with the narrow one), whose via points (resampled to at most ``max_via_points``) seed a small constriction swarm
 (POLISH) that shortens the path under the fitness within +-POLISH_BOX of them. The first free
 of (the swarm's answer, its seed, the RRT's own nodes) is taken. Where the RRT finds nothing,
 the swarm searches alone, as the paper's method does: 1, then 2 ... ``max_via_points`` via
@@ -26,7 +26,7 @@ import numpy as np
 from planners.pso import PSOOptions, constriction, pso
 from planners.quintic import rest_to_rest_duration
 from planners.search.base import SEARCH_MARGIN, SegmentSearch, register
-from planners.search.rrt import rrt_nodes
+from planners.search.rrt import narrow_nodes
 from planners.validity import Validity
 
 LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first swarm-only search
@@ -127,7 +127,7 @@ def seeded(problem: SegmentSearch):
     found nothing or nothing it led to is free."""
     robot, pl = problem.robot, problem.scenario.planner
     q_a, q_b = problem.q_a, problem.q_b
-    nodes = rrt_nodes(problem)
+    nodes = narrow_nodes(problem)
     if nodes is None:
         return None
     lever = problem.coarse.world.lever

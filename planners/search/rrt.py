@@ -13,14 +13,19 @@ STEP = 0.2  # [m of motion bound] the RRT's extension
 NODES = 8000  # per tree
 ROUNDS = 20_000  # narrow passages (reaching into a shelf) take thousands
 SHORTCUTS = 200
+# [m] the extra clearance of the second try, where the search margin leaves no path. Measured on
+# seeds 31 and 41's families: 4 of the 5 segments whose RRT-Connect failed at 5 mm (all shelf
+# scenes) had a path at 1 mm, found in 0.2-0.5 s, where the swarm alone took 0.2-4.2 s.
+NARROW_MARGIN = 0.001
 
 
-def rrt_nodes(problem: SegmentSearch, rounds: int | None = None) -> np.ndarray | None:
-    """Nodes (k, n) from q_a to q_b of a path certified free with SEARCH_MARGIN more than the
+def rrt_nodes(problem: SegmentSearch, rounds: int | None = None,
+              extra: float = SEARCH_MARGIN) -> np.ndarray | None:  # fmt: skip
+    """Nodes (k, n) from q_a to q_b of a path certified free with ``extra`` [m] more than the
     margins (where an end has less: half its slack more), or None where none was found in
     ``rounds`` (default ROUNDS)."""
     robot, coarse = problem.robot, problem.coarse
-    wider = coarse.widened(SEARCH_MARGIN)
+    wider = coarse.widened(extra)
     ends = np.stack([problem.q_a, problem.q_b])
     if np.any(wider.slack(ends) < krrt.MIN_SLACK):
         # The ends themselves must be free; the path between them still keeps some extra
@@ -38,6 +43,14 @@ def rrt_nodes(problem: SegmentSearch, rounds: int | None = None) -> np.ndarray |
     return nodes if len(nodes) else None
 
 
+def narrow_nodes(problem: SegmentSearch) -> np.ndarray | None:
+    """:func:`rrt_nodes`, and where it finds nothing, again with NARROW_MARGIN of extra
+    clearance: a passage narrower than the search margin (the final trajectory is checked
+    at the margins themselves)."""
+    nodes = rrt_nodes(problem)
+    return nodes if nodes is not None else rrt_nodes(problem, extra=NARROW_MARGIN)
+
+
 @register
 class RRT:
     """The compiled RRT-Connect's shortcut path, timed (module docstring)."""
@@ -48,7 +61,7 @@ class RRT:
         return None
 
     def search(self, problem: SegmentSearch):
-        nodes = rrt_nodes(problem)
+        nodes = narrow_nodes(problem)
         if nodes is not None:
             if len(nodes) == 2:  # the straight line is free: time it through its midpoint
                 nodes = np.stack([nodes[0], 0.5 * (nodes[0] + nodes[1]), nodes[1]])
