@@ -9,11 +9,12 @@ violation [m]) + 1000 x (worst violation [m]); a candidate is accepted only if i
 densely sampled trajectory keeps every margin everywhere and no sample leaves the joint range.
 
 The swarm starts from a free path: the certified RRT-Connect's (:mod:`planners.search.rrt`,
-with the search margin, else with the narrow one), whose via points (resampled to at most ``max_via_points``) seed a small constriction swarm
-(POLISH) that shortens the path under the fitness within +-POLISH_BOX of them. The first free
-of (the swarm's answer, its seed, the RRT's own nodes) is taken. Where the RRT finds nothing,
-the swarm searches alone, as the paper's method does: 1, then 2 ... ``max_via_points`` via
-points, first in a box around the straight joint line, then in the whole joint range, each
+with the search margin, else with the narrow one), whose via points (resampled to at most
+``max_via_points``) seed a small constriction swarm (POLISH) that shortens the path under the
+fitness within +-POLISH_BOX of them. The first free of (the swarm's answer, its seed, the RRT's
+own nodes) is taken. Where the RRT finds nothing, the swarm searches alone, as the paper's
+method does: 1, then 2 ... ``max_via_points`` via points, first in a box around the straight
+joint line, then in the whole joint range, each
 by a fast swarm (SEARCH_SWARM) and, where its answer is not free, a patient one.
 """
 
