@@ -14,8 +14,8 @@ with the search margin, else with the narrow one), whose via points (resampled t
 fitness within +-POLISH_BOX of them. The first free of (the swarm's answer, its seed, the RRT's
 own nodes) is taken. Where the RRT finds nothing, the swarm searches alone, as the paper's
 method does: 1, then 2 ... ``max_via_points`` via points, first in a box around the straight
-joint line, then in the whole joint range, each
-by a fast swarm (SEARCH_SWARM) and, where its answer is not free, a patient one.
+joint line, then in the whole joint range, each by a fast swarm (SEARCH_SWARM) and, where its
+answer is not free, a patient one.
 """
 
 from __future__ import annotations
