@@ -20,8 +20,9 @@ limits by their one limit-ratio rule (:meth:`planners.limits.Limits.ratio`). Two
   the path needs it; what is left (typically < 0.2 %) is removed by a uniform slow-down, then
   BETWEEN_CHECKS more.
 * ``quintic`` on a Cartesian line whose quintic in the demand coordinate may exceed twice the
-  time-optimal duration (more than 1.9x the velocity-only lower bound): also the quintic in the
-  time-optimal law's own time (:class:`QuinticOptimalLaw`), and the faster one is used.
+  time-optimal duration (more than 1.9x a lower bound of it, :func:`time_bound`): also the
+  quintic in the time-optimal law's own time (:class:`QuinticOptimalLaw`), and the faster one
+  is used.
 """
 
 from __future__ import annotations
@@ -263,7 +264,7 @@ def demand_reparametrisation(path, limits: Limits, samples=2001) -> CubicSpline:
     return CubicSpline(sigma / sigma[-1], s)
 
 
-QUINTIC_GATE = 1.9  # the quintic in optimal time is built when T > this x velocity_bound
+QUINTIC_GATE = 1.9  # the quintic in optimal time is built when T > this x time_bound
 
 
 def velocity_bound(path, limits: Limits, samples: int = 8001) -> float:
@@ -272,6 +273,41 @@ def velocity_bound(path, limits: Limits, samples: int = 8001) -> float:
     s = np.linspace(0.0, 1.0, samples)
     rate = (np.abs(path(s, 1)) / limits.velocity).max(axis=1)
     return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
+
+
+def rest_to_rest_time(distance: np.ndarray, velocity, acceleration) -> np.ndarray:
+    """The least time [s] a single joint takes to move ``distance`` (...,) from rest to rest
+    within its velocity and acceleration limits (bang-bang, with a cruise where it reaches
+    ``velocity``)."""
+    d = np.abs(np.asarray(distance, float))
+    v, a = np.broadcast_arrays(np.asarray(velocity, float), np.asarray(acceleration, float))
+    return np.where(d <= v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
+
+
+def time_bound(path, limits: Limits, samples: int = 8001) -> float:
+    """A lower bound [s] of any rest-to-rest time law along the path within the velocity and
+    acceleration limits (torque limits only add to it): the larger of :func:`velocity_bound`
+    and, per joint, the sum of :func:`rest_to_rest_time` over the stretches where Q_j(s) is
+    monotone. At the turn between two stretches joint j is at rest whatever the time law (its
+    velocity Q_j'(s) s_dot with Q_j' = 0), so each stretch is a rest-to-rest move of one joint
+    at least. Unlike the velocity bound it holds the time to speed up and slow down, so a
+    short or turning line's quintic is compared with a bound near its optimum (turns found
+    between samples; stretches from the trapezoid rule)."""
+    s = np.linspace(0.0, 1.0, samples)
+    d1 = path(s, 1)  # (S, n)
+    rate = (np.abs(d1) / limits.velocity).max(axis=1)
+    bound = float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
+    steps = 0.5 * (d1[1:] + d1[:-1]) * np.diff(s)[:, None]
+    Q = np.concatenate([np.zeros((1, d1.shape[1])), np.cumsum(steps, axis=0)])  # Q(s) - Q(0)
+    for j in range(d1.shape[1]):
+        sign = np.sign(d1[:, j])
+        moving = np.flatnonzero(sign)
+        turns = moving[1:][sign[moving[1:]] != sign[moving[:-1]]]  # first sample past a turn
+        ends = np.concatenate([[0], turns, [samples - 1]])
+        moves = rest_to_rest_time(np.diff(Q[ends, j]), limits.velocity[j],
+                                  limits.acceleration[j])  # fmt: skip
+        bound = max(bound, float(moves.sum()))
+    return bound
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,7 +329,7 @@ def path_time_law(path, limits: Limits, method: str = "quintic", step: float | N
 
     ``time_optimal``: :func:`time_optimal_law`. ``quintic``: the fastest of a quintic in s, a
     quintic in the demand coordinate (:func:`demand_reparametrisation`) and, where those may
-    exceed twice the time-optimal duration (more than QUINTIC_GATE x :func:`velocity_bound`),
+    exceed twice the time-optimal duration (more than QUINTIC_GATE x :func:`time_bound`),
     the quintic in the time-optimal law's own time (:class:`QuinticOptimalLaw`); its duration
     rounded up to ``step`` [s].
     """
@@ -308,7 +344,7 @@ def path_time_law(path, limits: Limits, method: str = "quintic", step: float | N
     if T_plain <= T:  # of the two, the faster
         reparam, T = None, T_plain
     best = None
-    if T > QUINTIC_GATE * velocity_bound(path, limits):
+    if T > QUINTIC_GATE * time_bound(path, limits):
         # Possibly more than twice the time-optimal duration (a sharp spot the demand
         # coordinate smooths away): the quintic in the time-optimal law's own time.
         q_law = quintic_optimal_law(optimal(), path, limits)

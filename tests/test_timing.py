@@ -202,3 +202,44 @@ def test_demand_reparametrisation_slows_only_at_the_sharp_spot():
     assert np.all(np.abs(qd).max(0) <= vmax * (1 + 1e-3))
     assert np.all(np.abs(qdd).max(0) <= amax * (1 + 1e-3))
     assert np.all(np.diff(ss) >= 0) and ss[0] == 0 and ss[-1] == pytest.approx(1)
+
+
+@pytest.mark.parametrize(
+    "dq, v, a",
+    [([1.0, 2.0], [1.0, 1.0], [2.0, 2.0]), ([0.1, 0.05], [1.0, 1.0], [2.0, 2.0]),
+     ([0.3, -0.9, 0.2], [1.0, 3.0, 1.0], [4.0, 2.0, 4.0])],
+)  # fmt: skip
+def test_the_time_bound_of_a_joint_line_is_its_optimum(dq, v, a):
+    """On a straight joint line the bound is the slowest joint's bang-bang time: the closed form
+    of the time-optimal duration (test_time_optimal_line_is_the_closed_form)."""
+    from planners.timing import time_bound, velocity_bound
+
+    dq, v, a = np.array(dq), np.array(v), np.array(a)
+    s = np.linspace(0.0, 1.0, 11)
+    path = SplinePath(s, s[:, None] * dq)
+    sd, sdd = np.min(v / np.abs(dq)), np.min(a / np.abs(dq))
+    expected = 1 / sd + sd / sdd if sd * sd / sdd < 1 else 2 * np.sqrt(1 / sdd)
+    assert time_bound(path, Limits(v, a)) == pytest.approx(expected, rel=1e-9)
+    assert velocity_bound(path, Limits(v, a)) < expected
+
+
+def test_the_time_bound_lies_under_the_time_optimal_duration():
+    """On random winding joint paths (each joint turning several times) the bound is at most
+    the time-optimal duration, at least the velocity-only bound, and far above it where the
+    joints turn (each turn a rest of that joint)."""
+    from planners.timing import time_bound, time_optimal_law, velocity_bound
+
+    rng = np.random.default_rng(8)
+    s = np.linspace(0.0, 1.0, 401)
+    gains = []
+    for _ in range(12):
+        n = int(rng.integers(2, 7))
+        amp, freq, phase = rng.uniform(0.05, 1.0, n), rng.uniform(0.5, 4.0, n), rng.uniform(0, 6, n)
+        Q = amp * np.sin(2 * np.pi * freq * s[:, None] + phase) + rng.normal(0, 0.5, n) * s[:, None]
+        path = SplinePath(s, Q)
+        limits = Limits(rng.uniform(0.5, 3.0, n), rng.uniform(1.0, 6.0, n))
+        optimal = time_optimal_law(path, limits, knots=s).duration
+        bound, velocity = time_bound(path, limits), velocity_bound(path, limits)
+        assert velocity <= bound * (1 + 1e-12) and bound <= optimal * (1 + 1e-6)
+        gains.append(bound / velocity)
+    assert max(gains) > 1.5
