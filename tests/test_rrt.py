@@ -2,6 +2,7 @@
 world query on fine samples of the same lines."""
 
 import numpy as np
+import pytest
 
 from planners import get_robot
 from planners.collision import CollisionModel, Margins
@@ -48,6 +49,33 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         if fine > 1e-4:
             assert ok
     assert min(kinds.values()) > 30, kinds
+
+
+def test_a_reach_bounds_each_kind_by_the_rate_it_can_shrink_at():
+    """A configuration's reach (how far it certifies a line) is at most each kind's exact slack
+    over its rate (1 for obstacles and the floor, 2 for the arm's own pairs), at least half the
+    slack (the rule for every kind at once), and its slack is the exact one; on configurations
+    where each kind binds in turn."""
+    margins = Margins(0.02, 0.01, 0.005)
+    m = np.array([margins.obstacle, margins.floor, margins.self])
+    binds = {"obstacle": 0, "floor": 0, "self": 0}
+    for name in ("puma560", "vx300"):
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, _clutter())
+        work = kworld.scratch(robot.n, model.kernel_world.cap_frame.shape[0], len(model.obstacles))
+        q = np.random.default_rng(3).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (3000, robot.n))
+        exact = model.world(q)
+        kinds = np.stack([exact.obstacle - m[0], exact.floor - m[1], 0.5 * (exact.self - m[2])], 1)
+        slack = exact.slack(margins)
+        for k in np.flatnonzero(slack >= 0.0):
+            for cutoff in (np.inf, m[0]):  # exact obstacle distances, or above the clearance bounds
+                s, reach = krrt._clearance(robot.chain, model.kernel_world, q, k, m, cutoff, work)
+                if cutoff == np.inf:
+                    assert s == pytest.approx(slack[k], abs=1e-12)
+                assert 0.0 <= s <= slack[k] + 1e-12
+                assert 0.5 * s - 1e-12 <= reach <= kinds[k].min() + 1e-12
+            binds[("obstacle", "floor", "self")[int(np.argmin(kinds[k]))]] += 1
+    assert min(binds.values()) > 20, binds
 
 
 def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatch):

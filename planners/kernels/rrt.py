@@ -7,8 +7,10 @@ fixed transforms from it to the end of the chain, which bounds the distance of e
 point from its axis; 1 for a prismatic joint). A capsule's distance to an obstacle or the floor
 changes by at most that much, and the distance between two of the arm's capsules by at most
 twice that. So where a configuration's slack (the world query's distance less the margins) is
-s > 0, the line is free within a motion bound of s / 2 of it, on both sides: the check splits
-the line until the slacks of its points cover it (:func:`certified`). This certifies the whole
+s > 0, the line is free within a motion bound of s / 2 of it, on both sides, and within s
+where no pair of the arm's own capsules is that close (each kind's slack over the rate it can
+shrink at: its reach); the check splits the line until the reaches of its points cover it
+(:func:`certified`). This certifies the whole
 line, not samples of it, down to intervals of MIN_STEP; a slack below MIN_SLACK [m] counts as
 blocked.
 
@@ -55,19 +57,28 @@ def _uniform(state):
 
 
 @kernel
-def _slack(chain, world, q, k, margins, cutoff, work):
+def _clearance(chain, world, q, k, margins, cutoff, work):
+    """(slack [m], reach [m of motion bound]) of configuration q[k] (q (m, n)): its slack, and
+    how far it certifies a line on either side: the smallest over the kinds of a lower bound
+    of the kind's slack over the rate at which it can shrink with the motion bound (1 for an
+    obstacle or the floor, 2 for a pair of the arm's own capsules). The floor's is exact; the
+    obstacles' is one (a pair the query did not solve returns a lower bound of its distance);
+    the arm's own pairs are skipped where they cannot come below the floor's slack, so theirs
+    is exact only below that, and bounded by it above."""
     slack_only = q.shape[0] >= 0  # True, as a variable (configuration_query compiles once)
-    return configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf,
-                               work)[7]  # fmt: skip
+    r = configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf, work)
+    floor = r[3] - margins[1]
+    own = min(r[5] - margins[2], floor)
+    return r[7], min(min(floor, r[0] - margins[0]), 0.5 * own)
 
 
 @kernel
-def _slack_at(chain, world, a, b, t, margins, cutoff, line, work):
-    """The slack [m] at a + t (b - a) (line (1, n): scratch)."""
+def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work):
+    """:func:`_clearance` at a + t (b - a) (line (1, n): scratch)."""
     row = a.shape[0] - a.shape[0]  # 0, as a variable
     for i in range(a.shape[0]):
         line[row, i] = a[i] + t * (b[i] - a[i])
-    return _slack(chain, world, line, row, margins, cutoff, work)
+    return _clearance(chain, world, line, row, margins, cutoff, work)
 
 
 @kernel
@@ -75,39 +86,39 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
     line (1, n) and work (a world Scratch) are scratch.
 
-    A point of slack s certifies the line within s / 2 [m of motion bound] of it on both sides,
-    so an interval between two measured points is free once their slacks together cover its
-    bound. Intervals are split at their middles breadth first: a blocked line is mostly found
-    at its first few points, a free one certified with about one point per slack's width. An
-    interval shorter than MIN_STEP whose ends are free counts as free."""
+    A point certifies the line within its reach (:func:`_clearance`) [m of motion bound] on
+    both sides, so an interval between two measured points is free once their reaches
+    together cover its bound. Intervals are split at their middles breadth first: a blocked
+    line is mostly found at its first few points, a free one certified with about one point per
+    reach. An interval shorter than MIN_STEP whose ends are free counts as free."""
     bound = motion_bound(lever, a, b)  # of the whole line [m]
-    s0 = _slack_at(chain, world, a, b, 0.0, margins, cutoff, line, work)
+    s0, r0 = _clearance_at(chain, world, a, b, 0.0, margins, cutoff, line, work)
     if s0 < MIN_SLACK:
         return False
     if bound <= 0.0:
         return True
-    s1 = _slack_at(chain, world, a, b, 1.0, margins, cutoff, line, work)
+    s1, r1 = _clearance_at(chain, world, a, b, 1.0, margins, cutoff, line, work)
     if s1 < MIN_SLACK:
         return False
-    # A queue of intervals (t0, t1, s0, s1), breadth first; it never holds more than twice
-    # the leaves of the split down to MIN_STEP.
+    # A queue of intervals (t0, t1, reach at t0, reach at t1), breadth first; it never holds
+    # more than twice the leaves of the split down to MIN_STEP.
     cap = 4 * (int(bound / MIN_STEP) + 2)
     queue = np.empty((cap, 4))
     head, tail = 0, 1
-    queue[0, 0], queue[0, 1], queue[0, 2], queue[0, 3] = 0.0, 1.0, s0, s1
+    queue[0, 0], queue[0, 1], queue[0, 2], queue[0, 3] = 0.0, 1.0, r0, r1
     while head < tail:
-        t0, t1, sa, sb = queue[head, 0], queue[head, 1], queue[head, 2], queue[head, 3]
+        t0, t1, ra, rb = queue[head, 0], queue[head, 1], queue[head, 2], queue[head, 3]
         head += 1
         length = bound * (t1 - t0)
-        if sa + sb >= 2.0 * length or length <= MIN_STEP:
+        if ra + rb >= length or length <= MIN_STEP:
             continue
         tm = 0.5 * (t0 + t1)
-        sm = _slack_at(chain, world, a, b, tm, margins, cutoff, line, work)
+        sm, rm = _clearance_at(chain, world, a, b, tm, margins, cutoff, line, work)
         if sm < MIN_SLACK:
             return False
-        queue[tail, 0], queue[tail, 1], queue[tail, 2], queue[tail, 3] = t0, tm, sa, sm
+        queue[tail, 0], queue[tail, 1], queue[tail, 2], queue[tail, 3] = t0, tm, ra, rm
         queue[tail + 1, 0], queue[tail + 1, 1], queue[tail + 1, 2], queue[tail + 1, 3] = (
-            tm, t1, sm, sb)  # fmt: skip
+            tm, t1, rm, rb)  # fmt: skip
         tail += 2
     return True
 
