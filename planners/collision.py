@@ -47,9 +47,9 @@ from planners.kernels import distance as kdistance
 from planners.kernels import world as kworld
 from planners.robots import Robot
 
-# [m] the via-point search's penalties measure each sample's slack exactly up to this much, so
-# that a free sample certifies its neighbours (twice the motion between them) without their
-# query: 5-15 % of a cluttered plan, the same bits (measured on seed 31's families).
+# [m] the via-point search's penalties measure the arm's own pairs exactly up to this much, so
+# that a free sample certifies its neighbours (kernels.world.reach) without their query:
+# 5-15 % of a cluttered plan, the same bits (measured on seed 31's families).
 SKIP_CEILING = 0.1
 
 

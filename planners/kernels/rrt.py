@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.world import configuration_query, motion_bound, scratch
+from planners.kernels.world import configuration_query, motion_bound, reach, scratch
 
 MIN_SLACK = 0.0  # [m]
 # Near contact the certified step shrinks with the slack; below this step [m of motion bound]
@@ -58,18 +58,11 @@ def _uniform(state):
 
 @kernel
 def _clearance(chain, world, q, k, margins, cutoff, work):
-    """(slack [m], reach [m of motion bound]) of configuration q[k] (q (m, n)): its slack, and
-    how far it certifies a line on either side: the smallest over the kinds of a lower bound
-    of the kind's slack over the rate at which it can shrink with the motion bound (1 for an
-    obstacle or the floor, 2 for a pair of the arm's own capsules). The floor's is exact; the
-    obstacles' is one (a pair the query did not solve returns a lower bound of its distance);
-    the arm's own pairs are skipped where they cannot come below the floor's slack, so theirs
-    is exact only below that, and bounded by it above."""
+    """(slack [m], reach [m of motion bound], :func:`planners.kernels.world.reach`) of
+    configuration q[k] (q (m, n))."""
     slack_only = q.shape[0] >= 0  # True, as a variable (configuration_query compiles once)
     r = configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf, work)
-    floor = r[3] - margins[1]
-    own = min(r[5] - margins[2], floor)
-    return r[7], min(min(floor, r[0] - margins[0]), 0.5 * own)
+    return r[7], reach(r[0], r[3], r[5], margins, np.inf)
 
 
 @kernel

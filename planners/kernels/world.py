@@ -265,7 +265,22 @@ def motion_bound(lever, a, b):
     return d
 
 
-# A sample whose slack's lower bound exceeds this [m] is free without being measured: far above
+@kernel
+def reach(obstacle, floor, self_d, margins, ceiling):
+    """How far [m of motion bound] a configuration certifies a joint line on either side,
+    from its :func:`configuration_query` (slack only, under ``ceiling`` [m]; +inf for none):
+    the smallest over the kinds of a lower bound of the kind's slack over the rate at which it
+    can shrink with the motion bound (1 for an obstacle or the floor, 2 for a pair of the arm's
+    own capsules, both of which move). The floor's slack is exact; the obstacles' returned
+    distance is a lower bound (a pair the query did not solve returns a bound); the arm's own
+    pairs are skipped where they cannot come below min(floor slack, ceiling), so theirs is
+    exact only below that, and bounded by it above."""
+    floor_slack = floor - margins[1]
+    own = min(min(self_d - margins[2], floor_slack), ceiling)
+    return min(min(floor_slack, obstacle - margins[0]), 0.5 * own)
+
+
+# A sample whose reach from a neighbour exceeds this [m] is free without being measured: far above
 # any rounding of the query, so that skipping it changes no bit.
 SKIP_GUARD = 1e-9
 
@@ -281,11 +296,11 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
     (N,) while base_value + mean_weight sum(v) / N + max_weight max(v), a lower bound of its
     fitness, stays below bound (L,) (with a 1e-12 relative guard).
 
-    A sample next to one already taken (j - 1 or j + 1) is not measured where their slack
-    bounds its own above zero: the slack changes by at most twice the motion bound between
-    them (``lever`` (n,), the pair of two moving capsules), so its violation is 0 exactly.
-    The query's slack is exact below ``ceiling`` [m] (a larger one measures more pairs and
-    certifies farther), and a skipped sample passes its bound on.
+    A sample next to one already taken (j - 1 or j + 1) is not measured where that one's
+    :func:`reach` covers the motion bound between them (``lever`` (n,)): its violation is 0
+    exactly. The query prunes the arm's own pairs at ``ceiling`` [m] (a larger one measures
+    more pairs and certifies farther), and a skipped sample passes on what is left of the
+    reach.
 
     Returns:
         violation (L, N) at the samples' own positions (0 where not taken), done (L,) whether
@@ -299,26 +314,26 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
     lower = np.empty(L)
     measured = np.zeros(L, dtype=np.int64)
     work = scratch(n, C, world.shape.shape[0])
-    known = np.empty(N)  # a lower bound of each sample's slack [m]; -inf: none yet
+    known = np.empty(N)  # each sample's reach [m], or what is left of a neighbour's; -inf: none
     for l in range(L):
         path = q[l]
         total, worst = 0.0, 0.0
         lower[l] = base_value[l]
         known[:] = -np.inf
         for j in order:
-            floor = -np.inf
+            left = -np.inf
             if j > 0 and known[j - 1] > SKIP_GUARD:
-                floor = known[j - 1] - 2.0 * motion_bound(lever, path[j], path[j - 1])
+                left = known[j - 1] - motion_bound(lever, path[j], path[j - 1])
             if j + 1 < N and known[j + 1] > SKIP_GUARD:
-                floor = max(floor, known[j + 1] - 2.0 * motion_bound(lever, path[j], path[j + 1]))
-            if floor > SKIP_GUARD:
-                known[j] = floor
+                left = max(left, known[j + 1] - motion_bound(lever, path[j], path[j + 1]))
+            if left > SKIP_GUARD:
+                known[j] = left
                 continue  # v = 0: nothing it adds, and the bound already held without it
-            s = configuration_query(
-                chain, world, path, j, margins, cutoff, slack_only, ceiling, work,
-            )[7]  # fmt: skip
+            r = configuration_query(chain, world, path, j, margins, cutoff, slack_only, ceiling,
+                                    work)  # fmt: skip
+            s = r[7]
             measured[l] += 1
-            known[j] = min(s, ceiling)
+            known[j] = reach(r[0], r[3], r[5], margins, ceiling)
             v = max(-s, 0.0)
             violation[l, j] = v
             total += v
