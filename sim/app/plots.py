@@ -258,16 +258,21 @@ def _obstacle_faces(ob: Obstacle, around: int) -> list[np.ndarray]:
 
 def _draw_obstacles(ax, obstacles, centre: np.ndarray, span: float) -> None:
     """Every obstacle that reaches into the view box (``centre`` (3,) +- ``span`` [m]; the
-    sum of its sizes bounds its reach) as one collection of quads (one artist:
-    500 obstacles as 500 surfaces took seconds), coarser when there are many."""
+    sum of its sizes bounds its reach) as collections of polygons (few artists: 500 obstacles as
+    500 surfaces took seconds), coarser when there are many."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     around = 24 if len(obstacles) <= 20 else 8
     inside = [ob for ob in obstacles
               if np.all(np.abs(ob.position - centre) <= span + np.sum(ob.size))]
-    if inside:
-        faces = [face for ob in inside for face in _obstacle_faces(ob, around)]
-        ax.add_collection3d(Poly3DCollection(faces, facecolor="red", alpha=0.35, linewidth=0))
+    faces = [face for ob in inside for face in _obstacle_faces(ob, around)]
+    # One collection per polygon size (quads; a cylinder's or capsule's end discs): given a
+    # ragged list, matplotlib (3.11) leaves the unused vertices of the shorter polygons
+    # uninitialised and autoscales on them, which ended runs with "Axis limits cannot be NaN
+    # or Inf" where the memory held such bits (after a first run's compilation).
+    for size in sorted({len(face) for face in faces}):
+        group = [face for face in faces if len(face) == size]
+        ax.add_collection3d(Poly3DCollection(group, facecolor="red", alpha=0.35, linewidth=0))
 
 
 def paths_3d_plot(out: Path, plans, scenario, scenario_name: str) -> None:
