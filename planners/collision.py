@@ -44,6 +44,7 @@ from planners.geometry import (
 from planners.kernels import as_input
 from planners.kernels import chain as kchain
 from planners.kernels import distance as kdistance
+from planners.kernels import minima as kminima
 from planners.kernels import world as kworld
 from planners.robots import Robot
 
@@ -267,7 +268,7 @@ class CollisionModel:
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """Exact per-segment minima of the world query over samples q (m, n) of one motion,
         solving the obstacles only at the samples that could hold a minimum
-        (:func:`planners.kernels.world.trajectory_minima`).
+        (:func:`planners.kernels.minima.trajectory_minima`).
 
         Args:
             segment: (m,) nondecreasing segment of each sample (None: all in segment 0).
@@ -289,7 +290,7 @@ class CollisionModel:
         # capsule axis at most, times the bracket's fraction.
         tol = 1e-9 + 2.0 * kdistance.GOLDEN ** self.iterations
         slack_only = margins is not None
-        return kworld.trajectory_minima(
+        return kminima.trajectory_minima(
             self.robot.chain, self.kernel_world, q, segment, int(segments), self.capsule_lever,
             _margin_array(margins if slack_only else Margins()), slack_only, int(stride), tol,
         )  # fmt: skip

@@ -16,6 +16,8 @@ module             concept
 ``line``           straight Cartesian lines tracked by IK
 ``distance``       point, segment, box and cylinder distances
 ``world``          the world query (:class:`~planners.kernels.world.World`): every distance
+``minima``         a trajectory's smallest distances per segment, by branch and bound
+``rrt``            the RRT-Connect with shortcuts, every edge certified free
 ``quintic``        exact peaks of quintics and their tightest duration
 ``swarm``          the swarm's update (PSO steps 4-6)
 =================  ===========================================================================

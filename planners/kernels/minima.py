@@ -1,0 +1,162 @@
+"""A trajectory's smallest distances per segment in compiled code, by branch and bound over its
+samples: the dense check of a planned path (:meth:`planners.collision.CollisionModel.minima`),
+the same bits as the world query (:mod:`planners.kernels.world`) at every sample."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planners.kernels import kernel
+from planners.kernels.distance import capsule_obstacle
+from planners.kernels.world import (
+    arm_pose,
+    configuration_query,
+    floor_distance,
+    obstacle_distance,
+    scratch,
+    self_distance,
+)
+
+
+@kernel
+def _keep(best, at, s, c, v, j):
+    """best[s, c], at[s, c] = v, j where v is smaller (or as small, at an earlier sample)."""
+    if v < best[s, c] or (v == best[s, c] and j < at[s, c]):
+        best[s, c], at[s, c] = v, j
+
+
+@kernel
+def _capsule_minima(pair, near, j):
+    """near[j, c] = min over obstacles of pair[c, :] (C, O)."""
+    for c in range(pair.shape[0]):
+        v = np.inf
+        for o in range(pair.shape[1]):
+            v = min(v, pair[c, o])
+        near[j, c] = v
+
+
+@kernel
+def _may_reach(near, anchor, lever, moving, q, j, target, tol):
+    """Whether some moving capsule's obstacle distance at sample j could be at most ``target``
+    + ``tol`` [m], from its distance at sample ``anchor`` (near (m, C)) less its motion bound
+    (lever (C, n)); the capsules no joint moves (``moving`` (C,) False) are left to the caller."""
+    for c in range(near.shape[1]):
+        if not moving[c]:
+            continue
+        bound = 0.0
+        for i in range(q.shape[1]):
+            bound += lever[c, i] * abs(q[j, i] - q[anchor, i])
+        if near[anchor, c] - bound <= target + tol:
+            return True
+    return False
+
+
+@kernel(nogil=True)
+def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, stride, tol):
+    """Exact per-segment minima of the world query over a trajectory's samples q (m, n),
+    solving the obstacles (the costly part: golden-section searches) only at the samples that
+    could hold a minimum (branch and bound on certified motion).
+
+    Every sample gets its forward kinematics and its exact floor and self distances; the
+    capsules fixed in the base keep the same obstacle distances, measured once. Between two
+    configurations no point of capsule c moves more than ``sum_i lever[c, i] |dq_i|`` (the
+    bound :mod:`planners.kernels.rrt` certifies its edges with, per capsule), so its obstacle
+    distances change by no more than that. A first pass measures every ``stride``-th sample
+    whole (and the last), which bounds each minimum from above; the second walks the samples
+    in order and solves a sample's obstacles only where their lower bound, from the last
+    sample solved, does not exceed by more than ``tol`` [m] (the query's own error: its
+    golden-section bracket) what its segment's minimum could still be. A sample left out
+    therefore cannot hold a smaller value: the minima, and the first sample holding each, are
+    those of measuring every sample.
+
+    Args:
+        segment: (m,) int64, nondecreasing: the segment (0 ... K - 1) each sample belongs to.
+        lever: (C, n) the motion bound's weights per capsule
+            (planners.collision.CollisionModel.capsule_lever).
+        margins: (3,) [m] obstacle, floor and self margins (used with slack_only).
+        slack_only: minimise only the slack (min over kinds of distance - margin), as the
+            query computes it; else the obstacle, floor and self distances.
+
+    Returns:
+        best (K, 3) [m]: per segment the smallest obstacle, floor and self distance (slack_only:
+        the slack in column 0, the other columns +inf); at (K, 3) int64: the first sample
+        holding each (-1 where a kind has nothing); the number of samples whose obstacles were
+        solved.
+    """
+    m, n = q.shape
+    C, O = world.cap_frame.shape[0], world.shape.shape[0]
+    mo, mf, ms = margins[0], margins[1], margins[2]
+    best = np.full((K, 3), np.inf)
+    at = np.full((K, 3), -1, dtype=np.int64)
+    # Where solved: each capsule's smallest obstacle distance (exact, or a lower bound where it
+    # could not be the smallest).
+    near = np.full((m, C), np.inf)
+    solved = np.zeros(m, dtype=np.bool_)
+    work = scratch(n, C, world.shape.shape[0])
+    if m == 0:
+        return best, at, 0
+    # The capsules no joint moves (fixed in the base, a row of zero levers): the same
+    # endpoints, so the same distances, everywhere.
+    moving = np.zeros(C, dtype=np.bool_)
+    for c in range(C):
+        for i in range(n):
+            moving[c] = moving[c] or lever[c, i] > 0.0
+    still = np.inf
+    if O > 0:
+        arm_pose(chain, world, q, 0, work)
+        for c in range(C):
+            if not moving[c]:
+                for o in range(O):
+                    still = min(still, capsule_obstacle(
+                        work.p0[c, 0], work.p0[c, 1], work.p0[c, 2], work.p1[c, 0],
+                        work.p1[c, 1], work.p1[c, 2], world.radius[c], world.shape,
+                        world.position, world.rotation, world.size, o, world.iterations, np.inf,
+                    ))  # fmt: skip
+    first = np.arange(0, m, max(1, stride))
+    for r in range(first.shape[0] + 1):
+        j = first[r] if r < first.shape[0] else m - 1
+        if solved[j]:
+            continue
+        out = configuration_query(chain, world, q, j, margins, np.inf, slack_only, np.inf, work)
+        _capsule_minima(work.pair, near, j)
+        solved[j] = True
+        if slack_only:
+            _keep(best, at, segment[j], 0, out[7], j)
+        else:
+            _keep(best, at, segment[j], 0, out[0], j)
+            _keep(best, at, segment[j], 1, out[3], j)
+            _keep(best, at, segment[j], 2, out[5], j)
+    anchor = 0
+    for j in range(1, m):
+        if solved[j]:
+            anchor = j
+            continue
+        s = segment[j]
+        arm_pose(chain, world, q, j, work)
+        floor = floor_distance(world, work.p0, work.p1)[0]
+        self_d = self_distance(world, work.p0, work.p1, np.inf)[0]
+        rest = min(floor - mf, self_d - ms, still - mo)  # the slack but for moving capsules
+        if slack_only:
+            target = min(best[s, 0], rest) + mo  # obstacles matter only below this
+        else:
+            _keep(best, at, s, 1, floor, j)
+            _keep(best, at, s, 2, self_d, j)
+            target = best[s, 0]
+        if O > 0 and _may_reach(near, anchor, lever, moving, q, j, target, tol):
+            v = obstacle_distance(world, work.p0, work.p1, np.inf, target + tol, work.hint,
+                                  work.pair)[0]  # fmt: skip
+            _capsule_minima(work.pair, near, j)
+            solved[j] = True
+            anchor = j
+            if not slack_only:
+                _keep(best, at, s, 0, v, j)
+            else:
+                rest = min(rest, v - mo)
+        elif not slack_only:
+            _keep(best, at, s, 0, still, j)  # the moving capsules are farther than the minimum
+        if slack_only:
+            _keep(best, at, s, 0, rest, j)
+    measured = 0
+    for j in range(m):
+        measured += solved[j]
+    return best, at, measured
