@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
-# Compile seconds on 2 cores, two workers at once: IK 10, the RRT-Connect 9, the world query 7,
-# the line tracker 5, the time laws 2. Worker w of W takes groups w, w + W, ... first: in this
-# order two workers get IK, the line tracker and the time laws (17 s), and the RRT-Connect and
-# the world query (16 s; the RRT compiles much of the world query as its callees).
-GROUPS = ("ik", "rrt", "line", "world", "timing")
+# Compile seconds of each group, each after the groups before it in this order, two workers on
+# 2 cores (measured on an empty cache: the RRT-Connect compiles most of the world query as its
+# callees). Workers that start together are dealt the groups longest first, each to the least
+# loaded (:func:`deal`): two get the RRT-Connect and the time laws (20 s), and IK, the line
+# tracker, the dense checks and the rest of the world query (21 s); a fixed round robin had
+# left one 6 s longer than the other.
+COMPILE_S = {"rrt": 17.6, "ik": 10.4, "line": 4.9, "minima": 3.9, "timing": 2.7, "world": 2.1}
+GROUPS = tuple(COMPILE_S)
 
 
 def _robot():
@@ -40,7 +43,8 @@ def _ik() -> None:
     solve_ik_batch(robot, target[None], weights=POSITION_ONLY, seed=0)
 
 
-def _world() -> None:
+def _world_model():
+    """A Puma among one obstacle of each shape, three configurations and zero margins."""
     from planners.collision import CollisionModel, Margins
     from planners.geometry import Obstacle
 
@@ -51,18 +55,25 @@ def _world() -> None:
         Obstacle.make("capsule", [-0.5, 0.0, 0.5], [0.03, 0.05]),
         Obstacle.make("cylinder", [0.0, -0.5, 0.5], [0.03, 0.05]),
     ]
-    world = CollisionModel.make(robot, obstacles)
-    q = np.tile(robot.home, (3, 1))
-    margins = Margins()
+    return CollisionModel.make(robot, obstacles), np.tile(robot.home, (3, 1)), Margins()
+
+
+def _world() -> None:
+    world, q, margins = _world_model()
     world.world(q)
     world.slack_and_tool(q, margins)
     world.tool_positions(q)
     world.capsule_segments(q)
-    world.minima(q, np.zeros(3, dtype=np.int64), 1)
-    world.minima(q, margins=margins)
     world.bounded_violations(
         q[None], np.arange(3), np.zeros(1), np.full(1, np.inf), (10.0, 1000.0), margins, 0.02
     )
+
+
+def _minima() -> None:
+    """The dense checks (:meth:`planners.collision.CollisionModel.minima`), both modes."""
+    world, q, margins = _world_model()
+    world.minima(q, np.zeros(3, dtype=np.int64), 1)
+    world.minima(q, margins=margins)
 
 
 def _line() -> None:
@@ -113,14 +124,26 @@ def _rrt() -> None:
     rrt_nodes(problem, rounds=50)
 
 
-_RUN = {"ik": _ik, "world": _world, "line": _line, "timing": _timing, "rrt": _rrt}
+_RUN = {"ik": _ik, "world": _world, "minima": _minima, "line": _line, "timing": _timing,
+        "rrt": _rrt}
+
+
+def deal(groups, workers: int) -> list[list[str]]:
+    """``groups`` dealt to ``workers`` workers, longest compile first (COMPILE_S), each to the
+    least loaded so far (the first among equals): a list of groups per worker."""
+    own: list[list[str]] = [[] for _ in range(max(1, workers))]
+    load = [0.0] * len(own)
+    for group in [g for g in GROUPS if g in groups]:
+        w = min(range(len(own)), key=lambda i: load[i])
+        own[w].append(group)
+        load[w] += COMPILE_S[group]
+    return own
 
 
 def warm(groups=GROUPS, worker: int = 0, workers: int = 1) -> None:
     """Compile or load the kernels of ``groups`` (of :data:`GROUPS`). Worker ``worker`` of
-    ``workers`` started together takes the groups at positions worker, worker + workers, ...
-    first, then the rest, so that on a first run they compile different kernels at once."""
-    order = [g for g in GROUPS if g in groups]
-    own = order[worker % max(1, workers) :: max(1, workers)]
-    for group in own + [g for g in order if g not in own]:
+    ``workers`` started together takes its own groups (:func:`deal`) first, then the rest, so
+    that on a first run they compile different kernels at once."""
+    own = deal(groups, workers)[worker % max(1, workers)]
+    for group in own + [g for g in GROUPS if g in groups and g not in own]:
         _RUN[group]()

@@ -190,7 +190,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
         trees[0, 0, i] = q_a[i]
         trees[1, 0, i] = q_b[i]
     path = np.empty((2 * max_nodes, n))
-    search = -1  # _extend's start: the nearest node, searched for
+    search = n - n - 1  # _extend's start -1 (search for the nearest), as a variable
     length = 0
     rounds = 0
     side = 0
@@ -217,7 +217,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
                 # The trees met at their last nodes (the node A added, and B's that reached it).
-                m0 = _branch(trees[0], parents[0], counts[0][0] - 1, path, 0)
+                m0 = _branch(trees[0], parents[0], counts[0][0] - 1, path, search + 1)  # at 0
                 for r in range(m0 // 2):  # reverse: q_a first
                     for i in range(n):
                         x = path[r, i]

@@ -33,7 +33,7 @@ def scenario_count(paths: list[str]) -> int:
 
 def kernel_groups(paths: list[str]) -> tuple[str, ...]:
     """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs IK,
-    the world query and the time laws; the line tracker only a run with Cartesian lines (the
+    the world query, the dense checks and the time laws; the line tracker only a run with Cartesian lines (the
     default interpolation), the RRT-Connect only one with obstacles (the searches start with
     it). Read with tomllib alone; an unreadable file counts as needing both (it will be
     reported as the user error it is by the parent)."""
@@ -50,7 +50,8 @@ def kernel_groups(paths: list[str]) -> tuple[str, ...]:
         except (OSError, ValueError, AttributeError, RecursionError):
             lines = rrt = True
     # (planners.warmup.warm orders them; planners is not imported here)
-    return ("ik", "world", "timing") + (("line",) if lines else ()) + (("rrt",) if rrt else ())
+    every = ("ik", "world", "minima", "timing")
+    return every + (("line",) if lines else ()) + (("rrt",) if rrt else ())
 
 
 class Workers:
@@ -64,7 +65,7 @@ class Workers:
 
     @staticmethod
     def start(
-        n_scenarios: int, jobs: int | None, groups=("ik", "world", "timing")
+        n_scenarios: int, jobs: int | None, groups=("ik", "world", "minima", "timing")
     ) -> Workers | None:
         """``jobs`` workers (default :func:`default_jobs`) for ``n_scenarios``, started now
         (each imports the project and warms the kernel ``groups`` while the caller goes on);
