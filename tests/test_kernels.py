@@ -427,3 +427,24 @@ def test_workers_that_start_together_compile_each_kernel_once(tmp_path):
     assert misses and max(misses.values()) == 1, {k: v for k, v in misses.items() if v > 1}
     both = [set(line.split()[0] for line in out.splitlines()) for out, _ in outputs]
     assert both[0] and both[1]  # each compiled some: they shared the work
+
+
+def test_warm_up_groups_are_dealt_once_each_longest_first_to_the_least_loaded():
+    """Every group a run needs goes to exactly one worker (a run without obstacles or lines
+    deals only what it needs); no worker's load exceeds Graham's bound for list scheduling
+    (total / W + the longest group x (1 - 1 / W)), and the most loaded of two is within the
+    shortest group of half the total; one worker takes everything, longest first."""
+    from planners.warmup import COMPILE_S, GROUPS, deal
+
+    needs = ("ik", "world", "minima", "timing")
+    for groups in (GROUPS, needs, (*needs, "line")):
+        for workers in (1, 2, 3, 8):
+            own = deal(groups, workers)
+            dealt = [g for w in own for g in w]
+            assert sorted(dealt) == sorted(groups) and len(own) == workers
+            cost = [COMPILE_S[g] for g in groups]
+            loads = [sum(COMPILE_S[g] for g in w) for w in own]
+            assert max(loads) <= sum(cost) / workers + max(cost) * (1 - 1 / workers) + 1e-9
+            if workers == 2:
+                assert max(loads) <= sum(cost) / 2 + min(cost) + 1e-9
+    assert deal(GROUPS, 1) == [sorted(GROUPS, key=lambda g: -COMPILE_S[g])]
