@@ -240,6 +240,28 @@ def path_duration(path, reparam, limits: Limits, samples: int = 8001) -> float:
     return float(max(ratio.max(), 1e-3))
 
 
+def running_max(x: np.ndarray, width: int) -> np.ndarray:
+    """The maximum of x (N,) over a window of ``width`` samples around each, the ends extended
+    by their own values: scipy.ndimage.maximum_filter1d(x, width, mode="nearest") (a window
+    of even width reaches one sample further back than ahead). In numpy: the filter is all
+    a fresh process would import scipy.ndimage for (42 ms)."""
+    back = width // 2
+    padded = np.concatenate([np.full(back, x[0]), x, np.full(width - 1 - back, x[-1])])
+    return np.lib.stride_tricks.sliding_window_view(padded, width).max(axis=1)
+
+
+def gaussian_smooth(x: np.ndarray, sigma: float, truncate: float = 4.0) -> np.ndarray:
+    """x (N,) smoothed by a normalised Gaussian of ``sigma`` samples cut at ``truncate``
+    sigmas, the ends extended by their own values: scipy.ndimage.gaussian_filter1d(x, sigma,
+    mode="nearest") to rounding."""
+    radius = int(truncate * float(sigma) + 0.5)
+    k = np.arange(-radius, radius + 1)
+    weights = np.exp(-0.5 * (k / sigma) ** 2)
+    weights /= weights.sum()
+    padded = np.concatenate([np.full(radius, x[0]), x, np.full(radius, x[-1])])
+    return np.convolve(padded, weights, mode="valid")
+
+
 def demand_reparametrisation(path, limits: Limits, samples=2001) -> CubicSpline:
     """The path coordinate sigma(s) in which the joint path's demand is even, as s(sigma).
 
@@ -251,14 +273,10 @@ def demand_reparametrisation(path, limits: Limits, samples=2001) -> CubicSpline:
     quintic in sigma then spends its time where the path needs it: one sharp spot slows the
     arm there, not along the whole line. A quintic in s is the special case of an even demand.
     """
-    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
-
     s = np.linspace(0.0, 1.0, samples)
     rate = limits.ratio(np.abs(path(s, 1)), np.abs(path(s, 2)))
     width = max(3, samples // 20)
-    rate = gaussian_filter1d(
-        maximum_filter1d(rate, width, mode="nearest"), width / 2, mode="nearest"
-    )
+    rate = gaussian_smooth(running_max(rate, width), width / 2)
     rate = np.maximum(rate, 1e-3 * max(rate.max(), 1e-12))
     sigma = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))])
     return CubicSpline(sigma / sigma[-1], s)

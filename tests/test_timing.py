@@ -243,3 +243,19 @@ def test_the_time_bound_lies_under_the_time_optimal_duration():
         assert velocity <= bound * (1 + 1e-12) and bound <= optimal * (1 + 1e-6)
         gains.append(bound / velocity)
     assert max(gains) > 1.5
+
+
+@pytest.mark.parametrize("width", [3, 4, 100, 101])
+def test_the_demand_filters_are_scipys(width):
+    """The running maximum and the Gaussian smoothing of the demand coordinate equal
+    scipy.ndimage's maximum_filter1d and gaussian_filter1d (mode "nearest"), which they replace
+    so that a fresh process does not import scipy.ndimage for them."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    from planners.timing import gaussian_smooth, running_max
+
+    x = np.random.default_rng(width).lognormal(0.0, 1.0, 2001)
+    x[700:705] = 50.0  # a sharp spot
+    np.testing.assert_array_equal(running_max(x, width), maximum_filter1d(x, width, mode="nearest"))
+    np.testing.assert_allclose(gaussian_smooth(x, width / 2),
+                               gaussian_filter1d(x, width / 2, mode="nearest"), rtol=1e-12)  # fmt: skip
