@@ -309,8 +309,11 @@ class CollisionModel:
         """Violations max(-slack, 0) (L, N) of L paths sampled at q (L, N, n), each path's
         samples taken in ``order`` (N,) only while base + weights[0] mean + weights[1] max of
         its violations so far stays below its bound (L,): -> (violation (L, N), done (L,),
-        lower bound (L,), samples measured (L,)); see :func:`planners.kernels.world.bounded_violations`. Where a path
-        is done its violations are those of :meth:`slack`, bit for bit."""
+        lower bound (L,), samples measured (L,)); see
+        :func:`planners.kernels.world.bounded_violations`. Where a path is done its violations
+        are those of :meth:`slack`, bit for bit. A sample whose neighbour's reach (the arm's
+        own pairs measured up to ``ceiling`` [m]) covers the motion between them is free
+        without being measured."""
         q = as_input(q)
         return kworld.bounded_violations(
             self.robot.chain, self.kernel_world, q, as_input(order, np.int64), as_input(base), as_input(bound),

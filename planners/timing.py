@@ -289,7 +289,12 @@ def velocity_bound(path, limits: Limits, samples: int = 8001) -> float:
     """A lower bound [s] of any time law along the path: the time at the velocity limits
     alone, integral of max_j |Q'_j(s)| / v_j ds (trapezoid rule)."""
     s = np.linspace(0.0, 1.0, samples)
-    rate = (np.abs(path(s, 1)) / limits.velocity).max(axis=1)
+    return _velocity_time(s, path(s, 1), limits)
+
+
+def _velocity_time(s: np.ndarray, d1: np.ndarray, limits: Limits) -> float:
+    """:func:`velocity_bound` from the path's first derivative d1 (S, n) at s (S,)."""
+    rate = (np.abs(d1) / limits.velocity).max(axis=1)
     return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
 
 
@@ -313,8 +318,7 @@ def time_bound(path, limits: Limits, samples: int = 8001) -> float:
     between samples; stretches from the trapezoid rule)."""
     s = np.linspace(0.0, 1.0, samples)
     d1 = path(s, 1)  # (S, n)
-    rate = (np.abs(d1) / limits.velocity).max(axis=1)
-    bound = float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
+    bound = _velocity_time(s, d1, limits)
     steps = 0.5 * (d1[1:] + d1[:-1]) * np.diff(s)[:, None]
     Q = np.concatenate([np.zeros((1, d1.shape[1])), np.cumsum(steps, axis=0)])  # Q(s) - Q(0)
     for j in range(d1.shape[1]):

@@ -103,8 +103,8 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
             moving[c] = moving[c] or lever[c, i] > 0.0
     still = np.inf
     if O > 0:
-        first = q.shape[0] - q.shape[0]  # 0, as a variable (a literal compiles arm_pose again)
-        arm_pose(chain, world, q, first, work)
+        zero = q.shape[0] - q.shape[0]  # 0, as a variable (a literal compiles arm_pose again)
+        arm_pose(chain, world, q, zero, work)
         for c in range(C):
             if not moving[c]:
                 for o in range(O):

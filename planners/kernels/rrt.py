@@ -10,16 +10,15 @@ twice that. So where a configuration's slack (the world query's distance less th
 s > 0, the line is free within a motion bound of s / 2 of it, on both sides, and within s
 where no pair of the arm's own capsules is that close (each kind's slack over the rate it can
 shrink at: its reach); the check splits the line until the reaches of its points cover it
-(:func:`certified`). This certifies the whole
-line, not samples of it, down to intervals of MIN_STEP; a slack below MIN_SLACK [m] counts as
-blocked.
+(:func:`certified`). This certifies the whole line, not samples of it, down to intervals of
+MIN_STEP; a slack below MIN_SLACK [m] counts as blocked.
 
 RRT-Connect (Kuffner and LaValle 2000): two trees from the ends; each round a random
 configuration in the box (drawn in the box widened by FACE of each joint's range on both sides,
 then clipped to it, so that about 1 draw in 6 per joint lies on a face of the box: a detour
 that only exists with a joint at its limit, over a shelf's top, is otherwise a set of measure
-zero the trees never reach) extends one tree by at most ``step`` (in the lever-weighted L1 metric,
-metres of motion bound) and the other tree is grown greedily towards the new node; the trees
+zero the trees never reach) extends one tree by at most ``step`` (in the lever-weighted L1
+metric, metres of motion bound) and the other tree is grown greedily towards the new node; the trees
 swap roles every round. Shortcutting, as OMPL's ``PathSimplifier`` does: random pairs of points
 along the path joined by a certified line, then nodes removed where their neighbours connect.
 Randomness comes from a xorshift64* stream seeded by ``seed``: the same seed, the same bits.

@@ -19,6 +19,8 @@ from pathlib import Path
 # The built-in demos' folder, as planners.scenario.DEMO_DIR (a test checks they agree): read
 # here without importing planners, whose first import costs ~0.4 s.
 DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
+# The kernel groups (planners.warmup.GROUPS) every run needs.
+EVERY_RUN = ("ik", "world", "minima", "timing")
 
 
 def default_jobs(n_scenarios: int) -> int:
@@ -32,11 +34,11 @@ def scenario_count(paths: list[str]) -> int:
 
 
 def kernel_groups(paths: list[str]) -> tuple[str, ...]:
-    """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs IK,
-    the world query, the dense checks and the time laws; the line tracker only a run with Cartesian lines (the
-    default interpolation), the RRT-Connect only one with obstacles (the searches start with
-    it). Read with tomllib alone; an unreadable file counts as needing both (it will be
-    reported as the user error it is by the parent)."""
+    """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs
+    EVERY_RUN (IK, the world query, the dense checks and the time laws); the line tracker only
+    a run with Cartesian lines (the default interpolation), the RRT-Connect only one with
+    obstacles (the searches start with it). Read with tomllib alone; an unreadable file counts
+    as needing both (it will be reported as the user error it is by the parent)."""
     import tomllib
 
     lines = rrt = False
@@ -50,8 +52,7 @@ def kernel_groups(paths: list[str]) -> tuple[str, ...]:
         except (OSError, ValueError, AttributeError, RecursionError):
             lines = rrt = True
     # (planners.warmup.warm orders them; planners is not imported here)
-    every = ("ik", "world", "minima", "timing")
-    return every + (("line",) if lines else ()) + (("rrt",) if rrt else ())
+    return EVERY_RUN + (("line",) if lines else ()) + (("rrt",) if rrt else ())
 
 
 class Workers:
@@ -65,7 +66,7 @@ class Workers:
 
     @staticmethod
     def start(
-        n_scenarios: int, jobs: int | None, groups=("ik", "world", "minima", "timing")
+        n_scenarios: int, jobs: int | None, groups=EVERY_RUN
     ) -> Workers | None:
         """``jobs`` workers (default :func:`default_jobs`) for ``n_scenarios``, started now
         (each imports the project and warms the kernel ``groups`` while the caller goes on);
