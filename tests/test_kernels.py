@@ -390,6 +390,62 @@ def test_every_kernel_compiles_once_and_warm_covers_what_runs_need():
     assert out.stdout == "", out.stdout[-3000:]
 
 
+_LOAD_WITHOUT_REFRESH = """
+import numba
+from numba.core import base
+
+calls = []
+refresh = base.BaseContext.refresh
+base.BaseContext.refresh = lambda self: (calls.append(1), refresh(self))[1]
+from planners.plan import plan
+from planners.scenario import demo_scenarios, load_scenario
+import test_kernels
+
+for path in demo_scenarios():
+    r = plan(load_scenario(path))
+    a, b = r.avoiding, r.shortest
+    print(repr(a.total_time), repr(a.ee_path_length), repr(b.total_time))
+loaded = sum(sum(d._cache_hits.values()) for _, d in test_kernels._dispatchers())
+compiled = sum(sum(d._cache_misses.values()) for _, d in test_kernels._dispatchers())
+print("refreshed", len(calls), "loaded", loaded, "compiled", compiled)
+import numpy as np
+print("new", numba.njit(lambda a: a.sum() * 2.0)(np.ones(3)))
+print("refreshed after compiling", len(calls) > 0)
+"""
+
+
+def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_bits():
+    """A fresh process whose kernels are all in the cache (``warm()`` in another process
+    first) plans both demos without numba's context refresh (planners.kernels.
+    _load_without_refresh: 0.21 s of a fresh process), to the bits of this process, whatever
+    loaded or compiled them here; and a function compiled after the loads still compiles and
+    runs (numba's compiler refreshes the context for itself)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from planners.plan import plan
+    from planners.scenario import demo_scenarios, load_scenario
+
+    here = Path(__file__).parent
+    warmed = subprocess.run([sys.executable, "-c", "from planners.warmup import warm; warm()"],
+                            capture_output=True, text=True, timeout=600, cwd=here)  # fmt: skip
+    assert warmed.returncode == 0, warmed.stderr[-2000:]
+    out = subprocess.run([sys.executable, "-c", _LOAD_WITHOUT_REFRESH], capture_output=True,
+                         text=True, timeout=600, cwd=here)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.splitlines()
+    expected = []
+    for path in demo_scenarios():
+        r = plan(load_scenario(path))
+        a, b = r.avoiding, r.shortest
+        expected.append(f"{a.total_time!r} {a.ee_path_length!r} {b.total_time!r}")
+    assert lines[:2] == expected
+    words = lines[2].split()
+    assert words[1] == "0" and int(words[3]) > 0 and words[5] == "0", lines[2]
+    assert lines[3:] == ["new 6.0", "refreshed after compiling True"]
+
+
 _WARM_AND_COUNT = """
 import sys
 from planners.warmup import warm

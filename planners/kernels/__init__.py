@@ -122,12 +122,42 @@ def _compile_lock(dispatcher):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def _load_without_refresh(cache) -> None:
+    """Let ``cache`` (a kernel's ``numba`` disk cache) load a cached kernel without first
+    refreshing the target context. numba's own ``load_overload`` refreshes it on every load,
+    which on a process's first load imports and installs every typing and lowering registry
+    numba has (its random, typed-dict, polynomial, datetime ... implementations): 0.21 of the
+    0.33 s a fresh ``armsim run`` spent loading its 12 kernels (cProfile). Only compiling uses
+    the registries, and numba's compiler refreshes the context itself before it compiles; the
+    cached machine code needs only the runtime (NRT: its allocator's symbols), initialised here.
+    Where numba's cache lacks the two methods this relies on (another release), its own
+    ``load_overload`` stays."""
+    guard = getattr(cache, "_guard_against_spurious_io_errors", None)
+    load = getattr(cache, "_load_overload", None)
+    try:
+        from numba.core.runtime import rtsys
+    except ImportError:
+        return
+    if guard is None or load is None:
+        return
+
+    def load_overload(sig, target_context):
+        rtsys.initialize(target_context)  # once per process (later calls return at once)
+        with guard():
+            return load(sig, target_context)
+        # (None where the guard swallowed an I/O error: numba then compiles, as it would)
+
+    cache.load_overload = load_overload
+
+
 def kernel(fn=None, **options):
     """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
-    (:func:`_compile_lock`); every kernel of this package is one."""
+    (:func:`_compile_lock`) and loading from the cache without numba's registries
+    (:func:`_load_without_refresh`); every kernel of this package is one."""
 
     def wrap(f):
         dispatcher = njit(cache=True, **options)(f)
+        _load_without_refresh(dispatcher._cache)
         if fcntl is None:
             return dispatcher
         compile_now = dispatcher.compile
