@@ -12,7 +12,12 @@ from planners.search.base import SEARCH_MARGIN, SegmentSearch, register
 STEP = 0.2  # [m of motion bound] the RRT's extension
 NODES = 8000  # per tree
 ROUNDS = 20_000  # narrow passages (reaching into a shelf) take thousands
-SHORTCUTS = 200
+# Random shortcut attempts on the path found. The swarm that follows (planners.search.pso) moves
+# the via points anyway: measured on seeds 31 and 41's families (144 scenes), 50 attempts
+# instead of 200 planned 8 % and 10 % faster in all (the RRT-Connect 3.7 -> 2.7 s on seed 41),
+# with the avoiding paths' tool length -0.4 % and +0.1 % on average (p90 +1.4 % / +2.3 %) and
+# their motion time -0.5 % (seed 31).
+SHORTCUTS = 50
 # [m] the extra clearance of the second try, where the search margin leaves no path. Measured on
 # seeds 31 and 41's families: 4 of the 5 segments whose RRT-Connect failed at 5 mm (all shelf
 # scenes) had a path at 1 mm, found in 0.2-0.5 s, where the swarm alone took 0.2-4.2 s.
