@@ -52,6 +52,11 @@ POLISH = PSOOptions(**constriction(), particles=12, max_iterations=40, stall_ite
                     stall_tol=1e-3)  # fmt: skip
 POLISH_BOX = 0.3
 POLISH_JITTER = 0.05
+# Samples per polyline segment in the polish's penalty (the swarm alone takes 24, then 64): the
+# polish starts from a free path and its answer is checked densely like every other, so coarser
+# samples cost only where that check sends it back to its seed. Measured on seeds 31 and 41's
+# families against 24: planning -8 % on each, tool length +0.2 % and +0.1 % on average.
+POLISH_SAMPLES = 16
 
 
 def polyline_fitness(robot, coarse: Validity, q_a, q_b, n_via: int, samples: int):
@@ -142,7 +147,8 @@ def seeded(problem: SegmentSearch):
     init = np.clip(x0 + rng.normal(0.0, POLISH_JITTER, (max(2, pl.particles // 4), x0.size)),
                    lower, upper)  # fmt: skip
     init[0] = x0
-    fit = polyline_fitness(robot, problem.coarse.widened(SEARCH_MARGIN), q_a, q_b, V, 24)
+    fit = polyline_fitness(robot, problem.coarse.widened(SEARCH_MARGIN), q_a, q_b, V,
+                           POLISH_SAMPLES)  # fmt: skip
     swarm = replace(POLISH, max_iterations=min(POLISH.max_iterations, pl.iterations))
     res = pso(fit, lower, upper, swarm, seed=rng, init=init, bounded=True)
     for vias in (res.position.reshape(V, robot.n), seed, rrt_vias):
