@@ -45,6 +45,15 @@ def quintic_coefficients(q0, q1, T: float, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np
     return b / (T ** np.arange(6))[:, None]
 
 
+def evaluate(b: np.ndarray, T: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Normalised coefficients b (6, n), local times tau (N,) -> q, qd, qdd (N, n): the first
+    three of :func:`polyval`, to the bit, in compiled code (what trajectories sample with)."""
+    tau = as_input(np.atleast_1d(tau))
+    q, qd, qdd = (np.empty((tau.shape[0], b.shape[1])) for _ in range(3))
+    kquintic.evaluate(as_input(b), float(T), tau, q, qd, qdd)
+    return q, qd, qdd
+
+
 def polyval(b: np.ndarray, T: float, tau: np.ndarray) -> tuple[np.ndarray, ...]:
     """Normalised coefficients b (6, n), local times tau (N,) -> q, qd, qdd, jerk (N, n).
 

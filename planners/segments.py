@@ -29,7 +29,7 @@ from planners.kernels import as_input
 from planners.kernels import quintic as kquintic
 from planners.limits import Limits
 from planners.path import CartesianPath, JointLine, track_cartesian_line
-from planners.quintic import polyval, quintic_normalised, rest_to_rest_duration, round_up
+from planners.quintic import evaluate, polyval, quintic_normalised, rest_to_rest_duration, round_up
 from planners.robots import Robot
 from planners.timing import BETWEEN_CHECKS, path_time_law, time_optimal_law
 
@@ -64,8 +64,7 @@ class QuinticSegment:
 
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Local times tau (N,) [s] -> q [rad], qd [rad/s], qdd [rad/s^2], each (N, n)."""
-        q, qd, qdd, _ = polyval(self.normalised, self.duration, np.asarray(tau, float))
-        return q, qd, qdd
+        return evaluate(self.normalised, self.duration, np.asarray(tau, float))
 
     def jerk(self, tau: np.ndarray) -> np.ndarray:
         return polyval(self.normalised, self.duration, np.asarray(tau, float))[3]

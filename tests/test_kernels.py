@@ -297,6 +297,23 @@ def test_quintic_peaks_and_tight_duration_against_dense_sampling():
         assert within(q0, q1, Tt, v0, v1) and not within(q0, q1, Tt * (1 - 1e-9), v0, v1)
 
 
+def test_compiled_quintic_evaluation_is_numpy_horner_to_the_bit():
+    """planners.quintic.evaluate (compiled, what trajectories sample with) gives the bits of
+    polyval's numpy Horner rule for q, qd and qdd: random coefficients over 6 decades, random
+    durations and sample times, 1 to 7 joints, a single sample and an empty batch among them."""
+    from planners.quintic import evaluate, polyval
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n, N = int(rng.integers(1, 8)), [0, 1, int(rng.integers(2, 4000))][min(trial, 2)]
+        b = rng.normal(size=(6, n)) * 10.0 ** rng.uniform(-3, 3)
+        T = float(10.0 ** rng.uniform(-2, 1))
+        tau = np.sort(rng.uniform(0.0, T, N))
+        for got, want in zip(evaluate(b, T, tau), polyval(b, T, tau)[:3], strict=True):
+            assert got.shape == want.shape == (N, n)
+            assert got.tobytes() == want.tobytes()
+
+
 def _threaded_ik_errors():
     """IK errors of 4,096 configurations, in threads (planners.kernels.map_blocks)."""
     robot = get_robot("vx300")
