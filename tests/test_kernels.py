@@ -409,6 +409,7 @@ def test_every_kernel_compiles_once_and_warm_covers_what_runs_need():
 
 _LOAD_WITHOUT_REFRESH = """
 import numba
+import numpy as np
 from numba.core import base
 
 calls = []
@@ -425,7 +426,6 @@ for path in demo_scenarios():
 loaded = sum(sum(d._cache_hits.values()) for _, d in test_kernels._dispatchers())
 compiled = sum(sum(d._cache_misses.values()) for _, d in test_kernels._dispatchers())
 print("refreshed", len(calls), "loaded", loaded, "compiled", compiled)
-import numpy as np
 print("new", numba.njit(lambda a: a.sum() * 2.0)(np.ones(3)))
 print("refreshed after compiling", len(calls) > 0)
 """

@@ -143,9 +143,9 @@ def _load_without_refresh(cache) -> None:
 
     def load_overload(sig, target_context):
         rtsys.initialize(target_context)  # once per process (later calls return at once)
+        # None where the guard swallowed an I/O error: numba then compiles, as it would.
         with guard():
             return load(sig, target_context)
-        # (None where the guard swallowed an I/O error: numba then compiles, as it would)
 
     cache.load_overload = load_overload
 
