@@ -22,6 +22,13 @@ SHORTCUTS = 50
 # seeds 31 and 41's families: 4 of the 5 segments whose RRT-Connect failed at 5 mm (all shelf
 # scenes) had a path at 1 mm, found in 0.2-0.5 s, where the swarm alone took 0.2-4.2 s.
 NARROW_MARGIN = 0.001
+# Rounds of the first try, at the search margin: a passage it needs more rounds for is narrow,
+# and the second try searches it with NARROW_MARGIN instead (a superset of the free space, with
+# ROUNDS). Measured on seeds 31, 41, 51 and 61's families (733 searches): half the successes took
+# 15 rounds or fewer, 11 took more than 2,000, and the 10 failures (20,000 rounds each) were 4.4
+# of the searches' 11.5 s; with 2,000 first rounds planning took 3 % and 9 % less on seeds 31 and
+# 41 (p98 1.61 -> 0.90 s on 41), the paths' length and motion time the same on average.
+FIRST_ROUNDS = 2000
 
 
 def rrt_nodes(problem: SegmentSearch, rounds: int | None = None,
@@ -49,10 +56,10 @@ def rrt_nodes(problem: SegmentSearch, rounds: int | None = None,
 
 
 def narrow_nodes(problem: SegmentSearch) -> np.ndarray | None:
-    """:func:`rrt_nodes`, and where it finds nothing, again with NARROW_MARGIN of extra
-    clearance: a passage narrower than the search margin (the final trajectory is checked
-    at the margins themselves)."""
-    nodes = rrt_nodes(problem)
+    """:func:`rrt_nodes` in FIRST_ROUNDS rounds, and where it finds nothing, again with
+    NARROW_MARGIN of extra clearance in ROUNDS: a passage narrower than the search margin (the
+    final trajectory is checked at the margins themselves)."""
+    nodes = rrt_nodes(problem, rounds=FIRST_ROUNDS)
     return nodes if nodes is not None else rrt_nodes(problem, extra=NARROW_MARGIN)
 
 
