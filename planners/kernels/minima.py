@@ -9,6 +9,7 @@ import numpy as np
 from planners.kernels import kernel
 from planners.kernels.distance import capsule_obstacle
 from planners.kernels.world import (
+    SKIP_GUARD,
     arm_pose,
     configuration_query,
     floor_distance,
@@ -135,7 +136,11 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
         s = segment[j]
         arm_pose(chain, world, q, j, work)
         floor = floor_distance(world, work.p0, work.p1)[0]
-        self_d = self_distance(world, work.p0, work.p1, np.inf)[0]
+        # The arm's own pairs only where they could hold a new minimum: exact below the
+        # segment's smallest so far (slack_only: of the slack, plus the self margin), plus
+        # SKIP_GUARD so that no rounding of the sum can leave out a pair that would.
+        below = best[s, 0] + ms if slack_only else best[s, 2]
+        self_d = self_distance(world, work.p0, work.p1, below + SKIP_GUARD)[0]
         rest = min(floor - mf, self_d - ms, still - mo)  # the slack but for moving capsules
         if slack_only:
             target = min(best[s, 0], rest) + mo  # obstacles matter only below this
