@@ -211,7 +211,13 @@ def main() -> None:
         methods = ("pso",)
         print("ompl not installed: the RRTConnect columns are skipped")
     header("planning as users meet it")
-    plan(scenes("clutter", "puma560", 1, 99)[0][1])  # load the kernels (and OMPL) untimed
+    from planners.warmup import warm
+
+    # Every kernel compiled or loaded untimed, so that none compiles inside a timed scene after
+    # the kernels changed (one plan alone did not cover them: a run here had the Puma path
+    # cell's p98 at 3.6 s, 0.22 s when re-run after warm()), then OMPL.
+    warm()
+    plan(scenes("clutter", "puma560", 1, 99)[0][1])
     if "rrtconnect" in methods:
         planned(scenes("clutter", "puma560", 1, 99)[0][1], "rrtconnect")
     sections = args.sections.split(",")
