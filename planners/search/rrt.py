@@ -56,10 +56,10 @@ def rrt_nodes(problem: SegmentSearch, rounds: int | None = None,
 
 
 def narrow_nodes(problem: SegmentSearch) -> np.ndarray | None:
-    """:func:`rrt_nodes` in FIRST_ROUNDS rounds, and where it finds nothing, again with
-    NARROW_MARGIN of extra clearance in ROUNDS: a passage narrower than the search margin (the
-    final trajectory is checked at the margins themselves)."""
-    nodes = rrt_nodes(problem, rounds=FIRST_ROUNDS)
+    """:func:`rrt_nodes` in FIRST_ROUNDS rounds (at most ROUNDS), and where it finds nothing,
+    again with NARROW_MARGIN of extra clearance in ROUNDS: a passage narrower than the search
+    margin (the final trajectory is checked at the margins themselves)."""
+    nodes = rrt_nodes(problem, rounds=min(FIRST_ROUNDS, ROUNDS))  # ROUNDS caps every try
     return nodes if nodes is not None else rrt_nodes(problem, extra=NARROW_MARGIN)
 
 
