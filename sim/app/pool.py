@@ -123,9 +123,13 @@ class Workers:
 
     def stop(self) -> None:
         """SIGTERM to every worker (a busy one removes its temporary folder; an idle one
-        leaves at once), then wait. Safe to call again."""
-        for future in self.futures:
-            future.cancel()
+        leaves at once), then wait; the tasks not started are cancelled by the executor's own
+        thread (``cancel_futures``). Safe to call again.
+
+        No future is cancelled here: when the workers have died already (a terminal's signal
+        reaches the whole group), the executor's thread marks every pending task failed, and
+        in Python 3.11 a task cancelled meanwhile by another thread makes it raise
+        InvalidStateError, a traceback on the user's terminal (tests/test_pool.py)."""
         # (the executor keeps its processes in a private dict, None once it is broken or shut)
         for process in list((getattr(self.executor, "_processes", None) or {}).values()):
             if process.is_alive():

@@ -1,0 +1,55 @@
+"""armsim run's worker pool (sim.app.pool): stopping it at any moment stays quiet."""
+
+import multiprocessing
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import process as futures_process
+
+import pytest
+
+from sim.app.pool import Workers
+
+
+def test_stop_while_the_executor_finds_its_workers_dead_raises_nothing(monkeypatch):
+    """A terminal's SIGTERM reaches the workers and the parent together: the workers leave at
+    once, and the parent stops the pool while the executor's management thread finds it
+    broken. That thread then marks every pending task failed, and in Python 3.11 a task that
+    someone else cancelled meanwhile makes it raise InvalidStateError, whose traceback reached
+    the user's terminal (test_signals caught it once in 50 moments). Held here at that
+    moment: the thread has seen the dead worker and waits, in terminate_broken, until stop()
+    has run as far as it runs without it."""
+    manager = getattr(futures_process, "_ExecutorManagerThread", None)
+    if manager is None or not hasattr(manager, "terminate_broken"):
+        pytest.skip("this Python's ProcessPoolExecutor has no terminate_broken to hold")
+    gate = threading.Event()
+    original = manager.terminate_broken
+
+    def held(self, cause):
+        gate.wait(30)
+        return original(self, cause)
+
+    monkeypatch.setattr(manager, "terminate_broken", held)
+    executor = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+    workers = Workers(executor, 1)
+    workers.futures = [executor.submit(time.sleep, 60) for _ in range(4)]
+    time.sleep(1.0)  # the worker started (the first tasks are handed over, the rest pending)
+    seen = []
+    previous = threading.excepthook
+    threading.excepthook = lambda args: seen.append(args.exc_type.__name__)
+    try:
+        for process in list(executor._processes.values()):
+            process.kill()  # the group's signal: the worker is gone
+            process.join()
+        time.sleep(0.3)  # the management thread has found it and waits in terminate_broken
+        stopping = threading.Thread(target=workers.stop)
+        stopping.start()
+        time.sleep(0.3)  # stop() has done what it does before it waits for that thread
+        gate.set()
+        stopping.join(30)
+        assert not stopping.is_alive()
+    finally:
+        gate.set()
+        threading.excepthook = previous
+    assert seen == []
+    assert all(f.done() for f in workers.futures)
