@@ -463,6 +463,41 @@ def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_
     assert lines[3:] == ["new 6.0", "refreshed after compiling True"]
 
 
+def test_a_signal_during_a_kernel_load_is_delivered_after_it():
+    """A Ctrl-C that comes while a cached kernel loads (here: sent by the load itself) raises
+    only once the load has returned, never between llvmlite's calls inside it (a double free
+    at exit, planners.kernels._signals_held); and the signal mask is as it was."""
+    import contextlib
+    import os
+    import signal
+
+    from numba.core.registry import cpu_target
+
+    steps = []
+
+    class Cache:
+        @contextlib.contextmanager
+        def _guard_against_spurious_io_errors(self):
+            yield
+
+        def _load_overload(self, sig, target_context):
+            os.kill(os.getpid(), signal.SIGINT)
+            for k in range(1000):  # Python bytecodes where the handler would otherwise run
+                steps.append(k)
+            return "loaded"
+
+    cache = Cache()
+    kernels._load_without_refresh(cache)
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            cache.load_overload(None, cpu_target.target_context)
+        finally:
+            steps.append("returned")
+    assert steps == list(range(1000)) + ["returned"]
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before
+
+
 _WARM_AND_COUNT = """
 import sys
 from planners.warmup import warm

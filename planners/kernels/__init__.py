@@ -48,6 +48,8 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import signal
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -142,12 +144,37 @@ def _load_without_refresh(cache) -> None:
         return
 
     def load_overload(sig, target_context):
-        rtsys.initialize(target_context)  # once per process (later calls return at once)
-        # None where the guard swallowed an I/O error: numba then compiles, as it would.
-        with guard():
-            return load(sig, target_context)
+        with _signals_held():
+            rtsys.initialize(target_context)  # once per process (later calls return at once)
+            # None where the guard swallowed an I/O error: numba then compiles, as it would.
+            with guard():
+                return load(sig, target_context)
 
     cache.load_overload = load_overload
+
+
+_HELD = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM") if hasattr(signal, name))
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back from the main thread for the few milliseconds a cached
+    kernel takes to load, and delivered when it is done. Python runs a signal's handler
+    between bytecodes, and a Ctrl-C whose exception lands between llvmlite's call that hands a
+    module to the JIT and the line that marks it handed over left a module with two owners:
+    "free(): double free detected" as the interrupted process exited (found by signalling
+    armsim run 200 times at 0.9-1.25 s; tests/test_kernels.py holds the order). Not around
+    compiling, which takes seconds: Ctrl-C must stay prompt there."""
+    held = (hasattr(signal, "pthread_sigmask") and _HELD
+            and threading.current_thread() is threading.main_thread())  # fmt: skip
+    if not held:
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # a held signal is delivered now
 
 
 def kernel(fn=None, **options):
