@@ -215,7 +215,8 @@ def main() -> None:
 
     # Every kernel compiled or loaded untimed, so that none compiles inside a timed scene after
     # the kernels changed (one plan alone did not cover them: a run here had the Puma path
-    # cell's p98 at 3.6 s, 0.22 s when re-run after warm()), then OMPL.
+    # cell's p98 at 3.6 s, 0.22 s when re-run after warm()); then one plan of ours and one of
+    # OMPL's, for the first-call costs outside the kernels.
     warm()
     plan(scenes("clutter", "puma560", 1, 99)[0][1])
     if "rrtconnect" in methods:

@@ -35,8 +35,7 @@ def test_stop_while_the_executor_finds_its_workers_dead_raises_nothing(monkeypat
     workers.futures = [executor.submit(time.sleep, 60) for _ in range(4)]
     time.sleep(1.0)  # the worker started (the first tasks are handed over, the rest pending)
     seen = []
-    previous = threading.excepthook
-    threading.excepthook = lambda args: seen.append(args.exc_type.__name__)
+    monkeypatch.setattr(threading, "excepthook", lambda args: seen.append(args.exc_type.__name__))
     try:
         for process in list(executor._processes.values()):
             process.kill()  # the group's signal: the worker is gone
@@ -49,7 +48,6 @@ def test_stop_while_the_executor_finds_its_workers_dead_raises_nothing(monkeypat
         stopping.join(30)
         assert not stopping.is_alive()
     finally:
-        gate.set()
-        threading.excepthook = previous
+        gate.set()  # never leave the executor's thread waiting
     assert seen == []
     assert all(f.done() for f in workers.futures)

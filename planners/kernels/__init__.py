@@ -153,7 +153,7 @@ def _load_without_refresh(cache) -> None:
     cache.load_overload = load_overload
 
 
-_HELD = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM") if hasattr(signal, name))
+_HELD = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
@@ -165,9 +165,7 @@ def _signals_held():
     "free(): double free detected" as the interrupted process exited (found by signalling
     armsim run 200 times at 0.9-1.25 s; tests/test_kernels.py holds the order). Not around
     compiling, which takes seconds: Ctrl-C must stay prompt there."""
-    held = (hasattr(signal, "pthread_sigmask") and _HELD
-            and threading.current_thread() is threading.main_thread())  # fmt: skip
-    if not held:
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
