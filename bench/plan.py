@@ -187,7 +187,7 @@ def section_timing(count: int, seed: int) -> None:
                         notes += 1  # a line that became a joint quintic (noted in metrics)
                         continue
                     path = seg.path
-                    law = time_optimal_law(path, sc.robot.limits, knots=path.knots)
+                    law = time_optimal_law(path, sc.robot.limits, knots=path.knots, solver="toppra")
                     ratios.append(seg.duration / law.duration)
     ratios = np.array(ratios)
     print(f"{ratios.size} Cartesian segments ({notes} lines became joint quintics): quintic / "

@@ -1,5 +1,7 @@
-"""toppra (Pham & Pham 2018's TOPP-RA), imported once and without matplotlib.pyplot: the time
-laws (:mod:`planners.timing`) and the limits' constraints (:mod:`planners.limits`) use it."""
+"""toppra (Pham & Pham 2018's TOPP-RA), imported once and without matplotlib.pyplot: the
+reference solver of the time-optimal law (:mod:`planners.timing`'s ``solver="toppra"``, which
+the tests and benchmarks compare the compiled one with) and its constraint classes
+(:mod:`planners.limits`)."""
 
 from __future__ import annotations
 

@@ -22,8 +22,29 @@ from planners import _toppra
 from planners.errors import TrajectoryError
 
 
+@dataclass(frozen=True, eq=False)
+class Canonical:
+    """One constraint at G path points in the form the time-optimal law takes
+    (:mod:`planners.kernels.topp`): ``lo <= a u + b x + c <= hi`` with u = s_ddot and x =
+    s_dot^2, each (G, m); ``interpolated``: it also holds at the end of each grid interval
+    (first-order interpolation, toppra's default for joint accelerations), else only at the
+    grid points; ``xmax`` (G,): a bound of x alone (velocity limits), or None."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    interpolated: bool = False
+    xmax: np.ndarray | None = None
+
+
 class Limit(Protocol):
     """One constraint on a time law along a geometric path (toppra's constraint classes)."""
+
+    def canonical(self, q: np.ndarray, d1: np.ndarray, d2: np.ndarray) -> Canonical:
+        """The constraint at path points with configurations q, path derivatives Q'(s) d1 and
+        Q''(s) d2, each (G, n)."""
 
     def toppra(self):
         """The toppra constraint object (toppra.constraint.*)."""
@@ -35,6 +56,13 @@ class VelocityLimit:
 
     velocity: np.ndarray
 
+    def canonical(self, q, d1, d2) -> Canonical:
+        """x <= min_j (v_j / |Q'_j|)^2 (infinite where the path stands still)."""
+        with np.errstate(divide="ignore", over="ignore"):
+            xmax = np.min((self.velocity / np.abs(d1)) ** 2, axis=1)
+        empty = np.zeros((d1.shape[0], 0))
+        return Canonical(empty, empty, empty, empty, empty, xmax=xmax)
+
     def toppra(self):
         v = np.stack([-self.velocity, self.velocity], axis=1)
         return _toppra.toppra().constraint.JointVelocityConstraint(v)
@@ -45,6 +73,11 @@ class AccelerationLimit:
     """|qdd_j| <= acceleration_j [rad/s^2]."""
 
     acceleration: np.ndarray
+
+    def canonical(self, q, d1, d2) -> Canonical:
+        """qdd = Q' u + Q'' x within +-acceleration, interpolated."""
+        bound = np.broadcast_to(self.acceleration, d1.shape)
+        return Canonical(d1, d2, np.zeros_like(d1), -bound, bound, interpolated=True)
 
     def toppra(self):
         a = np.stack([-self.acceleration, self.acceleration], axis=1)
@@ -62,6 +95,16 @@ class TorqueLimit:
 
     torque: np.ndarray
     inverse_dynamics: InverseDynamics
+
+    def canonical(self, q, d1, d2) -> Canonical:
+        """tau = tau(q, 0, Q') u + tau(q, Q', Q'') x + tau(q, 0, 0), less tau(q, 0, 0) in each
+        of the first two (toppra's JointTorqueConstraint, at the grid points)."""
+        zero = np.zeros_like(q)
+        c = self.inverse_dynamics(q, zero, zero)
+        a = self.inverse_dynamics(q, zero, d1) - c
+        b = self.inverse_dynamics(q, d1, d2) - c
+        bound = np.broadcast_to(self.torque, q.shape)
+        return Canonical(a, b, c, -bound, bound)
 
     def toppra(self):
         ta = _toppra.toppra()

@@ -11,13 +11,15 @@ limits by their one limit-ratio rule (:meth:`planners.limits.Limits.ratio`). Two
   :func:`demand_reparametrisation`); for a joint line the paper's closed
   form (:func:`rest_to_rest_duration`).
 * ``time_optimal``: the time-optimal parameterisation under the joint velocity and acceleration
-  limits, at rest at both ends, by TOPP-RA (toppra, Pham & Pham 2018: a well-kept library made
-  for exactly this). Its profile has constant s_ddot between grid points, so s(t) is piecewise
-  quadratic and evaluated exactly here; toppra enforces the limits at its grid points, and the
-  law is then densely checked: where a peak between grid points overshoots (a sharp spot of
-  the path narrower than the grid), those grid intervals and their neighbours are split in
-  four and toppra solves again (up to REFINE_ROUNDS times), so the law slows down only where
-  the path needs it; what is left (typically < 0.2 %) is removed by a uniform slow-down, then
+  limits (and torque limits where asked), at rest at both ends, by TOPP-RA (Pham & Pham 2018)
+  in compiled code (:mod:`planners.kernels.topp`, toppra's algorithm and discretisation; the
+  tests hold its durations to toppra's own within 1e-4, and ``solver="toppra"`` runs toppra).
+  Its profile has constant s_ddot between grid points, so s(t) is piecewise quadratic and
+  evaluated exactly here; the solver enforces the limits at its grid points, and the law is
+  then densely checked: where a peak between grid points overshoots (a sharp spot of the path
+  narrower than the grid), those grid intervals and their neighbours are split in four and
+  the solver runs again (up to REFINE_ROUNDS times), so the law slows down only where the path
+  needs it; what is left (typically < 0.2 %) is removed by a uniform slow-down, then
   BETWEEN_CHECKS more.
 * ``quintic`` on a Cartesian line whose quintic in the demand coordinate may exceed twice the
   time-optimal duration (more than 1.9x a lower bound of it, :func:`time_bound`): also the
@@ -35,6 +37,8 @@ from scipy.interpolate import CubicSpline
 
 from planners._toppra import toppra as _toppra
 from planners.errors import TrajectoryError
+from planners.kernels import as_input
+from planners.kernels import topp as ktopp
 from planners.limits import Limits
 from planners.quintic import quintic_scaling, round_up
 
@@ -48,14 +52,14 @@ class TimeLaw(Protocol):
 
     def __call__(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
-GRID = 401  # toppra grid points per path
-CHECK = 4001  # dense samples of the check (and 8 + 1 in every interval of toppra's grid)
+GRID = 401  # grid points per path of the time-optimal law
+CHECK = 4001  # dense samples of the check (and 8 + 1 in every interval of the grid)
 # Between checked samples a peak can rise by O(spacing^2): measured up to 7e-4 (relative, of an
 # acceleration) on a joint path with a tanh swing 0.004 wide; every law is slowed by this much
 # beyond its check (its accelerations by twice that), so a check 50x denser finds no overshoot.
 BETWEEN_CHECKS = 1e-3
 # Where the check finds a limit broken between grid points by more than REFINED (relative),
-# those grid intervals are split and toppra solves again, up to REFINE_ROUNDS times; what is
+# those grid intervals are split and the solver runs again, up to REFINE_ROUNDS times; what is
 # left is removed by a uniform slow-down.
 REFINED = 2e-3
 REFINE_ROUNDS = 6
@@ -63,7 +67,7 @@ REFINE_ROUNDS = 6
 
 @dataclass(frozen=True, eq=False)
 class OptimalTimeLaw:
-    """s(t) piecewise quadratic through toppra's grid: ``s`` (G,), ``sd`` (G,) path
+    """s(t) piecewise quadratic through the solver's grid: ``s`` (G,), ``sd`` (G,) path
     velocities, ``t`` (G,) arrival times [s]; ``stretch`` >= 1 the uniform slow-down applied."""
 
     s: np.ndarray
@@ -87,8 +91,8 @@ class OptimalTimeLaw:
         return np.clip(s, 0.0, 1.0), (self.sd[i] + sdd * h) / k, sdd / (k * k)
 
 
-def time_optimal_law(path, limits: Limits, knots=None, margin: float = BETWEEN_CHECKS
-                     ) -> OptimalTimeLaw:  # fmt: skip
+def time_optimal_law(path, limits: Limits, knots=None, margin: float = BETWEEN_CHECKS,
+                     solver: str = "armsim") -> OptimalTimeLaw:  # fmt: skip
     """The time-optimal law along ``path`` (a :class:`planners.path.GeometricPath`), rest to
     rest, within ``limits`` (checked densely).
 
@@ -98,32 +102,30 @@ def time_optimal_law(path, limits: Limits, knots=None, margin: float = BETWEEN_C
         margin: the extra slow-down beyond the check (BETWEEN_CHECKS); 0 for a straight joint
             line, whose joint velocities are linear and accelerations constant between grid
             points, so its checked samples hold its peaks exactly.
+        solver: ``"armsim"``: the compiled reachability analysis (:func:`optimal_velocities`);
+            ``"toppra"``: toppra's own (the reference the tests and benchmarks compare with).
     """
-    ta = _toppra()
-    algo = ta.algorithm
+    if solver not in SOLVERS:
+        raise TrajectoryError(f"time-optimal solver must be one of {SOLVERS}, got {solver!r}")
     grid = np.linspace(0.0, 1.0, GRID)
     if knots is not None:
         grid = np.unique(np.concatenate([grid, np.clip(np.asarray(knots, float), 0.0, 1.0)]))
         grid = grid[np.concatenate([[True], np.diff(grid) > 1e-9])]
-    toppra_path = _ToppraPath(path)
-    constraints = [limit.toppra() for limit in limits.constraints()]
     for _ in range(REFINE_ROUNDS + 1):
-        _, sd, _ = algo.TOPPRA(constraints, toppra_path, gridpoints=grid).compute_parameterization(
-            0, 0
-        )
+        sd = (optimal_velocities if solver == "armsim" else _toppra_velocities)(path, limits, grid)
         if sd is None or not np.all(np.isfinite(sd)):
-            raise TrajectoryError("time-optimal parameterisation failed (toppra found none)")
+            raise TrajectoryError(f"time-optimal parameterisation failed ({solver} found none)")
         sd = np.maximum(sd, 0.0)
         dt = 2.0 * np.diff(grid) / np.maximum(sd[1:] + sd[:-1], 1e-300)
         law = OptimalTimeLaw(grid, sd, np.concatenate([[0.0], np.cumsum(dt)]))
-        # Dense check: the limits hold at toppra's grid points; between them a peak may
+        # Dense check: the limits hold at the grid points; between them a peak may
         # overshoot (a sharp spot of the path narrower than the grid's spacing).
         s, ratio = law_ratio(law, path, limits, _check_times(law))
         over = ratio > 1.0 + REFINED
         if not np.any(over):
             break
         # Where it overshoots, the grid is too coarse for the path: split those intervals and
-        # their neighbours in four and solve again (toppra then enforces the limits there).
+        # their neighbours in four and solve again (which then enforces the limits there).
         i = np.clip(np.searchsorted(grid, s[over], side="right") - 1, 0, grid.size - 2)
         i = np.unique(np.clip(np.concatenate([i - 1, i, i + 1]), 0, grid.size - 2))
         i = i[np.diff(grid)[i] > 4e-9]
@@ -133,6 +135,37 @@ def time_optimal_law(path, limits: Limits, knots=None, margin: float = BETWEEN_C
         grid = np.union1d(grid, split.ravel())
     stretch = max(1.0, float(ratio.max()))
     return OptimalTimeLaw(grid, sd, law.t, stretch * (1.0 + margin))
+
+
+SOLVERS = ("armsim", "toppra")
+
+
+def optimal_velocities(path, limits: Limits, grid: np.ndarray) -> np.ndarray | None:
+    """The time-optimal path velocities s_dot (G,) at the grid (G,) along ``path``, at rest at
+    both ends, by the compiled reachability analysis (:func:`planners.kernels.topp.reachability`
+    with toppra's discretisation), or None where the limits admit none."""
+    d1, d2 = path(grid, 1), path(grid, 2)
+    q = path(grid, 0) if limits.torque is not None else d1
+    xmax = np.full(grid.size, np.inf)
+    parts = []
+    for limit in limits.constraints():
+        part = limit.canonical(q, d1, d2)
+        if part.xmax is not None:
+            xmax = np.minimum(xmax, part.xmax)
+        if part.a.shape[1]:
+            parts.append(part)
+    stack = [np.concatenate([getattr(p, k) for p in parts], axis=1) for k in "a b c lo hi".split()]
+    interpolated = np.concatenate([np.full(p.a.shape[1], p.interpolated) for p in parts])
+    x = ktopp.reachability(as_input(grid), as_input(xmax), *(as_input(x) for x in stack),
+                           as_input(interpolated, bool))  # fmt: skip
+    return np.sqrt(np.maximum(x, 0.0)) if x.size else None
+
+
+def _toppra_velocities(path, limits: Limits, grid: np.ndarray) -> np.ndarray | None:
+    """:func:`optimal_velocities` by toppra (TOPPRA's compute_parameterization(0, 0))."""
+    constraints = [limit.toppra() for limit in limits.constraints()]
+    algo = _toppra().algorithm.TOPPRA(constraints, _ToppraPath(path), gridpoints=grid)
+    return algo.compute_parameterization(0, 0)[1]
 
 
 def law_ratio(law, path, limits: Limits, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

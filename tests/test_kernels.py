@@ -356,9 +356,12 @@ def test_a_process_forked_after_planning_runs_kernels_and_no_threading_layer_is_
 
 
 def _dispatchers():
-    from planners.kernels import distance, line, rotation, rrt, swarm, world
+    """Every kernel of every module of planners.kernels, by its full name."""
+    import importlib
+    import pkgutil
 
-    for module in (kchain, distance, kik, line, kquintic, rotation, rrt, swarm, world):
+    for info in pkgutil.iter_modules(kernels.__path__):
+        module = importlib.import_module(f"planners.kernels.{info.name}")
         for name, obj in inspect.getmembers(module):
             if hasattr(obj, "signatures") and hasattr(obj, "py_func"):
                 yield f"{module.__name__}.{name}", obj
