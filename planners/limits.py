@@ -42,9 +42,9 @@ class Canonical:
 class Limit(Protocol):
     """One constraint on a time law along a geometric path (toppra's constraint classes)."""
 
-    def canonical(self, q: np.ndarray, d1: np.ndarray, d2: np.ndarray) -> Canonical:
-        """The constraint at path points with configurations q, path derivatives Q'(s) d1 and
-        Q''(s) d2, each (G, n)."""
+    def canonical(self, q: np.ndarray | None, d1: np.ndarray, d2: np.ndarray) -> Canonical:
+        """The constraint at path points with configurations q (None where no limit of the
+        set depends on them), path derivatives Q'(s) d1 and Q''(s) d2, each (G, n)."""
 
     def toppra(self):
         """The toppra constraint object (toppra.constraint.*)."""

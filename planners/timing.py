@@ -145,7 +145,7 @@ def optimal_velocities(path, limits: Limits, grid: np.ndarray) -> np.ndarray | N
     both ends, by the compiled reachability analysis (:func:`planners.kernels.topp.reachability`
     with toppra's discretisation), or None where the limits admit none."""
     d1, d2 = path(grid, 1), path(grid, 2)
-    q = path(grid, 0) if limits.torque is not None else d1
+    q = path(grid, 0) if limits.torque is not None else None  # (the torque's alone)
     xmax = np.full(grid.size, np.inf)
     parts = []
     for limit in limits.constraints():

@@ -20,6 +20,7 @@ module             concept
 ``rrt``            the RRT-Connect with shortcuts, every edge certified free
 ``quintic``        exact peaks of quintics and their tightest duration
 ``swarm``          the swarm's update (PSO steps 4-6)
+``topp``           the time-optimal law's reachability analysis (TOPP-RA)
 =================  ===========================================================================
 
 Arrays travel into compiled code as small NamedTuples (``Chain``, ``World``) instead of long
