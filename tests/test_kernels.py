@@ -466,6 +466,66 @@ def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_
     assert lines[3:] == ["new 6.0", "refreshed after compiling True"]
 
 
+_LAZY_BITCODE = """
+import llvmlite.binding as ll
+import numba
+import numpy as np
+from numba.core import codegen
+
+from planners import kernels
+from planners.kernels import quintic
+from planners.plan import plan
+from planners.scenario import demo_scenarios, load_scenario
+
+states = []
+lazy = codegen.CPUCodeLibrary._unserialize.__func__
+codegen.CPUCodeLibrary._unserialize = classmethod(
+    lambda cls, cg, state: (states.append(state), lazy(cls, cg, state))[1])
+for path in demo_scenarios():
+    plan(load_scenario(path))
+objects = [s for s in states if s[1] == "object"]
+same = 0
+for name, kind, (obj, bitcode) in objects:
+    module = ll.parse_bitcode(bitcode)
+    theirs = {g.name for gs in (module.functions, module.global_variables) for g in gs
+              if not g.is_declaration}
+    same += kernels._elf_defined_symbols(obj) == theirs
+print("libraries", len(objects), "names as numba's", same)
+c = np.array([1.0, 2.0, 3.0, 0.0, 0.0, 0.0])
+before = len(states)
+quintic._horner(c, 2, 2.0)  # loaded from the cache: its bitcode not parsed
+horner = quintic._horner.overloads[quintic._horner.signatures[0]].library
+print("parsed before linking", "_armsim_bitcode" not in horner.__dict__)
+twice = numba.njit(lambda c, k, u: 2.0 * quintic._horner(c, k, u))  # links the loaded kernel
+print("linked", twice(c, 2, 2.0), "parsed after linking", "_armsim_bitcode" not in horner.__dict__,
+      "overloads", len(quintic._horner.overloads))
+"""
+
+
+def test_cached_kernels_parse_their_bitcode_only_when_linked():
+    """A cached kernel loads from its machine code alone (planners.kernels.
+    _parse_bitcode_when_linked: numba parsed every kernel's bitcode, 6 ms each, to list its
+    symbols): the names read from the ELF object are numba's own, for every library the demos
+    load; and a function compiled later that calls a loaded kernel links against it (its
+    bitcode parsed then) and runs."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    warmed = subprocess.run([sys.executable, "-c", "from planners.warmup import warm; warm()"],
+                            capture_output=True, text=True, timeout=600, cwd=here)  # fmt: skip
+    assert warmed.returncode == 0, warmed.stderr[-2000:]
+    out = subprocess.run([sys.executable, "-c", _LAZY_BITCODE], capture_output=True, text=True,
+                         timeout=600, cwd=here)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.splitlines()
+    words = lines[0].split()
+    assert int(words[1]) >= 10 and words[1] == words[-1], lines[0]
+    assert lines[1:] == ["parsed before linking False",
+                         "linked 34.0 parsed after linking True overloads 1"]
+
+
 def test_a_signal_during_a_kernel_load_is_delivered_after_it():
     """A Ctrl-C that comes while a cached kernel loads (here: sent by the load itself) raises
     only once the load has returned, never between llvmlite's calls inside it (a double free

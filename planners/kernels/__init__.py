@@ -50,6 +50,7 @@ import contextlib
 import hashlib
 import os
 import signal
+import struct
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -175,6 +176,92 @@ def _signals_held():
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # a held signal is delivered now
 
+
+def _elf_defined_symbols(obj: bytes) -> set[str] | None:
+    """The names a 64-bit little-endian ELF object (Linux on x86-64 or AArch64) defines: every
+    symbol with a section but the section and file symbols. For a cached kernel these are the
+    names numba reads from its bitcode (the defined functions and globals, private constants
+    included: tests/test_kernels.py holds the two sets equal). None for another format."""
+    if obj[:4] != b"\x7fELF" or obj[4:6] != b"\x02\x01":
+        return None
+    try:
+        return _elf_symbols(obj)
+    except (struct.error, ValueError, IndexError):  # not what it says it is: numba reads it
+        return None
+
+
+def _elf_symbols(obj: bytes) -> set[str]:
+    """:func:`_elf_defined_symbols` past its header check."""
+    (shoff,) = struct.unpack_from("<Q", obj, 0x28)
+    entsize, count = struct.unpack_from("<HH", obj, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", obj, shoff + i * entsize) for i in range(count)]
+    names: set[str] = set()
+    for _, kind, _, _, offset, size, link, _, _, _ in sections:
+        if kind != 2:  # SHT_SYMTAB
+            continue
+        strings = sections[link][4]
+        for k in range(size // 24):
+            name, info, _, index, _, _ = struct.unpack_from("<IBBHQQ", obj, offset + 24 * k)
+            if index == 0 or (info & 0xF) in (3, 4):  # undefined; STT_SECTION, STT_FILE
+                continue
+            start = strings + name
+            names.add(obj[start : obj.index(b"\0", start)].decode())
+    return names
+
+
+def _parse_bitcode_when_linked() -> None:
+    """numba loads a cached kernel as its machine code plus the bitcode a later compilation would
+    link against, and parses that bitcode at once (6 ms a kernel) only to list the symbols it
+    defines. Here a cached library lists them from its machine code (:func:`_elf_defined_symbols`)
+    and parses its bitcode only when something links against it (a kernel compiled later that
+    calls it): a fresh ``armsim run`` loads 12-13 kernels. Where numba's code library lacks what
+    this relies on, or the object is not ELF, numba's own loading stays."""
+    try:
+        import llvmlite.binding as ll
+        from numba.core import codegen
+    except ImportError:
+        return
+    library = getattr(codegen, "CPUCodeLibrary", None)
+    original = library.__dict__.get("_unserialize") if library is not None else None
+    needed = ("enable_object_caching", "_set_compiled_object", "_finalize_final_module",
+              "_get_module_for_linking")  # fmt: skip
+    if not isinstance(original, classmethod) or not all(hasattr(library, n) for n in needed):
+        return
+    if getattr(original.__func__, "_armsim", False):
+        return
+
+    def shared(self):
+        module = self.__dict__.get("_armsim_shared")
+        if module is None and "_armsim_bitcode" in self.__dict__:
+            module = ll.parse_bitcode(self.__dict__.pop("_armsim_bitcode"))
+            self.__dict__["_armsim_shared"] = module
+        return module
+
+    def set_shared(self, module):
+        self.__dict__.pop("_armsim_bitcode", None)
+        self.__dict__["_armsim_shared"] = module
+
+    def unserialize(cls, codegen_, state):
+        name, kind, data = state
+        names = _elf_defined_symbols(data[0]) if kind == "object" else None
+        defined = getattr(getattr(codegen_, "_engine", None), "_defined_symbols", None)
+        if names is None or not isinstance(defined, set):
+            return original.__func__(cls, codegen_, state)
+        object_code, shared_bitcode = data
+        self = codegen_.create_library(name)
+        self.enable_object_caching()
+        self._set_compiled_object(object_code)
+        self.__dict__["_armsim_bitcode"] = shared_bitcode
+        self._finalize_final_module()
+        defined |= names
+        return self
+
+    unserialize._armsim = True
+    library._shared_module = property(shared, set_shared)
+    library._unserialize = classmethod(unserialize)
+
+
+_parse_bitcode_when_linked()
 
 def kernel(fn=None, **options):
     """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
