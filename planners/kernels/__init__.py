@@ -31,7 +31,9 @@ distances). Shared callees are never handed literal constants (numba types a lit
 ``True`` apart from an ``int64`` or ``bool`` and compiles the callee again).
 Conventions: transforms are 4x4 row-major. Compiled code is cached on disk (``cache=True``):
 only the first run on a machine compiles it; every kernel's cache entry is stamped with a hash
-of the whole package (below), so a change anywhere recompiles everything that may call it.
+of the whole package (below), so a change anywhere recompiles everything that may call it. A
+cached kernel loads without numba's registries (:func:`_load_without_refresh`) and without
+parsing its bitcode until something links against it (:func:`_parse_bitcode_when_linked`).
 
 Threads. Every kernel is serial and releases the GIL (``nogil``); none uses numba's
 ``parallel=True``, so no threading layer (TBB, OpenMP, workqueue) is ever started: a process

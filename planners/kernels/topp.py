@@ -8,7 +8,7 @@ acceleration Q'(s) u + Q''(s) x, a joint torque and every other constraint toppr
 x alone (x <= xmax_i). The backward pass finds each point's controllable set K_i, the x from
 which the rest of the path can still come to rest within the constraints: the projection onto
 x of a polygon in (u, x), here by Fourier-Motzkin elimination of u (every pair of an upper and
-a lower bound of u gives one bound of x), exact where toppra's solves two LPs per point. The
+a lower bound of u gives one bound of x), exact, where toppra solves two LPs a point. The
 forward pass then takes, from x_0 = 0, the largest u that keeps x_i+1 in K_i+1.
 
 Discretisation as toppra's defaults: a constraint marked ``interpolated`` (joint
