@@ -97,12 +97,9 @@ class TorqueLimit:
     inverse_dynamics: InverseDynamics
 
     def canonical(self, q, d1, d2) -> Canonical:
-        """tau = tau(q, 0, Q') u + tau(q, Q', Q'') x + tau(q, 0, 0), less tau(q, 0, 0) in each
-        of the first two (toppra's JointTorqueConstraint, at the grid points)."""
-        zero = np.zeros_like(q)
-        c = self.inverse_dynamics(q, zero, zero)
-        a = self.inverse_dynamics(q, zero, d1) - c
-        b = self.inverse_dynamics(q, d1, d2) - c
+        """:func:`torque_terms` within +-torque, at the grid points (toppra's
+        JointTorqueConstraint)."""
+        a, b, c = torque_terms(self.inverse_dynamics, q, d1, d2)
         bound = np.broadcast_to(self.torque, q.shape)
         return Canonical(a, b, c, -bound, bound)
 
@@ -110,6 +107,15 @@ class TorqueLimit:
         ta = _toppra.toppra()
         tau = np.stack([-self.torque, self.torque], axis=1)
         return _batched_torque_class(ta)(self.inverse_dynamics, tau, np.zeros(len(self.torque)))
+
+
+def torque_terms(inverse_dynamics: InverseDynamics, q, d1, d2):
+    """The joint torque along a path as tau = a s_ddot + b s_dot^2 + c at configurations q with
+    path derivatives Q' d1 and Q'' d2 (each (G, n)) -> a, b, c (G, n): c = tau(q, 0, 0), a =
+    tau(q, 0, Q') - c, b = tau(q, Q', Q'') - c, each in one batched call."""
+    zero = np.zeros_like(q)
+    c = inverse_dynamics(q, zero, zero)
+    return inverse_dynamics(q, zero, d1) - c, inverse_dynamics(q, d1, d2) - c, c
 
 
 _BATCHED = {}
@@ -124,10 +130,7 @@ def _batched_torque_class(ta):
         class BatchedTorqueConstraint(base):
             def compute_constraint_params(self, path, gridpoints):
                 p, ps, pss = path.eval(gridpoints), path.evald(gridpoints), path.evaldd(gridpoints)
-                zero = np.zeros_like(p)
-                c = self.inv_dyn(p, zero, zero)
-                a = self.inv_dyn(p, zero, ps) - c
-                b = self.inv_dyn(p, ps, pss) - c
+                a, b, c = torque_terms(self.inv_dyn, p, ps, pss)
                 dof = path.dof
                 F = np.vstack([np.eye(dof), -np.eye(dof)])
                 g = np.concatenate([self.tau_lim[:, 1], -self.tau_lim[:, 0]])
