@@ -17,12 +17,13 @@ import numpy as np
 
 # Compile seconds of each group, each after the groups before it in this order, two workers on
 # 2 cores (measured on an empty cache: the RRT-Connect compiles most of the world query as its
-# callees; the time laws' group measured again alone with the time-optimal law's kernel, 3.8 s).
-# Workers that start together are dealt the groups longest first, each to the least loaded
-# (:func:`deal`): two get the RRT-Connect and the time laws (21 s), and IK, the line tracker,
-# the dense checks and the rest of the world query (21 s); a fixed round robin had left one 6 s
-# longer than the other.
-COMPILE_S = {"rrt": 17.6, "ik": 10.4, "line": 4.9, "minima": 3.9, "timing": 3.8, "world": 2.1}
+# callees; the time-optimal law's kernel measured later, alone after the others: 1.85 s where the
+# RRT-Connect took 24.8 s, 1.3 s at this table's scale). Workers that start together are dealt
+# the groups longest first, each to the least loaded (:func:`deal`): two get the RRT-Connect and
+# the time laws (22 s), and IK, the line tracker, the dense checks and the rest of the world
+# query (21 s); a fixed round robin had left one 6 s longer than the other.
+COMPILE_S = {"rrt": 17.6, "ik": 10.4, "line": 4.9, "minima": 3.9, "timing": 2.7, "world": 2.1,
+             "optimal": 1.3}  # fmt: skip
 GROUPS = tuple(COMPILE_S)
 
 
@@ -92,18 +93,25 @@ def _line() -> None:
 
 def _timing() -> None:
     from planners.dynamics import inverse_dynamics
-    from planners.path import JointLine
-    from planners.timing import time_optimal_law
     from planners.trajectory import joint_trajectory
     from planners.transforms import rotation_log
 
     robot = _robot()
     nodes = np.stack([robot.home, robot.home + 0.2, robot.home + 0.3])
     joint_trajectory(nodes, robot.limits, via="continuous", dt=0.001, joint_limits=robot.qlim)
-    time_optimal_law(JointLine(nodes[0], nodes[1]), robot.limits)  # a Cartesian line's gate
     rotation_log(np.eye(3))
     q = nodes[:2]
     inverse_dynamics(robot, q, q, q)  # the simulator's reference torque (its chain's frames)
+
+
+def _optimal() -> None:
+    """The time-optimal law's kernel (a Cartesian line past the quintic's gate, and every
+    segment under ``[timing] method = "time_optimal"``)."""
+    from planners.path import JointLine
+    from planners.timing import time_optimal_law
+
+    robot = _robot()
+    time_optimal_law(JointLine(robot.home, robot.home + 0.2), robot.limits)
 
 
 def _rrt() -> None:
@@ -129,7 +137,7 @@ def _rrt() -> None:
 
 
 _RUN = {"ik": _ik, "world": _world, "minima": _minima, "line": _line, "timing": _timing,
-        "rrt": _rrt}
+        "rrt": _rrt, "optimal": _optimal}
 
 
 def deal(groups, workers: int) -> list[list[str]]:

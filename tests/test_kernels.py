@@ -608,7 +608,7 @@ def test_warm_up_groups_are_dealt_once_each_longest_first_to_the_least_loaded():
     from planners.warmup import COMPILE_S, GROUPS, deal
 
     needs = ("ik", "world", "minima", "timing")
-    for groups in (GROUPS, needs, (*needs, "line")):
+    for groups in (GROUPS, needs, (*needs, "line", "optimal"), (*needs, "optimal")):
         for workers in (1, 2, 3, 8):
             own = deal(groups, workers)
             dealt = [g for w in own for g in w]

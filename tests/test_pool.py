@@ -8,7 +8,7 @@ from concurrent.futures import process as futures_process
 
 import pytest
 
-from sim.app.pool import Workers
+from sim.app.pool import EVERY_RUN, Workers, kernel_groups
 
 
 def test_stop_while_the_executor_finds_its_workers_dead_raises_nothing(monkeypatch):
@@ -51,3 +51,28 @@ def test_stop_while_the_executor_finds_its_workers_dead_raises_nothing(monkeypat
         gate.set()  # never leave the executor's thread waiting
     assert seen == []
     assert all(f.done() for f in workers.futures)
+
+
+@pytest.mark.parametrize(
+    "text, extra",
+    [
+        ('interpolation = "joint"\n', ()),
+        ('interpolation = "joint"\n[timing]\nmethod = "time_optimal"\n', ("optimal",)),
+        ('interpolation = "cartesian"\n', ("line", "optimal")),
+        ('interpolation = "joint"\n[[obstacles]]\nshape = "sphere"\n', ("rrt",)),
+        ("not toml [", ("line", "optimal", "rrt")),
+    ],
+)
+def test_workers_warm_only_the_kernel_groups_the_scenarios_need(tmp_path, text, extra):
+    """A joint-mode quintic run without obstacles warms EVERY_RUN alone; Cartesian lines add the
+    line tracker and the time-optimal law (the quintic's gate), ``time_optimal`` adds the law,
+    obstacles the RRT-Connect; an unreadable file counts as needing everything."""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    assert kernel_groups([str(path)]) == EVERY_RUN + extra
+
+
+def test_the_demos_warm_every_group():
+    from planners.warmup import GROUPS
+
+    assert sorted(kernel_groups([])) == sorted(GROUPS)

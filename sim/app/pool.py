@@ -36,23 +36,27 @@ def scenario_count(paths: list[str]) -> int:
 def kernel_groups(paths: list[str]) -> tuple[str, ...]:
     """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs
     EVERY_RUN (IK, the world query, the dense checks and the time laws); the line tracker only
-    a run with Cartesian lines (the default interpolation), the RRT-Connect only one with
-    obstacles (the searches start with it). Read with tomllib alone; an unreadable file counts
-    as needing both (it will be reported as the user error it is by the parent)."""
+    a run with Cartesian lines (the default interpolation), the time-optimal law only one with
+    lines or ``[timing] method = "time_optimal"``, the RRT-Connect only one with obstacles (the
+    searches start with it). Read with tomllib alone; an unreadable file counts as needing
+    them all (it will be reported as the user error it is by the parent)."""
     import tomllib
 
-    lines = rrt = False
+    lines = optimal = rrt = False
     for path in [Path(p) for p in paths] or sorted(DEMO_DIR.glob("*.toml")):
         try:
             if path.stat().st_size > 2**20:  # not worth parsing twice: the parent will judge it
                 raise ValueError(path)
             table = tomllib.loads(path.read_text())
             lines = lines or table.get("interpolation") != "joint"
+            timing = table.get("timing", {})
+            optimal = optimal or (isinstance(timing, dict) and timing.get("method") == "time_optimal")
             rrt = rrt or bool(table.get("obstacles"))
         except (OSError, ValueError, AttributeError, RecursionError):
-            lines = rrt = True
+            lines = optimal = rrt = True
     # (planners.warmup.warm orders them; planners is not imported here)
-    return EVERY_RUN + (("line",) if lines else ()) + (("rrt",) if rrt else ())
+    return (EVERY_RUN + (("line",) if lines else ()) + (("optimal",) if lines or optimal else ())
+            + (("rrt",) if rrt else ()))  # fmt: skip
 
 
 class Workers:
