@@ -109,7 +109,7 @@ def reachability(s, xmax, a, b, c, lo, hi, interpolated):
     array where none exists (module docstring).
 
     Args:
-        xmax: (G,) the bound of x at each point (velocity limits; large where none).
+        xmax: (G,) the bound of x at each point (velocity limits; infinite where none).
         a, b, c, lo, hi: (G, m) lo <= a u + b x + c <= hi at each point.
         interpolated: (m,) bool: constraint j also holds at the end of each interval.
     """
