@@ -434,26 +434,31 @@ print("refreshed after compiling", len(calls) > 0)
 """
 
 
+def _fresh_after_warm(script: str):
+    """``script`` run in a fresh process once ``warm()`` has cached every kernel (in another
+    process), from this folder: its completed process (exit 0 asserted)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    for code in ("from planners.warmup import warm; warm()", script):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=600, cwd=here)  # fmt: skip
+        assert out.returncode == 0, out.stderr[-2000:]
+    return out
+
+
 def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_bits():
     """A fresh process whose kernels are all in the cache (``warm()`` in another process
     first) plans both demos without numba's context refresh (planners.kernels.
     _load_without_refresh: 0.21 s of a fresh process), to the bits of this process, whatever
     loaded or compiled them here; and a function compiled after the loads still compiles and
     runs (numba's compiler refreshes the context for itself)."""
-    import subprocess
-    import sys
-    from pathlib import Path
-
     from planners.plan import plan
     from planners.scenario import demo_scenarios, load_scenario
 
-    here = Path(__file__).parent
-    warmed = subprocess.run([sys.executable, "-c", "from planners.warmup import warm; warm()"],
-                            capture_output=True, text=True, timeout=600, cwd=here)  # fmt: skip
-    assert warmed.returncode == 0, warmed.stderr[-2000:]
-    out = subprocess.run([sys.executable, "-c", _LOAD_WITHOUT_REFRESH], capture_output=True,
-                         text=True, timeout=600, cwd=here)  # fmt: skip
-    assert out.returncode == 0, out.stderr[-2000:]
+    out = _fresh_after_warm(_LOAD_WITHOUT_REFRESH)
     lines = out.stdout.splitlines()
     expected = []
     for path in demo_scenarios():
@@ -508,17 +513,7 @@ def test_cached_kernels_parse_their_bitcode_only_when_linked():
     symbols): the names read from the ELF object are numba's own, for every library the demos
     load; and a function compiled later that calls a loaded kernel links against it (its
     bitcode parsed then) and runs."""
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    here = Path(__file__).parent
-    warmed = subprocess.run([sys.executable, "-c", "from planners.warmup import warm; warm()"],
-                            capture_output=True, text=True, timeout=600, cwd=here)  # fmt: skip
-    assert warmed.returncode == 0, warmed.stderr[-2000:]
-    out = subprocess.run([sys.executable, "-c", _LAZY_BITCODE], capture_output=True, text=True,
-                         timeout=600, cwd=here)  # fmt: skip
-    assert out.returncode == 0, out.stderr[-2000:]
+    out = _fresh_after_warm(_LAZY_BITCODE)
     lines = out.stdout.splitlines()
     words = lines[0].split()
     assert int(words[1]) >= 10 and words[1] == words[-1], lines[0]
