@@ -265,10 +265,19 @@ def _parse_bitcode_when_linked() -> None:
 
 _parse_bitcode_when_linked()
 
-def kernel(fn=None, **options):
+def kernel(fn=None, *, refcounts: bool = True, **options):
     """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
     (:func:`_compile_lock`) and loading from the cache without numba's registries
-    (:func:`_load_without_refresh`); every kernel of this package is one."""
+    (:func:`_load_without_refresh`); every kernel of this package is one.
+
+    ``refcounts=False`` is for a callee that allocates nothing and returns no array: numba
+    then emits no reference counting in it (its ``_nrt`` option). With it, every array a call
+    passes, and every array field of a tuple it reads (a chain's, a world's), cost an atomic
+    increment and decrement per call: measured, the arm's pose (frames, tool, capsules) took
+    0.63 us a configuration through its callees, 0.32 us written out in the caller's loop."""
+
+    if not refcounts:
+        options["_nrt"] = False
 
     def wrap(f):
         dispatcher = njit(cache=True, **options)(f)

@@ -16,7 +16,7 @@ ROT_FULL = -1
 ROT_NONE = -2
 
 
-@kernel
+@kernel(refcounts=False)
 def pose_error(Tinv, T, mode, E, e):
     """e (6,) of the tool pose T against the target (Tinv = target_T_world): E = Tinv @ T;
     e[:3] its translation, e[3:] the rotation error of ``mode`` (planners.ik's docstring)."""
@@ -46,7 +46,7 @@ def pose_error(Tinv, T, mode, E, e):
                 e[3 + (k + 1) % 3] = math.pi
 
 
-@kernel
+@kernel(refcounts=False)
 def error_jacobian(chain, frames, T, Tinv, E, mode, J):
     """J (6, n): d e / d q at the configuration of ``frames``, in the target frame (e as in
     pose_error, whose E = Tinv @ T is given). The position rows are exact; the rotation rows are
@@ -95,7 +95,7 @@ def ik_errors(chain, q, target_inv, mode):
     return out
 
 
-@kernel
+@kernel(refcounts=False)
 def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
     """e of configuration q[k] (q (K, n)) and its cost sum w e^2; leaves frames, T and E of it
     behind, from which error_jacobian gives its J."""
@@ -108,7 +108,7 @@ def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
     return total
 
 
-@kernel
+@kernel(refcounts=False)
 def residual(chain, q, k, Tinv, mode, sw, frames, T, E, e, J):
     """e and J of configuration q[k], weighted by sqrt(weights); returns the cost sum w e^2."""
     c = cost(chain, q, k, Tinv, mode, sw, frames, T, E, e)
@@ -116,7 +116,7 @@ def residual(chain, q, k, Tinv, mode, sw, frames, T, E, e, J):
     return c
 
 
-@kernel
+@kernel(refcounts=False)
 def solve_spd(A, g, x):
     """x = A^-1 g for a symmetric positive definite A (n, n), by Cholesky (A is overwritten)."""
     n = A.shape[0]

@@ -13,7 +13,7 @@ from planners.kernels.ik import lm_target, pose_error, residual, solve_spd
 from planners.kernels.rotation import invert_rigid, slerp_matrix
 
 
-@kernel
+@kernel(refcounts=False)
 def line_pose(p0, p1, qa, qb, s, rotation_free, R_fixed, T):
     """world_T_target (4, 4) into T of the straight line's pose at fraction s: position linear
     from p0 to p1, orientation the slerp from qa to qb (or R_fixed where it is free)."""

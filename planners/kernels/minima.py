@@ -19,14 +19,14 @@ from planners.kernels.world import (
 )
 
 
-@kernel
+@kernel(refcounts=False)
 def _keep(best, at, s, c, v, j):
     """best[s, c], at[s, c] = v, j where v is smaller (or as small, at an earlier sample)."""
     if v < best[s, c] or (v == best[s, c] and j < at[s, c]):
         best[s, c], at[s, c] = v, j
 
 
-@kernel
+@kernel(refcounts=False)
 def _capsule_minima(pair, near, j):
     """near[j, c] = min over obstacles of pair[c, :] (C, O)."""
     for c in range(pair.shape[0]):
@@ -36,7 +36,7 @@ def _capsule_minima(pair, near, j):
         near[j, c] = v
 
 
-@kernel
+@kernel(refcounts=False)
 def _may_reach(near, anchor, lever, moving, q, j, target, tol):
     """Whether some moving capsule's obstacle distance at sample j could be at most ``target``
     + ``tol`` [m], from its distance at sample ``anchor`` (near (m, C)) less its motion bound

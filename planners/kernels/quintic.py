@@ -11,7 +11,7 @@ import numpy as np
 from planners.kernels import kernel
 
 
-@kernel
+@kernel(refcounts=False)
 def _horner(c, deg, u):
     """sum_k c[k] u^k for k <= deg."""
     v = 0.0
@@ -118,7 +118,7 @@ def evaluate(b, T, tau, q, qd, qdd):
             qdd[k, j] = (((d5 * u + d4) * u + d3) * u + c2) / T2
 
 
-@kernel
+@kernel(refcounts=False)
 def quintic_coefficients(q0, q1, T, v0, v1, a0, a1, b):
     """The quintic's rule (the one place it is written): coefficients b (6, n) of q = sum_k
     b_k u^k in normalised time u = t / T with q(0) = q0, q(T) = q1, qd = v0, v1 and qdd = a0,

@@ -44,7 +44,7 @@ TRAPPED, ADVANCED, REACHED = 0, 1, 2
 FACE = 0.1
 
 
-@kernel
+@kernel(refcounts=False)
 def _uniform(state):
     """The next double in [0, 1) of a xorshift64* stream (state: (1,) uint64, in place)."""
     x = state[0]
@@ -55,7 +55,7 @@ def _uniform(state):
     return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@kernel
+@kernel(refcounts=False)
 def _clearance(chain, world, q, k, margins, cutoff, work):
     """(slack [m], reach [m of motion bound], :func:`planners.kernels.world.reach`) of
     configuration q[k] (q (m, n))."""
@@ -64,7 +64,7 @@ def _clearance(chain, world, q, k, margins, cutoff, work):
     return r[7], reach(r[0], r[3], r[5], margins, np.inf)
 
 
-@kernel
+@kernel(refcounts=False)
 def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work):
     """:func:`_clearance` at a + t (b - a) (line (1, n): scratch)."""
     row = a.shape[0] - a.shape[0]  # 0, as a variable
@@ -115,7 +115,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
     return True
 
 
-@kernel
+@kernel(refcounts=False)
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
             line, work, start):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
@@ -154,7 +154,7 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     return REACHED if reached else ADVANCED
 
 
-@kernel
+@kernel(refcounts=False)
 def _branch(nodes, parent, last, out, first):
     """Copy the branch from node ``last`` to the root into out[first:] (root last); returns its
     length."""

@@ -74,7 +74,7 @@ def scratch(n, C, O):
                    np.empty((C, 3)), hint, np.empty((C, O)))  # fmt: skip
 
 
-@kernel
+@kernel(refcounts=False)
 def capsule_endpoints(world, frames, p0, p1):
     """World endpoints p0, p1 (C, 3) of every capsule from one configuration's frames (entries
     read one by one, never through slices)."""
@@ -88,7 +88,7 @@ def capsule_endpoints(world, frames, p0, p1):
                         + frames[f1, j, 2] * P[c, 1, 2] + frames[f1, j, 3])  # fmt: skip
 
 
-@kernel
+@kernel(refcounts=False)
 def _sphere_gap(p0, p1, i, j):
     """A lower bound of the distance between capsule axes i and j (rows of p0, p1 (C, 3)): the
     distance of their midpoints less both half lengths."""
@@ -102,7 +102,7 @@ def _sphere_gap(p0, p1, i, j):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - ha - hb
 
 
-@kernel
+@kernel(refcounts=False)
 def arm_pose(chain, world, q, k, work):
     """Forward kinematics of configuration q[k] (q (m, n)) into ``work`` (a :class:`Scratch`):
     its frames, the tool frame T and every capsule's endpoints p0, p1."""
@@ -111,7 +111,7 @@ def arm_pose(chain, world, q, k, work):
     capsule_endpoints(world, work.frames, work.p0, work.p1)
 
 
-@kernel
+@kernel(refcounts=False)
 def floor_distance(world, p0, p1):
     """The smallest floor distance [m] of the capsules p0, p1 (C, 3) and its capsule (+inf
     without floor capsules)."""
@@ -125,7 +125,7 @@ def floor_distance(world, p0, p1):
     return floor, floor_cap
 
 
-@kernel
+@kernel(refcounts=False)
 def self_distance(world, p0, p1, limit):
     """The smallest distance [m] between the capsule pairs that collide, and its pair, exact
     below ``limit`` [m] (a pair whose bounding-sphere gap reaches min(limit, the smallest so
@@ -146,7 +146,7 @@ def self_distance(world, p0, p1, limit):
     return self_d, self_pair
 
 
-@kernel
+@kernel(refcounts=False)
 def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
     """The smallest obstacle distance [m] of the capsules p0, p1 (C, 3), its obstacle and its
     capsule; exact below min(cutoff, limit) [m] (``cutoff``: boxes and cylinders whose lower
@@ -194,7 +194,7 @@ def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
     return obstacle, obstacle_index, obstacle_cap
 
 
-@kernel
+@kernel(refcounts=False)
 def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling, work):
     """The world query of configuration q[k] (q (m, n)); ``work`` is a :class:`Scratch` (its
     hint: :func:`obstacle_distance`).
@@ -255,7 +255,7 @@ def query(chain, world, q, margins, cutoff, slack_only):
     return obstacle, o_index, o_cap, floor, f_cap, self_d, pair, slack, tip
 
 
-@kernel
+@kernel(refcounts=False)
 def motion_bound(lever, a, b):
     """sum_i lever_i |a_i - b_i| [m]: how far any point of the arm moves along the straight
     joint line from a to b (n,) at most (lever (n,): planners.kernels.rrt's certified motion)."""
@@ -265,7 +265,7 @@ def motion_bound(lever, a, b):
     return d
 
 
-@kernel
+@kernel(refcounts=False)
 def reach(obstacle, floor, self_d, margins, ceiling):
     """How far [m of motion bound] a configuration certifies a joint line on either side,
     from its :func:`configuration_query` (slack only, under ``ceiling`` [m]; +inf for none):
