@@ -38,8 +38,13 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1])
         b = a + rng.normal(0.0, 0.4, n)
         fine = model.slack(a + t[:, None] * (b - a), margins).min()
+        queue = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)), 4))
         ok = krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                            float(margins.obstacle), line, work)  # fmt: skip
+                            float(margins.obstacle), line, work, queue)  # fmt: skip
+        if ok:  # a queue too short for the line: not certified, whatever the line
+            short = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)) - 1, 4))
+            assert not krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
+                                      float(margins.obstacle), line, work, short)  # fmt: skip
         if ok:
             assert fine >= -krrt.MIN_STEP
             kinds["certified"] += 1

@@ -20,20 +20,21 @@ def _horner(c, deg, u):
     return v
 
 
-@kernel
-def _max_abs_on_unit(c, deg):
+@kernel(refcounts=False)
+def _max_abs_on_unit(c, deg, d1, br):
     """max |p(u)| over u in [0, 1] for the polynomial p = c[0] + ... + c[deg] u^deg (deg <= 4):
     at the ends and at every root of p' in (0, 1). p' is monotone between the roots of p''
     (at most two, by the quadratic formula), so each of its roots is bracketed by a sign change
-    on one of those pieces and found by bisection to the last bit."""
-    d1 = np.zeros(4)  # p'
+    on one of those pieces and found by bisection to the last bit. d1 and br (4,) are scratch
+    (p' and the breakpoints)."""
+    for k in range(4):  # p'
+        d1[k] = 0.0
     for k in range(1, deg + 1):
         d1[k - 1] = k * c[k]
     best = max(abs(_horner(c, deg, 0.0)), abs(_horner(c, deg, 1.0)))
     if deg < 2:
         return best
     # Roots of p'' (degree deg - 2 <= 2) in (0, 1): the breakpoints.
-    br = np.empty(4)
     br[0] = 0.0
     m = 1
     if deg >= 3:
@@ -91,12 +92,13 @@ def quintic_peaks(b, T, peak_v, peak_a):
     n = b.shape[1]
     vel = np.empty(5)
     acc = np.empty(5)
+    d1, br = np.empty(4), np.empty(4)
     deg_v = vel.shape[0] - 1  # 4 (a variable: literal degrees would compile the callees twice)
     for j in range(n):
         vel[0], vel[1], vel[2], vel[3], vel[4] = b[1, j], 2 * b[2, j], 3 * b[3, j], 4 * b[4, j], 5 * b[5, j]
         acc[0], acc[1], acc[2], acc[3], acc[4] = 2 * b[2, j], 6 * b[3, j], 12 * b[4, j], 20 * b[5, j], 0.0
-        peak_v[j] = _max_abs_on_unit(vel, deg_v) / T
-        peak_a[j] = _max_abs_on_unit(acc, deg_v - 1) / (T * T)
+        peak_v[j] = _max_abs_on_unit(vel, deg_v, d1, br) / T
+        peak_a[j] = _max_abs_on_unit(acc, deg_v - 1, d1, br) / (T * T)
 
 
 @kernel(nogil=True)
@@ -132,18 +134,19 @@ def quintic_coefficients(q0, q1, T, v0, v1, a0, a1, b):
         b[5, j] = 6 * d - 3 * V0 - 3 * V1 - 0.5 * A0 + 0.5 * A1
 
 
-@kernel
-def _quintic_within(q0, q1, T, v0, v1, zero, vmax, amax, b, vel, acc):
+@kernel(refcounts=False)
+def _quintic_within(q0, q1, T, v0, v1, zero, vmax, amax, b, vel, acc, d1, br):
     """Whether the quintic with boundary velocities v0, v1 and zero accelerations keeps every
-    joint within vmax, amax (1e-12 relative); stops at the first joint that does not."""
+    joint within vmax, amax (1e-12 relative); stops at the first joint that does not (b, vel,
+    acc, d1, br: scratch)."""
     quintic_coefficients(q0, q1, T, v0, v1, zero, zero, b)
     deg_v = vel.shape[0] - 1
     for j in range(q0.shape[0]):
         vel[0], vel[1], vel[2], vel[3], vel[4] = b[1, j], 2 * b[2, j], 3 * b[3, j], 4 * b[4, j], 5 * b[5, j]
-        if _max_abs_on_unit(vel, deg_v) / T > vmax[j] * (1 + 1e-12):
+        if _max_abs_on_unit(vel, deg_v, d1, br) / T > vmax[j] * (1 + 1e-12):
             return False
         acc[0], acc[1], acc[2], acc[3], acc[4] = 2 * b[2, j], 6 * b[3, j], 12 * b[4, j], 20 * b[5, j], 0.0
-        if _max_abs_on_unit(acc, deg_v - 1) / (T * T) > amax[j] * (1 + 1e-12):
+        if _max_abs_on_unit(acc, deg_v - 1, d1, br) / (T * T) > amax[j] * (1 + 1e-12):
             return False
     return True
 
@@ -157,10 +160,11 @@ def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
     zero = np.zeros(q0.shape[0])
     pv = np.empty(5)
     pa = np.empty(5)
+    d1, br = np.empty(4), np.empty(4)
     T_hi = T_start
     ok = False
     for _ in range(60):
-        if _quintic_within(q0, q1, T_hi, v0, v1, zero, vmax, amax, b, pv, pa):
+        if _quintic_within(q0, q1, T_hi, v0, v1, zero, vmax, amax, b, pv, pa, d1, br):
             ok = True
             break
         T_hi *= 1.25
@@ -169,7 +173,7 @@ def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
     T_lo = 0.25 * T_hi
     for _ in range(50):
         mid = 0.5 * (T_lo + T_hi)
-        if _quintic_within(q0, q1, mid, v0, v1, zero, vmax, amax, b, pv, pa):
+        if _quintic_within(q0, q1, mid, v0, v1, zero, vmax, amax, b, pv, pa, d1, br):
             T_hi = mid
         else:
             T_lo = mid

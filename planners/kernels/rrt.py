@@ -73,10 +73,16 @@ def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work):
     return _clearance(chain, world, line, row, margins, cutoff, work)
 
 
-@kernel
-def certified(chain, world, a, b, lever, margins, cutoff, line, work):
+@kernel(refcounts=False)
+def queue_rows(bound):
+    """Rows :func:`certified`'s queue needs for a line of motion bound ``bound`` [m]."""
+    return 4 * (int(bound / MIN_STEP) + 2)
+
+
+@kernel(refcounts=False)
+def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
-    line (1, n) and work (a world Scratch) are scratch.
+    line (1, n), work (a world Scratch) and queue (rows, 4) are scratch.
 
     A point certifies the line within its reach (:func:`_clearance`) [m of motion bound] on
     both sides, so an interval between two measured points is free once their reaches
@@ -93,9 +99,10 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
     if s1 < MIN_SLACK:
         return False
     # A queue of intervals (t0, t1, reach at t0, reach at t1), breadth first; it never holds
-    # more than twice the leaves of the split down to MIN_STEP.
-    cap = 4 * (int(bound / MIN_STEP) + 2)
-    queue = np.empty((cap, 4))
+    # more than twice the leaves of the split down to MIN_STEP: queue_rows(bound) rows. The
+    # callers' queue has rows for any line in their box; a longer one is not certified.
+    if queue_rows(bound) > queue.shape[0]:
+        return False
     head, tail = 0, 1
     queue[0, 0], queue[0, 1], queue[0, 2], queue[0, 3] = 0.0, 1.0, r0, r1
     while head < tail:
@@ -117,7 +124,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work):
 
 @kernel(refcounts=False)
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
-            line, work, start):  # fmt: skip
+            line, work, queue, start):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
     target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added).
 
@@ -144,7 +151,7 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     f = 1.0 if reached else step / best
     for i in range(n):
         q_new[i] = nodes[near, i] + f * (target[i] - nodes[near, i])
-    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work):
+    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work, queue):
         return TRAPPED
     k = count[0]
     for i in range(n):
@@ -189,11 +196,12 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
         trees[0, 0, i] = q_a[i]
         trees[1, 0, i] = q_b[i]
     path = np.empty((2 * max_nodes, n))
+    queue = np.empty((queue_rows(motion_bound(lever, lower, upper)), 4))  # any line in the box
     search = n - n - 1  # _extend's start -1 (search for the nearest), as a variable
     length = 0
     rounds = 0
     side = 0
-    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work):
+    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work, queue):
         path[0] = q_a
         path[1] = q_b
         return path[:2].copy(), rounds
@@ -204,14 +212,14 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
             q_rand[i] = min(max(x, lower[i]), upper[i])
         A, B = side, 1 - side
         status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
-                         margins, cutoff, q_new, line, work, search)  # fmt: skip
+                         margins, cutoff, q_new, line, work, queue, search)  # fmt: skip
         if status != TRAPPED:
             target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
             status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                             lever, margins, cutoff, q_new, line, work, search)  # fmt: skip
+                             lever, margins, cutoff, q_new, line, work, queue, search)  # fmt: skip
             while status == ADVANCED:
                 status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                                 lever, margins, cutoff, q_new, line, work,
+                                 lever, margins, cutoff, q_new, line, work, queue,
                                  counts[B][0] - 1)  # fmt: skip
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
@@ -238,11 +246,11 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     if length == 0:
         return np.empty((0, n)), rounds
     return _shortcut(chain, world, path[:length].copy(), lever, margins, cutoff, shortcuts,
-                     state, line, work), rounds  # fmt: skip
+                     state, line, work, queue), rounds  # fmt: skip
 
 
 @kernel
-def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work):
+def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work, queue):
     """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
     line between them is certified, then every node removed whose neighbours connect."""
     n = path.shape[1]
@@ -264,7 +272,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
         for d in range(n):
             a[d] = pts[i, d] + u * (pts[i + 1, d] - pts[i, d])
             b[d] = pts[j, d] + v * (pts[j + 1, d] - pts[j, d])
-        if not certified(chain, world, a, b, lever, margins, cutoff, line, work):
+        if not certified(chain, world, a, b, lever, margins, cutoff, line, work, queue):
             continue
         # pts[: i + 1], a, b, pts[j + 1:]
         out = np.empty((i + 1 + 2 + m - j - 1, n))
@@ -285,7 +293,8 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
     last = 0
     k = 1
     while k < m - 1:
-        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, work):
+        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, work,
+                     queue):  # fmt: skip
             keep[k] = False
         else:
             last = k
