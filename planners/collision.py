@@ -45,6 +45,7 @@ from planners.kernels import as_input
 from planners.kernels import chain as kchain
 from planners.kernels import distance as kdistance
 from planners.kernels import minima as kminima
+from planners.kernels import polyline as kpolyline
 from planners.kernels import world as kworld
 from planners.robots import Robot
 
@@ -319,6 +320,34 @@ class CollisionModel:
             self.robot.chain, self.kernel_world, q, as_input(order, np.int64), as_input(base), as_input(bound),
             float(weights[0]), float(weights[1]), _margin_array(margins),
             np.inf if cutoff is None else float(cutoff), True, self.lever, float(ceiling),
+        )  # fmt: skip
+
+    def polyline_fitness(
+        self,
+        q_a: np.ndarray,
+        q_b: np.ndarray,
+        X: np.ndarray,
+        fractions: np.ndarray,
+        time_cost: np.ndarray,
+        bound: np.ndarray,
+        order: np.ndarray,
+        weights: tuple[float, float],
+        margins: Margins,
+        cutoff: float | None = None,
+        ceiling: float = SKIP_CEILING,
+    ) -> np.ndarray:
+        """The via-point search's fitness (P,) of the joint polylines q_a, X[p] (V via points,
+        flattened), q_b [rad], each segment sampled at ``fractions`` (S,): tool path length
+        [m] + time_cost (P,) + weights[0] x the mean and weights[1] x the largest violation of
+        :meth:`bounded_violations` (its ``order``, ``margins``, ``cutoff`` and ``ceiling``);
+        where a stage's lower bound (the chord, the sampled length, the penalty so far)
+        reaches a particle's bound (P,), that bound's stage value instead
+        (:func:`planners.kernels.polyline.polyline_fitness`)."""
+        return kpolyline.polyline_fitness(
+            self.robot.chain, self.kernel_world, as_input(q_a), as_input(q_b), as_input(X),
+            as_input(fractions), as_input(time_cost), as_input(bound), as_input(order, np.int64),
+            float(weights[0]), float(weights[1]), _margin_array(margins),
+            np.inf if cutoff is None else float(cutoff), self.lever, float(ceiling),
         )  # fmt: skip
 
     def capsule_segments(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

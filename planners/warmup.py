@@ -66,9 +66,11 @@ def _world() -> None:
     world.slack_and_tool(q, margins)
     world.tool_positions(q)
     world.capsule_segments(q)
-    world.bounded_violations(
-        q[None], np.arange(3), np.zeros(1), np.full(1, np.inf), (10.0, 1000.0), margins, 0.02
-    )
+    # The via-point search's fitness (planners.search.pso.polyline_fitness): one via point.
+    world.polyline_fitness(
+        q[0], q[2], q[1:2], np.zeros(1), np.zeros(1), np.full(1, np.inf), np.arange(3),
+        (10.0, 1000.0), margins, 0.02,
+    )  # fmt: skip
 
 
 def _minima() -> None:

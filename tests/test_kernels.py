@@ -5,6 +5,7 @@ threading runtime, one compilation per kernel)."""
 
 import inspect
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -614,3 +615,72 @@ def test_warm_up_groups_are_dealt_once_each_longest_first_to_the_least_loaded():
             if workers == 2:
                 assert max(loads) <= sum(cost) / 2 + min(cost) + 1e-9
     assert deal(GROUPS, 1) == [sorted(GROUPS, key=lambda g: -COMPILE_S[g])]
+
+
+def test_numpy_sum_is_numpys_own_row_sum_to_the_bit():
+    """The polyline kernel sums as np.add.reduce sums a contiguous row (NumPy 2's pairwise
+    sum), through its 8-way block and its split above PAIRWISE_BLOCK values; a sequential sum
+    differs from it on most rows this long."""
+    from planners.kernels import polyline as kpolyline
+
+    rng = np.random.default_rng(8)
+    sequential_differs = 0
+    for m in [1, 2, 7, 8, 9, 15, 16, 17, 63, 64, 65, 127, 128, 129, 130, 255, 256, 257, 600, 1500]:
+        for _ in range(20):
+            a = rng.uniform(0.0, 1.0, m) * 10.0 ** rng.uniform(-3, 3, m)
+            assert kpolyline.numpy_sum(a, m) == np.add.reduce(a), m
+            sequential_differs += sum(a.tolist()) != np.add.reduce(a)
+    assert sequential_differs > 100
+
+
+def test_compiled_polyline_fitness_is_numpys_composition_bit_for_bit():
+    """planners.search.pso.polyline_fitness (one kernel a swarm step) gives the bits of the
+    NumPy composition it replaced (tool_positions twice, NumPy's norms and sums,
+    bounded_violations) on random particles in unseen clutter, shelf and wall scenes, with no
+    bound, bounds around the fitness (every early exit taken) and 1, 2 and 3 via points."""
+    from planners.plan import validity_of
+    from planners.search.base import SEARCH_MARGIN
+    from planners.search.pso import polyline_fitness, polyline_fitness_numpy
+
+    exits = set()
+    for family, name in (("clutter", "puma560"), ("shelf", "vx300"), ("wall", "puma560")):
+        for table in generate_suite(SuiteOptions(robot=name, family=family), 2, seed=99):
+            sc = scenario_from_dict(table, source=table["name"])
+            coarse = validity_of(sc).coarse(20).widened(SEARCH_MARGIN)
+            robot, rng = sc.robot, np.random.default_rng(1)
+            lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+            for V, S in ((1, 16), (2, 24), (3, 64)):
+                q_a, q_b = rng.uniform(lo, hi, (2, robot.n))
+                ours = polyline_fitness(robot, coarse, q_a, q_b, V, S)
+                numpy = polyline_fitness_numpy(robot, coarse, q_a, q_b, V, S)
+                X = rng.uniform(np.tile(lo, V), np.tile(hi, V), (16, V * robot.n))
+                free = numpy(X, np.full(16, np.inf))
+                for bound in (np.full(16, np.inf), free * rng.uniform(0.5, 1.5, 16)):
+                    got, want = ours(X, bound.copy()), numpy(X, bound.copy())
+                    assert np.array_equal(got, want), (table["name"], V, S)
+                    exits.update(np.sign(got - free).tolist())  # early exits give less
+    assert exits == {-1.0, 0.0}
+
+
+def test_a_kernel_that_calls_itself_compiles_under_the_compile_lock(tmp_path):
+    """A kernel whose recursive call has other argument types (the first call an int, the
+    recursive ones a float) compiles its second signature while the lock of its first compile
+    is held. Within one process the lock is taken once (planners.kernels._held); before, the
+    second flock on the same file waited on the first forever (as planners.kernels.polyline's
+    pairwise sum did, when a literal 1 started its recursion). Compiled from an empty cache in
+    a process of its own, so that a hang fails on the timeout instead of stopping the suite."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "countdown.py").write_text(
+        "from planners.kernels import kernel\n\n\n@kernel\ndef count_down(x, n):\n"
+        "    if n <= 0:\n        return x + 0.5\n    return count_down(x * 1.0, n - 1)\n"
+    )
+    script = "from countdown import count_down; print(count_down(3, 4))"
+    root = Path(__file__).parents[1]
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(tmp_path), str(root)]))  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, env=env, cwd=root)  # fmt: skip
+    assert out.returncode == 0 and out.stdout.strip() == "3.5", out.stderr[-2000:]

@@ -109,12 +109,22 @@ _LOCATORS = [
 _numba("CacheImpl")._locator_classes[:0] = _LOCATORS
 
 
+_held: set[str] = set()  # the compile locks this process holds
+
+
 @contextlib.contextmanager
 def _compile_lock(dispatcher):
     """An exclusive lock on a kernel's cache entry for the time it is compiled, shared by every
     process on the machine: several workers that start together (armsim run's, a sweep's)
-    compile each kernel once, the others waiting and then loading it from the cache."""
+    compile each kernel once, the others waiting and then loading it from the cache. Within a
+    process it is taken once (:data:`_held`): a recursive kernel compiles itself while its
+    lock is held, and a second ``flock`` on the same file from the same process would wait on
+    the first forever."""
     path = Path(dispatcher._cache._cache_path) / f"{dispatcher.py_func.__qualname__}.lock"
+    key = str(path)
+    if key in _held:  # this process compiles it already: a kernel that calls itself
+        yield
+        return
     try:
         handle = open(path, "a")
     except OSError:
@@ -122,9 +132,11 @@ def _compile_lock(dispatcher):
         return
     with handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
+        _held.add(key)
         try:
             yield
         finally:
+            _held.discard(key)
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 

@@ -285,6 +285,42 @@ def reach(obstacle, floor, self_d, margins, ceiling):
 SKIP_GUARD = 1e-9
 
 
+@kernel(refcounts=False)
+def path_violations(chain, world, path, order, base_value, bound, mean_weight, max_weight,
+                    margins, cutoff, slack_only, lever, ceiling, work, known, violation):  # fmt: skip
+    """:func:`bounded_violations` of one path (N, n): its violations into ``violation`` (N,)
+    (zeroed first; 0 where not taken), ``known`` (N,) scratch -> (done, lower, measured)."""
+    N = path.shape[0]
+    total, worst = 0.0, 0.0
+    lower = base_value
+    measured = 0
+    for j in range(N):
+        known[j] = -np.inf  # each sample's reach [m], or what is left of a neighbour's
+        violation[j] = 0.0
+    for j in order:
+        left = -np.inf
+        if j > 0 and known[j - 1] > SKIP_GUARD:
+            left = known[j - 1] - motion_bound(lever, path[j], path[j - 1])
+        if j + 1 < N and known[j + 1] > SKIP_GUARD:
+            left = max(left, known[j + 1] - motion_bound(lever, path[j], path[j + 1]))
+        if left > SKIP_GUARD:
+            known[j] = left
+            continue  # v = 0: nothing it adds, and the bound already held without it
+        r = configuration_query(chain, world, path, j, margins, cutoff, slack_only, ceiling,
+                                work)  # fmt: skip
+        s = r[7]
+        measured += 1
+        known[j] = reach(r[0], r[3], r[5], margins, ceiling)
+        v = max(-s, 0.0)
+        violation[j] = v
+        total += v
+        worst = max(worst, v)
+        lower = base_value + mean_weight * total / N + max_weight * worst
+        if lower * (1.0 - 1e-12) >= bound:
+            return False, lower, measured
+    return True, lower, measured
+
+
 @kernel(nogil=True)
 def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, max_weight,
                        margins, cutoff, slack_only, lever, ceiling):  # fmt: skip
@@ -314,34 +350,12 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
     lower = np.empty(L)
     measured = np.zeros(L, dtype=np.int64)
     work = scratch(n, C, world.shape.shape[0])
-    known = np.empty(N)  # each sample's reach [m], or what is left of a neighbour's; -inf: none
+    known = np.empty(N)
     for l in range(L):
-        path = q[l]
-        total, worst = 0.0, 0.0
-        lower[l] = base_value[l]
-        known[:] = -np.inf
-        for j in order:
-            left = -np.inf
-            if j > 0 and known[j - 1] > SKIP_GUARD:
-                left = known[j - 1] - motion_bound(lever, path[j], path[j - 1])
-            if j + 1 < N and known[j + 1] > SKIP_GUARD:
-                left = max(left, known[j + 1] - motion_bound(lever, path[j], path[j + 1]))
-            if left > SKIP_GUARD:
-                known[j] = left
-                continue  # v = 0: nothing it adds, and the bound already held without it
-            r = configuration_query(chain, world, path, j, margins, cutoff, slack_only, ceiling,
-                                    work)  # fmt: skip
-            s = r[7]
-            measured[l] += 1
-            known[j] = reach(r[0], r[3], r[5], margins, ceiling)
-            v = max(-s, 0.0)
-            violation[l, j] = v
-            total += v
-            worst = max(worst, v)
-            lower[l] = base_value[l] + mean_weight * total / N + max_weight * worst
-            if lower[l] * (1.0 - 1e-12) >= bound[l]:
-                done[l] = False
-                break
+        done[l], lower[l], measured[l] = path_violations(
+            chain, world, q[l], order, base_value[l], bound[l], mean_weight, max_weight, margins,
+            cutoff, slack_only, lever, ceiling, work, known, violation[l],
+        )  # fmt: skip
     return violation, done, lower, measured
 
 

@@ -65,14 +65,47 @@ def polyline_fitness(robot, coarse: Validity, q_a, q_b, n_via: int, samples: int
     the samples. ``fitness(X, bound)``: a particle whose lower bound (its tool chord through
     the nodes, then its sampled length, each with the time) reaches its bound (P,) (its
     personal best) cannot win, so the rest is not computed and that lower bound is returned
-    (the bounded protocol of :func:`planners.pso.swarm_batch`)."""
-    n = robot.n
+    (the bounded protocol of :func:`planners.pso.swarm_batch`). Compiled:
+    :meth:`planners.collision.CollisionModel.polyline_fitness`, the same bits as
+    :func:`polyline_fitness_numpy`."""
     world, margins = coarse.world, coarse.margins
+    s, order, time_cost = _fitness_parts(robot, q_a, q_b, n_via, samples)
+
+    def fitness(X: np.ndarray, bound: np.ndarray) -> np.ndarray:
+        return world.polyline_fitness(q_a, q_b, X, s, time_cost(X), bound, order, PENALTY,
+                                      margins, cutoff=margins.obstacle)  # fmt: skip
+
+    return fitness
+
+
+def _fitness_parts(robot, q_a, q_b, n_via: int, samples: int):
+    """The fitness's sample fractions (samples,), the order its penalty takes the samples in
+    (the V + 1 segments' middles first, q_b last), and its time cost X (P, n_via * n) -> (P,)
+    [m]: TIME_WEIGHT x the polyline's stop-mode duration, exactly as joint_trajectory will
+    time it."""
+    n = robot.n
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
-    limits = robot.limits
-    # The samples of the V + 1 segments (then q_b), in the order the penalty takes them.
     k = np.arange((n_via + 1) * samples + 1)
     order = np.argsort(np.abs(k % samples - samples / 2) + (k == k[-1]) * samples, kind="stable")
+    limits = robot.limits
+
+    def time_cost(X: np.ndarray) -> np.ndarray:
+        P = X.shape[0]
+        nodes = np.concatenate(
+            [np.broadcast_to(q_a, (P, 1, n)), X.reshape(P, n_via, n), np.broadcast_to(q_b, (P, 1, n))],
+            axis=1,
+        )  # (P, V+2, n)
+        return TIME_WEIGHT * rest_to_rest_duration(nodes[:, 1:] - nodes[:, :-1], limits).sum(axis=1)
+
+    return s, order, time_cost
+
+
+def polyline_fitness_numpy(robot, coarse: Validity, q_a, q_b, n_via: int, samples: int):
+    """:func:`polyline_fitness` composed of NumPy operations and the world's batched queries:
+    the reference the compiled fitness is tested against, bit for bit."""
+    n = robot.n
+    world, margins = coarse.world, coarse.margins
+    s, order, time_cost_of = _fitness_parts(robot, q_a, q_b, n_via, samples)
 
     def fitness(X: np.ndarray, bound: np.ndarray) -> np.ndarray:
         P = X.shape[0]
@@ -85,8 +118,7 @@ def polyline_fitness(robot, coarse: Validity, q_a, q_b, n_via: int, samples: int
             axis=1,
         )  # (P, V+2, n)
         a, b = nodes[:, :-1], nodes[:, 1:]
-        # Stop-mode time of the polyline, exactly as joint_trajectory will time it.
-        time_cost = TIME_WEIGHT * rest_to_rest_duration(b - a, limits).sum(axis=1)
+        time_cost = time_cost_of(X)
         # Coarse to fine, each stage a lower bound of the next: the tool's chord through the
         # nodes (the sampled tool path passes through them), the sampled tool path, then the
         # clearance penalties. A particle leaves once its bound reaches its personal best.
