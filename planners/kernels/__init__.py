@@ -20,6 +20,7 @@ module             concept
 ``rrt``            the RRT-Connect with shortcuts, every edge certified free
 ``quintic``        exact peaks of quintics and their tightest duration
 ``swarm``          the swarm's update (PSO steps 4-6)
+``polyline``       the via-point search's fitness of joint polylines, NumPy's sums to the bit
 ``topp``           the time-optimal law's reachability analysis (TOPP-RA)
 =================  ===========================================================================
 
@@ -28,7 +29,10 @@ positional lists. Inside hot loops entries are read one by one, never through sl
 of an array costs a reference-count round trip (two atomic operations), and with them the
 world query took twice as long (105 against 50 ms for 20,000 Puma configurations, exact
 distances). Shared callees are never handed literal constants (numba types a literal ``0`` or
-``True`` apart from an ``int64`` or ``bool`` and compiles the callee again).
+``True`` apart from an ``int64`` or ``bool`` and compiles the callee again). The same round
+trip came with every call between kernels, for every array passed or read from a NamedTuple:
+callees that allocate nothing are compiled without reference counting
+(``kernel(refcounts=False)``).
 Conventions: transforms are 4x4 row-major. Compiled code is cached on disk (``cache=True``):
 only the first run on a machine compiles it; every kernel's cache entry is stamped with a hash
 of the whole package (below), so a change anywhere recompiles everything that may call it. A

@@ -4,6 +4,7 @@ projected Levenberg-Marquardt that polishes a swarm's answer, in compiled code."
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -143,9 +144,39 @@ def solve_spd(A, g, x):
         x[i] = t / A[i, i]
 
 
+class LMScratch(NamedTuple):
+    """Working arrays of :func:`lm_target` (:func:`lm_scratch`), reused from one target to the
+    next: for n joints, K starts and up to ``max_iterations``."""
+
+    frames: np.ndarray  # (n + 1, 4, 4)
+    T: np.ndarray  # (4, 4)
+    E: np.ndarray  # (4, 4)
+    J: np.ndarray  # (K, 6, n) each start's Jacobian
+    e_new: np.ndarray  # (6,)
+    q_new: np.ndarray  # (1, n)
+    P: np.ndarray  # (6, n) sw^2 J, row by row
+    H: np.ndarray  # (n, n)
+    M: np.ndarray  # (n, n)
+    g: np.ndarray  # (n,)
+    rhs: np.ndarray  # (n,)
+    step: np.ndarray  # (n,)
+    blocked: np.ndarray  # (n,) bool
+    lam: np.ndarray  # (K,) each start's damping
+    history: np.ndarray  # (max_iterations + 1,) the cost per iteration of the start tried
+
+
 @kernel
+def lm_scratch(n, K, max_iterations):
+    """An :class:`LMScratch` for n joints, K starts and up to max_iterations."""
+    return LMScratch(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((4, 4)),
+                     np.empty((K, 6, n)), np.empty(6), np.empty((1, n)), np.empty((6, n)),
+                     np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n),
+                     np.zeros(n, dtype=np.bool_), np.empty(K), np.empty(max_iterations + 1))  # fmt: skip
+
+
+@kernel(refcounts=False)
 def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterations, cost_k,
-              trace, e, stall_from, stall_window, stall_ratio):  # fmt: skip
+              trace, e, stall_from, stall_window, stall_ratio, work):  # fmt: skip
     """Projected Levenberg-Marquardt for one target (see lm_refine), in place: q (K, n) its
     starts, tried one after another (each up to max_iterations) until one reaches the
     tolerances; cost_k (K,) their weighted squared errors and e (K, 6) their error vectors (a
@@ -154,24 +185,16 @@ def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterat
     stall_from once its cost is above stall_ratio times its cost stall_window iterations before
     (stalled: a relative-decrease test, as Ceres' function_tolerance, over a window).
 
+    ``work``: an :class:`LMScratch` for at least K starts and max_iterations.
+
     Returns (the iterations of all starts tried, the iterations of the last one)."""
     K, n = q.shape
-    frames = np.empty((n + 1, 4, 4))
-    T = np.empty((4, 4))
-    E = np.empty((4, 4))
-    J = np.empty((K, 6, n))
-    e_new = np.empty(6)
-    q_new = np.empty((1, n))
+    frames, T, E, J, e_new, q_new = work.frames, work.T, work.E, work.J, work.e_new, work.q_new
+    P, H, M, g, rhs, step = work.P, work.H, work.M, work.g, work.rhs, work.step
+    blocked, lam, history = work.blocked, work.lam, work.history
     new = K - K  # row 0 of q_new (a variable: a literal 0 would compile cost() again)
-    P = np.empty((6, n))  # sw^2 J, row by row
-    H = np.empty((n, n))
-    M = np.empty((n, n))
-    g = np.empty(n)
-    rhs = np.empty(n)
-    step = np.empty(n)
-    blocked = np.zeros(n, dtype=np.bool_)
-    lam = np.empty(K)
-    history = np.empty(max_iterations + 1)  # the cost per iteration of the start being tried
+    for i in range(n):
+        blocked[i] = False
     total = 0
     count = 0
     for k in range(K):
@@ -285,10 +308,12 @@ def _lm_refine(chain, q0, target_inv, mode, sw, lower, upper, tol_p2, tol_r2, ma
     last = np.zeros(B, dtype=np.int64)
     trace = np.full((B, max_iterations + 1, 6), np.nan)
     errors = np.empty((B, K, 6))
+    work = lm_scratch(q0.shape[2], K, max_iterations)
     for b in range(B):
         counts[b], last[b] = lm_target(chain, q[b], target_inv[b], mode, sw, lower, upper,
                                        tol_p2, tol_r2, max_iterations, cost_b[b], trace[b],
-                                       errors[b], stall_from, stall_window, stall_ratio)  # fmt: skip
+                                       errors[b], stall_from, stall_window, stall_ratio,
+                                       work)  # fmt: skip
     return q, np.sqrt(cost_b), counts, trace, last, errors
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from planners.kernels import kernel
 from planners.kernels.chain import frames_of, tool_frame
-from planners.kernels.ik import lm_target, pose_error, residual, solve_spd
+from planners.kernels.ik import lm_scratch, lm_target, pose_error, residual, solve_spd
 from planners.kernels.rotation import invert_rigid, slerp_matrix
 
 
@@ -111,6 +111,7 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
     sw = np.sqrt(weights)
     cost = np.empty(1)
     trace = np.empty((101, 6))
+    lm_work = lm_scratch(n, 1, 100)
     e_lm = np.empty((1, 6))  # the LM's error of its start
     q_min = np.empty((1, n))
     row = n - n  # row 0 of q_min and guess[0] (a variable: a literal 0 compiles callees again)
@@ -140,7 +141,8 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
                     guess[0, 0, i] = min(max(prev[i], lower[i]), upper[i])
             its = 30 if attempt == 0 else 100
             lm_target(chain, guess[0], Tinv[0], mode, sw, lower, upper, tp2, tr2, its, cost,
-                      trace[: its + 1], e_lm, stall_from, stall_window, stall_ratio)  # fmt: skip
+                      trace[: its + 1], e_lm, stall_from, stall_window, stall_ratio,
+                      lm_work)  # fmt: skip
             frames_of(chain, guess[0], row, frames)
             tool_frame(chain, frames, T)
             pose_error(Tinv[0], T, mode, E, e)
