@@ -548,11 +548,17 @@ def test_a_signal_during_a_kernel_load_is_delivered_after_it():
     cache = Cache()
     kernels._load_without_refresh(cache)
     before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
-    with pytest.raises(KeyboardInterrupt):
-        try:
-            cache.load_overload(None, cpu_target.target_context)
-        finally:
-            steps.append("returned")
+    # Python's own Ctrl-C handler, whatever this process was started with: a shell starts a
+    # background job with SIGINT ignored, and Python then leaves it ignored.
+    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            try:
+                cache.load_overload(None, cpu_target.target_context)
+            finally:
+                steps.append("returned")
+    finally:
+        signal.signal(signal.SIGINT, handler)
     assert steps == list(range(1000)) + ["returned"]
     assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before
 
