@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import numpy as np
 
-# Compile seconds of each group, each after the groups before it in this order, two workers on
-# 2 cores (measured on an empty cache: the RRT-Connect compiles most of the world query as its
-# callees; the time-optimal law's kernel measured later, alone after the others: 1.85 s where the
-# RRT-Connect took 24.8 s, 1.3 s at this table's scale). Workers that start together are dealt
-# the groups longest first, each to the least loaded (:func:`deal`): two get the RRT-Connect and
-# the time laws (22 s), and IK, the line tracker, the dense checks and the rest of the world
-# query (21 s); a fixed round robin had left one 6 s longer than the other.
-COMPILE_S = {"rrt": 17.6, "ik": 10.4, "line": 4.9, "minima": 3.9, "timing": 2.7, "world": 2.1,
-             "optimal": 1.3}  # fmt: skip
+# Compile seconds of each group, each after the groups before it in this order (measured in one
+# process on an empty cache, 2026-12-23: the RRT-Connect compiles most of the world query as its
+# callees; the world group is the search's fitness, planners.kernels.polyline, and the rest of the
+# query). Workers that start together are dealt the groups longest first, each to the least
+# loaded (:func:`deal`): two get the RRT-Connect, the dense checks and the time-optimal law
+# (18.3 s), and IK, the line tracker, the rest of the world query and the time laws (19.3 s); a
+# fixed round robin had left one 6 s longer than the other.
+COMPILE_S = {"rrt": 14.6, "ik": 8.6, "line": 5.1, "world": 3.1, "minima": 2.5, "timing": 2.5,
+             "optimal": 1.2}  # fmt: skip
 GROUPS = tuple(COMPILE_S)
 
 
