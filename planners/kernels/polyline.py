@@ -126,9 +126,9 @@ def polyline_fitness(chain, world, q_a, q_b, X, s, time_cost, bound, order, mean
         if not value[p] * (1.0 - 1e-12) < bound[p]:  # rounding cannot reorder these
             continue
         for v in range(V + 1):
-            for j in range(S):
-                for i in range(n):
-                    d = nodes[v + 1, i] - nodes[v, i]
+            for i in range(n):
+                d = nodes[v + 1, i] - nodes[v, i]
+                for j in range(S):
                     q[v * S + j, i] = nodes[v, i] + s[j] * d
         for i in range(n):
             q[N - 1, i] = q_b[i]
