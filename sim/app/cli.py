@@ -250,6 +250,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--height", type=int, default=480, help="video height [px]")
     run.add_argument("--fps", type=int, default=30, help="video frames per second")
     run.add_argument("--camera", default="overview", help="camera name (overview, side)")
+    run.add_argument(
+        "--antialias", choices=("fxaa", "msaa", "none"), default="fxaa",
+        help="smooth the videos' edges: fxaa (on the CPU, cheap), msaa (the GL's 4x "
+        "multisampling: free on a GPU, ~3x a frame's cost on a software renderer), none",
+    )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress bars or tables")
     run.add_argument(
         "--jobs",

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from planners.errors import RenderError
+from sim.app.antialias import fxaa
 from sim.scene import OBSTACLE_RGBA, SceneGeoms
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 
@@ -27,19 +28,30 @@ TRACE_EVERY = 40  # simulation steps between end-effector trace points (40 ms)
 TRACE_RGBA = {"shortest": (0.05, 0.05, 0.05, 1.0), "avoiding": (0.1, 0.35, 1.0, 1.0)}
 
 
+ANTIALIAS = ("fxaa", "msaa", "none")
+
+
 @dataclass(frozen=True)
 class RenderOptions:
-    """``width`` x ``height`` [px] (even numbers, for H.264), ``fps``, ``camera`` name."""
+    """``width`` x ``height`` [px] (even numbers, for H.264), ``fps``, ``camera`` name and
+    ``antialias``: ``"fxaa"`` (:mod:`sim.app.antialias`, on the CPU after the GL has drawn the
+    frame without multisampling), ``"msaa"`` (the GL's 4x multisampling, MuJoCo's default: free
+    on a GPU, 2.4-2.8x a frame's cost on Mesa's software renderer) or ``"none"``."""
 
     width: int = 640
     height: int = 480
     fps: int = 30
     camera: str = "overview"
+    antialias: str = "fxaa"
 
     def validate(self, model: mujoco.MjModel) -> None:
         if self.width < 16 or self.height < 16 or self.width % 2 or self.height % 2:
             raise RenderError(
                 f"resolution must be even and >= 16 px, got {self.width}x{self.height}"
+            )
+        if self.antialias not in ANTIALIAS:
+            raise RenderError(
+                f"antialias must be one of {', '.join(ANTIALIAS)}, got {self.antialias!r}"
             )
         if not 1 <= self.fps <= 240:
             raise RenderError(f"fps must be in [1, 240], got {self.fps}")
@@ -91,6 +103,12 @@ class FrameRenderer:
         # (measured: 35 -> 31.5 CPU-ms, 21 -> 18.4 ms; the triangles, not only the pixels, cost).
         model.vis.quality.numslices = min(model.vis.quality.numslices, SLICES)
         model.vis.quality.numstacks = min(model.vis.quality.numstacks, STACKS)
+        if options.antialias != "msaa":
+            # No multisampling: on llvmpipe 4x MSAA was 16.6 of the Puma demo's CPU-s against
+            # 5.9 without it (322 frames); FXAA then costs ~3 ms a frame (sim.app.antialias).
+            model.vis.quality.offsamples = 0
+        elif model.vis.quality.offsamples == 0:
+            model.vis.quality.offsamples = 4
         if (
             model.vis.global_.offwidth < options.width
             or model.vis.global_.offheight < options.height
@@ -151,7 +169,8 @@ class FrameRenderer:
                     m.geom_rgba[self.obstacle_geoms[int(o)]] = HIT_RGBA
                 self.renderer.update_scene(d, camera=self.options.camera, scene_option=self.opt)
                 self._trace(result.ee[: k + 1 : TRACE_EVERY], trace_rgba)
-                frame = self.renderer.render().copy()
+                frame = self.renderer.render()  # the renderer's own buffer: copied next
+                frame = fxaa(frame) if self.options.antialias == "fxaa" else frame.copy()
                 if overlay:
                     paste(frame, self.overlay.title(title or name, float(result.t[k])))
                     paste(frame, legend, bottom=True)

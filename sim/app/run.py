@@ -47,7 +47,7 @@ def run_cli(args, workers: Workers | None = None) -> int:
         plots=not getattr(args, "no_plots", False),
         force=args.force,
         quiet=args.quiet,
-        render_options=RenderOptions(args.width, args.height, args.fps, args.camera),
+        render_options=RenderOptions(args.width, args.height, args.fps, args.camera, args.antialias),
     )
     quiet = replace(options, quiet=True)  # workers' progress bars would overwrite each other
     tasks = [(scenario, out, quiet) for scenario, out in zip(scenarios, outs, strict=True)]
