@@ -142,22 +142,30 @@ _RUN = {"ik": _ik, "world": _world, "minima": _minima, "line": _line, "timing": 
         "rrt": _rrt, "optimal": _optimal}
 
 
-def deal(groups, workers: int) -> list[list[str]]:
-    """``groups`` dealt to ``workers`` workers, longest compile first (COMPILE_S), each to the
-    least loaded so far (the first among equals): a list of groups per worker."""
+def deal(groups, workers: int, seconds=COMPILE_S) -> list[list[str]]:
+    """``groups`` dealt to ``workers`` workers, longest compile first (``seconds``, default
+    COMPILE_S; ties in GROUPS order), each to the least loaded so far (the first among equals):
+    a list of groups per worker."""
     own: list[list[str]] = [[] for _ in range(max(1, workers))]
     load = [0.0] * len(own)
-    for group in [g for g in GROUPS if g in groups]:
+    rank = {g: k for k, g in enumerate(GROUPS)}
+    for group in sorted(set(groups), key=lambda g: (-seconds[g], rank.get(g, len(rank)), g)):
         w = min(range(len(own)), key=lambda i: load[i])
         own[w].append(group)
-        load[w] += COMPILE_S[group]
+        load[w] += seconds[group]
     return own
 
 
-def warm(groups=GROUPS, worker: int = 0, workers: int = 1) -> None:
-    """Compile or load the kernels of ``groups`` (of :data:`GROUPS`). Worker ``worker`` of
-    ``workers`` started together takes its own groups (:func:`deal`) first, then the rest, so
-    that on a first run they compile different kernels at once."""
-    own = deal(groups, workers)[worker % max(1, workers)]
-    for group in own + [g for g in GROUPS if g in groups and g not in own]:
-        _RUN[group]()
+def warm(groups=GROUPS, worker: int = 0, workers: int = 1, extra=None) -> None:
+    """Compile or load the kernels of ``groups`` (of :data:`GROUPS`, or of ``extra``: kernels
+    outside this package, ``{name: (compile seconds, function that compiles them)}``, as the
+    renderer's). Worker ``worker`` of ``workers`` started together takes its own groups
+    (:func:`deal`) first, then the rest, so that on a first run they compile different kernels
+    at once."""
+    extra = dict(extra or {})
+    seconds = {**COMPILE_S, **{name: s for name, (s, _) in extra.items()}}
+    run = {**_RUN, **{name: fn for name, (_, fn) in extra.items()}}
+    own = deal(groups, workers, seconds)[worker % max(1, workers)]
+    rest = [g for g in deal(groups, 1, seconds)[0] if g not in own]
+    for group in own + rest:
+        run[group]()

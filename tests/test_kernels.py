@@ -621,6 +621,18 @@ def test_warm_up_groups_are_dealt_once_each_longest_first_to_the_least_loaded():
             if workers == 2:
                 assert max(loads) <= sum(cost) / 2 + min(cost) + 1e-9
     assert deal(GROUPS, 1) == [sorted(GROUPS, key=lambda g: -COMPILE_S[g])]
+    # a group from outside the package (the renderer's) is dealt by its own seconds
+    seconds = {**COMPILE_S, "render": 30.0}
+    assert deal((*needs, "render"), 2, seconds) == [["render"], list(needs)]
+
+
+def test_warm_runs_each_group_once_its_own_first_extra_groups_included():
+    from planners.warmup import warm
+
+    calls = []
+    extra = {name: (s, lambda name=name: calls.append(name)) for name, s in (("a", 1.0), ("b", 2.0), ("c", 3.0))}
+    warm(("a", "b", "c"), worker=1, workers=2, extra=extra)
+    assert calls == ["b", "a", "c"]  # worker 1 of 2 was dealt b and a (c went to worker 0)
 
 
 def test_numpy_sum_is_numpys_own_row_sum_to_the_bit():

@@ -72,7 +72,9 @@ def test_workers_warm_only_the_kernel_groups_the_scenarios_need(tmp_path, text, 
     assert kernel_groups([str(path)]) == EVERY_RUN + extra
 
 
-def test_the_demos_warm_every_group():
+def test_the_demos_warm_every_group_and_the_renderers_where_they_render():
     from planners.warmup import GROUPS
+    from sim.app.pool import RENDER_GROUP
 
     assert sorted(kernel_groups([])) == sorted(GROUPS)
+    assert sorted(kernel_groups([], render=True)) == sorted((*GROUPS, RENDER_GROUP))

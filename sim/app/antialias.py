@@ -106,3 +106,9 @@ def fxaa(frame: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         raise ValueError("out must be a separate (height, width, 3) uint8 array")
     _fxaa(frame, out, THRESHOLD, THRESHOLD_MIN, SHARPNESS)
     return out
+
+
+def warm() -> None:
+    """Compile (or load) the filter's kernel: ``armsim run``'s workers do it with their other
+    kernels (:func:`planners.warmup.warm`), not in the middle of their first video."""
+    fxaa(np.zeros((4, 4, 3), np.uint8))

@@ -131,7 +131,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     # The workers first: they import the project while this process does (sim.app.pool).
     workers = Workers.start(
-        scenario_count(args.scenarios), getattr(args, "jobs", None), kernel_groups(args.scenarios)
+        scenario_count(args.scenarios), getattr(args, "jobs", None),
+        kernel_groups(args.scenarios, render=not args.no_render),
     )
     try:
         _import_mujoco()

@@ -21,6 +21,9 @@ from pathlib import Path
 DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 # The kernel groups (planners.warmup.GROUPS) every run needs.
 EVERY_RUN = ("ik", "world", "minima", "timing")
+# The renderer's kernel (sim.app.antialias), warmed with them where the videos are made: its
+# compile seconds (measured on an empty cache, 2026-12-23), for planners.warmup.deal.
+RENDER_GROUP, RENDER_COMPILE_S = "render", 1.8
 
 
 def default_jobs(n_scenarios: int) -> int:
@@ -33,13 +36,14 @@ def scenario_count(paths: list[str]) -> int:
     return len(paths) or len(list(DEMO_DIR.glob("*.toml")))
 
 
-def kernel_groups(paths: list[str]) -> tuple[str, ...]:
+def kernel_groups(paths: list[str], render: bool = False) -> tuple[str, ...]:
     """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs
     EVERY_RUN (IK, the world query, the dense checks and the time laws); the line tracker only
     a run with Cartesian lines (the default interpolation), the time-optimal law only one with
     lines or ``[timing] method = "time_optimal"``, the RRT-Connect only one with obstacles (the
-    searches start with it). Read with tomllib alone; an unreadable file counts as needing
-    them all (it will be reported as the user error it is by the parent)."""
+    searches start with it); RENDER_GROUP (the videos' anti-aliasing) where ``render``. Read
+    with tomllib alone; an unreadable file counts as needing them all (it will be reported as
+    the user error it is by the parent)."""
     import tomllib
 
     lines = optimal = rrt = False
@@ -56,7 +60,7 @@ def kernel_groups(paths: list[str]) -> tuple[str, ...]:
             lines = optimal = rrt = True
     # (planners.warmup.warm orders them; planners is not imported here)
     return (EVERY_RUN + (("line",) if lines else ()) + (("optimal",) if lines or optimal else ())
-            + (("rrt",) if rrt else ()))  # fmt: skip
+            + (("rrt",) if rrt else ()) + ((RENDER_GROUP,) if render else ()))  # fmt: skip
 
 
 class Workers:
@@ -179,11 +183,13 @@ def _worker_init(counter, size: int, groups) -> None:
     import sim.app.job  # noqa: F401  (everything a task needs, imported before the task comes)
     import sim.app.plots  # noqa: F401
     from planners.warmup import warm
+    from sim.app.antialias import warm as warm_render
 
     # The kernels the scenarios need, while the parent reads their files: on a first run each
     # worker compiles a different group first (planners.warmup; the kernels' lock keeps any
     # kernel from being compiled twice), afterwards this only loads them from the cache.
-    warm(groups, worker=_number, workers=size)
+    warm(groups, worker=_number, workers=size,
+         extra={RENDER_GROUP: (RENDER_COMPILE_S, warm_render)})  # fmt: skip
 
 
 def _ready() -> None:
