@@ -49,24 +49,36 @@ for path in demo_scenarios():
             f"{sc.name:12} {name:9} steps {n:5d}: ours {n / ours:9.0f} steps/s, bare mj_step {n / bare:9.0f} "
             f"steps/s -> overhead x{ours / bare:.2f} ({ours / res.t[-1]:.3f} s per simulated s)"
         )
-    # Rendering, on the obstacle path.
-    opts = RenderOptions()
-    fr = FrameRenderer(model, opts)
-    t0 = time.perf_counter()
-    frames = list(fr.iter_frames(res, "avoiding"))
-    ours = time.perf_counter() - t0
-    fr.close()
+    # Rendering, on the obstacle path: ours under each anti-aliasing, then a bare Renderer
+    # (MuJoCo's default: 4x multisampling). Wall and CPU time (the rasterizer's threads too).
+    def timed(fn):
+        w0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        return time.perf_counter() - w0, time.process_time() - c0
+
+    ours = {}
+    for antialias in ("fxaa", "msaa"):
+        opts = RenderOptions(antialias=antialias)
+        fr = FrameRenderer(model, opts)
+        n = sum(1 for _ in fr.iter_frames(res, "avoiding"))  # a first pass loads the filter
+        ours[antialias] = timed(lambda fr=fr: sum(1 for _ in fr.iter_frames(res, "avoiding")))
+        fr.close()
     renderer = mujoco.Renderer(model, opts.height, opts.width)
     data = mujoco.MjData(model)
-    t0 = time.perf_counter()
-    for k in frame_steps(res, opts.fps):
-        data.qpos[:] = res.qpos[k]
-        mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera=opts.camera)
-        renderer.render()
-    bare = time.perf_counter() - t0
+
+    def bare_loop():
+        for k in frame_steps(res, opts.fps):
+            data.qpos[:] = res.qpos[k]
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=opts.camera)
+            renderer.render()
+
+    bare = timed(bare_loop)
     renderer.close()
+    (fw, fc), (mw, mc) = ours["fxaa"], ours["msaa"]
     print(
-        f"{sc.name:12} render    {len(frames)} frames {opts.width}x{opts.height}: ours {len(frames) / ours:5.1f} fps, "
-        f"bare Renderer {len(frames) / bare:5.1f} fps -> overhead x{ours / bare:.2f}"
+        f"{sc.name:12} render    {n} frames {opts.width}x{opts.height}: ours fxaa {n / fw:5.1f} fps "
+        f"({fc / n * 1e3:.1f} CPU-ms), ours msaa {n / mw:5.1f} fps ({mc / n * 1e3:.1f} CPU-ms), bare "
+        f"Renderer (msaa) {n / bare[0]:5.1f} fps ({bare[1] / n * 1e3:.1f} CPU-ms) -> fxaa/bare CPU "
+        f"x{fc / bare[1]:.2f}, msaa/bare x{mc / bare[1]:.2f}"
     )
