@@ -61,12 +61,12 @@ for path in demo_scenarios():
         opts = RenderOptions(antialias=antialias)
         fr = FrameRenderer(model, opts)
         n = sum(1 for _ in fr.iter_frames(res, "avoiding"))  # a first pass loads the filter
-        ours[antialias] = timed(lambda fr=fr: sum(1 for _ in fr.iter_frames(res, "avoiding")))
+        ours[antialias] = timed(lambda fr=fr, res=res: sum(1 for _ in fr.iter_frames(res, "avoiding")))
         fr.close()
     renderer = mujoco.Renderer(model, opts.height, opts.width)
     data = mujoco.MjData(model)
 
-    def bare_loop():
+    def bare_loop(model=model, data=data, renderer=renderer, res=res, opts=opts):
         for k in frame_steps(res, opts.fps):
             data.qpos[:] = res.qpos[k]
             mujoco.mj_forward(model, data)
