@@ -134,6 +134,28 @@ def test_a_name_the_filesystem_cannot_hold_is_refused_up_front(tmp_path, capsys)
     output.check_writable(tmp_path / ("n" * 200))
 
 
+def test_the_writability_probe_is_removed_when_a_signal_lands_right_after_it_is_made(tmp_path, monkeypatch):
+    """A Ctrl-C between making the probe folder and removing it had left it behind (the fifty
+    signals test found one): the exception now unwinds through its removal."""
+    import os
+
+    from sim.app import output
+
+    made = os.mkdir
+
+    def mkdir_then_interrupted(path, *args):
+        made(path, *args)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(output.os, "mkdir", mkdir_then_interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        output.check_writable(tmp_path / "run")
+    monkeypatch.undo()
+    assert list(tmp_path.iterdir()) == []
+    output.check_writable(tmp_path / "run")
+    assert list(tmp_path.iterdir()) == []
+
+
 def _race(out: str, rounds: int, tag: int, barrier) -> int:
     from sim.app import output
 

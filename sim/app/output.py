@@ -9,6 +9,7 @@ folder: :func:`remove_leftovers` does, from the process that started it.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import glob
 import os
@@ -67,14 +68,20 @@ def check_writable(out: Path) -> None:
     path_max = _pathconf(ancestor, "PC_PATH_MAX", 4096)
     if len(str(out.absolute()).encode()) + _BESIDE + _INSIDE >= path_max:
         raise OutputError(f"output folder {shown}: the path is longer than this system takes")
+    # The probe's name is chosen first and it is removed in a ``finally``: a Ctrl-C that came
+    # between tempfile.mkdtemp's making it and the removal left it behind (a signal test found
+    # one); the exception now unwinds through the removal.
+    probe = ancestor / f".armsim-probe-{os.getpid()}-{os.urandom(4).hex()}"
     try:
-        probe = tempfile.mkdtemp(prefix=".armsim-probe-", dir=ancestor)
+        os.mkdir(probe, 0o700)
     except OSError as exc:
         raise OutputError(
             f"output folder {shown}: cannot write into {shorten(ancestor)}: "
             f"{exc.strerror or exc}"
         ) from None
-    os.rmdir(probe)
+    finally:
+        with contextlib.suppress(OSError):
+            os.rmdir(probe)
 
 
 def _pathconf(path: Path, name: str, default: int) -> int:
