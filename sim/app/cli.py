@@ -254,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--antialias", choices=("fxaa", "msaa", "none"), default="fxaa",
         help="smooth the videos' edges: fxaa (on the CPU, cheap), msaa (the GL's 4x "
-        "multisampling: free on a GPU, ~3x a frame's cost on a software renderer), none",
+        "multisampling: free on a GPU, ~2.5x a frame's cost on a software renderer), none",
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress bars or tables")
     run.add_argument(

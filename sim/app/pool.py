@@ -22,7 +22,8 @@ DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 # The kernel groups (planners.warmup.GROUPS) every run needs.
 EVERY_RUN = ("ik", "world", "minima", "timing")
 # The renderer's kernel (sim.app.antialias), warmed with them where the videos are made: its
-# compile seconds (measured on an empty cache, 2026-12-23), for planners.warmup.deal.
+# compile seconds for planners.warmup.deal (measured on an empty cache on 2026-12-23's evening,
+# when the VM was ~1.5x slower than for planners.warmup.COMPILE_S: a slight overestimate).
 RENDER_GROUP, RENDER_COMPILE_S = "render", 1.8
 
 
