@@ -16,6 +16,7 @@ SHAPES = tuple(SHAPE_SIZES)
 SIZE_FORMS = {"sphere": "[r]", "box": "[hx, hy, hz]", "capsule": "[r, half_length]",
               "cylinder": "[r, half_length]"}  # fmt: skip
 FAMILIES = ("path", "clutter", "wall", "shelf", "pose", "low")  # armsim generate --family
+ANTIALIAS = ("fxaa", "msaa", "none")  # armsim run --antialias: the videos' edge smoothing
 
 
 @dataclass(frozen=True)

@@ -213,7 +213,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from planners.choices import FAMILIES, INTERPOLATIONS, SHAPES, VIAS
+    from planners.choices import ANTIALIAS, FAMILIES, INTERPOLATIONS, SHAPES, VIAS
 
     parser = argparse.ArgumentParser(
         prog="armsim",
@@ -252,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--fps", type=int, default=30, help="video frames per second")
     run.add_argument("--camera", default="overview", help="camera name (overview, side)")
     run.add_argument(
-        "--antialias", choices=("fxaa", "msaa", "none"), default="fxaa",
+        "--antialias", choices=ANTIALIAS, default="fxaa",
         help="smooth the videos' edges: fxaa (on the CPU, cheap), msaa (the GL's 4x "
         "multisampling: free on a GPU, ~2.5x a frame's cost on a software renderer), none",
     )  # fmt: skip

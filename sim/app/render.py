@@ -17,6 +17,7 @@ from typing import Callable, Iterator
 import mujoco
 import numpy as np
 
+from planners.choices import ANTIALIAS
 from planners.errors import RenderError
 from sim.app.antialias import fxaa
 from sim.scene import OBSTACLE_RGBA, SceneGeoms
@@ -26,9 +27,6 @@ HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])
 SLICES, STACKS = 20, 10  # tessellation of round geoms in renders (see FrameRenderer)
 TRACE_EVERY = 40  # simulation steps between end-effector trace points (40 ms)
 TRACE_RGBA = {"shortest": (0.05, 0.05, 0.05, 1.0), "avoiding": (0.1, 0.35, 1.0, 1.0)}
-
-
-ANTIALIAS = ("fxaa", "msaa", "none")
 
 
 @dataclass(frozen=True)
