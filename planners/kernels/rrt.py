@@ -202,8 +202,9 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     rounds = 0
     side = 0
     if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work, queue):
-        path[0] = q_a
-        path[1] = q_b
+        for i in range(n):  # (element by element: a row assignment compiles numba's shape
+            path[0, i] = q_a[i]  # check and its error message, ~2.5 s of a first run's compile)
+            path[1, i] = q_b[i]
         return path[:2].copy(), rounds
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (returned)
         for i in range(n):  # in the widened box, clipped to the box: its faces get a share
