@@ -16,14 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 # Compile seconds of each group, each after the groups before it in this order (measured in one
-# process on an empty cache, 2026-12-23: the RRT-Connect compiles most of the world query as its
-# callees; the world group is the search's fitness, planners.kernels.polyline, and the rest of the
-# query). Workers that start together are dealt the groups longest first, each to the least
-# loaded (:func:`deal`): two get the RRT-Connect, the dense checks and the time-optimal law
-# (18.3 s), and IK, the line tracker, the rest of the world query and the time laws (19.3 s); a
-# fixed round robin had left one 6 s longer than the other.
-COMPILE_S = {"rrt": 14.6, "ik": 8.6, "line": 5.1, "world": 3.1, "minima": 2.5, "timing": 2.5,
-             "optimal": 1.2}  # fmt: skip
+# process on an empty cache, 2026-12-23, evening: the RRT-Connect compiles most of the world query
+# as its callees; the world group is the search's fitness, planners.kernels.polyline, and the rest
+# of the query). Workers that start together are dealt the groups longest first, each to the least
+# loaded (:func:`deal`): the demos' two get the RRT-Connect, the rest of the world query, the
+# stopping quintics and the renderer's filter (23.4 s), and IK, the line tracker and the dense
+# checks (24.2 s); a fixed round robin had left one 6 s longer than the other.
+COMPILE_S = {"rrt": 15.3, "ik": 10.2, "line": 9.0, "world": 5.5, "minima": 5.0, "timing": 1.4,
+             "continuous": 3.0, "optimal": 1.8}  # fmt: skip
 GROUPS = tuple(COMPILE_S)
 
 
@@ -34,13 +34,13 @@ def _robot():
 
 
 def _ik() -> None:
+    """The waypoints' IK, single and batched (a target written out: the batched forward
+    kinematics is the line group's, which a joint-mode run does not need)."""
     from planners.ik import POSITION_ONLY, solve_ik, solve_ik_batch
-    from planners.kinematics import fkine, jacobian
 
     robot = _robot()
-    q = robot.home + 0.1
-    target = fkine(robot, q)
-    jacobian(robot, q)
+    target = np.array([[0.0, 0.0, 1.0, 0.5], [0.0, -1.0, 0.0, 0.1], [1.0, 0.0, 0.0, 0.4],
+                       [0.0, 0.0, 0.0, 1.0]])  # fmt: skip
     solve_ik(robot, target, q0=robot.home, seed=0)
     solve_ik_batch(robot, target[None], weights=POSITION_ONLY, seed=0)
 
@@ -65,7 +65,6 @@ def _world() -> None:
     world.world(q)
     world.slack_and_tool(q, margins)
     world.tool_positions(q)
-    world.capsule_segments(q)
     # The via-point search's fitness (planners.search.pso.polyline_fitness): one via point.
     world.polyline_fitness(
         q[0], q[2], q[1:2], np.zeros(1), np.zeros(1), np.full(1, np.inf), np.arange(3),
@@ -93,22 +92,35 @@ def _line() -> None:
         track_cartesian_line(robot, q, end, weights=weights)
 
 
+def _nodes():
+    robot = _robot()
+    return robot, np.stack([robot.home, robot.home + 0.2, robot.home + 0.3])
+
+
 def _timing() -> None:
+    """Quintics that stop at their ends, and the simulator's reference torque."""
     from planners.dynamics import inverse_dynamics
     from planners.trajectory import joint_trajectory
-    from planners.transforms import rotation_log
 
-    robot = _robot()
-    nodes = np.stack([robot.home, robot.home + 0.2, robot.home + 0.3])
-    joint_trajectory(nodes, robot.limits, via="continuous", dt=0.001, joint_limits=robot.qlim)
-    rotation_log(np.eye(3))
+    robot, nodes = _nodes()
+    joint_trajectory(nodes, robot.limits, via="stop", dt=0.001, joint_limits=robot.qlim)
     q = nodes[:2]
-    inverse_dynamics(robot, q, q, q)  # the simulator's reference torque (its chain's frames)
+    inverse_dynamics(robot, q, q, q)  # (its chain's frames)
+
+
+def _continuous() -> None:
+    """Quintics through their via points (``via = "continuous"``): the tightest duration with
+    given end velocities, and its exact peaks."""
+    from planners.trajectory import joint_trajectory
+
+    robot, nodes = _nodes()
+    joint_trajectory(nodes, robot.limits, via="continuous", dt=0.001, joint_limits=robot.qlim)
 
 
 def _optimal() -> None:
-    """The time-optimal law's kernel (a Cartesian line past the quintic's gate, and every
-    segment under ``[timing] method = "time_optimal"``)."""
+    """The time-optimal law's kernel (every segment under ``[timing] method =
+    "time_optimal"``, and a Cartesian line past the quintic's gate: that one is rare, and
+    compiles when it comes)."""
     from planners.path import JointLine
     from planners.timing import time_optimal_law
 
@@ -139,7 +151,7 @@ def _rrt() -> None:
 
 
 _RUN = {"ik": _ik, "world": _world, "minima": _minima, "line": _line, "timing": _timing,
-        "rrt": _rrt, "optimal": _optimal}
+        "continuous": _continuous, "rrt": _rrt, "optimal": _optimal}  # fmt: skip
 
 
 def deal(groups, workers: int, seconds=COMPILE_S) -> list[list[str]]:

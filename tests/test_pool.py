@@ -58,23 +58,77 @@ def test_stop_while_the_executor_finds_its_workers_dead_raises_nothing(monkeypat
     [
         ('interpolation = "joint"\n', ()),
         ('interpolation = "joint"\n[timing]\nmethod = "time_optimal"\n', ("optimal",)),
-        ('interpolation = "cartesian"\n', ("line", "optimal")),
+        ('interpolation = "cartesian"\n', ("line",)),
+        ('interpolation = "joint"\nvia = "continuous"\n', ("continuous",)),
         ('interpolation = "joint"\n[[obstacles]]\nshape = "sphere"\n', ("rrt",)),
-        ("not toml [", ("line", "optimal", "rrt")),
+        ("not toml [", ("line", "continuous", "optimal", "rrt")),
     ],
 )
 def test_workers_warm_only_the_kernel_groups_the_scenarios_need(tmp_path, text, extra):
     """A joint-mode quintic run without obstacles warms EVERY_RUN alone; Cartesian lines add the
-    line tracker and the time-optimal law (the quintic's gate), ``time_optimal`` adds the law,
-    obstacles the RRT-Connect; an unreadable file counts as needing everything."""
+    line tracker, continuous vias their quintics, ``time_optimal`` its law, obstacles the
+    RRT-Connect; an unreadable file counts as needing everything."""
     path = tmp_path / "s.toml"
     path.write_text(text)
     assert kernel_groups([str(path)]) == EVERY_RUN + extra
 
 
-def test_the_demos_warm_every_group_and_the_renderers_where_they_render():
-    from planners.warmup import GROUPS
+def test_the_renderers_kernel_is_warmed_where_the_videos_are_made():
     from sim.app.pool import RENDER_GROUP
 
-    assert sorted(kernel_groups([])) == sorted(GROUPS)
-    assert sorted(kernel_groups([], render=True)) == sorted((*GROUPS, RENDER_GROUP))
+    assert RENDER_GROUP not in kernel_groups([])
+    assert kernel_groups([], render=True) == (*kernel_groups([]), RENDER_GROUP)
+
+
+_KERNELS_USED = """
+import sys, tempfile
+from pathlib import Path
+import test_kernels
+paths = sys.argv[2:]
+if sys.argv[1] == "warm":
+    from planners.warmup import warm
+    from sim.app.pool import kernel_groups
+    warm(kernel_groups(paths))
+else:
+    from planners.scenario import load_scenario
+    from sim.app.job import JobOptions, run_scenario
+    for path in paths:
+        run_scenario(load_scenario(path), Path(tempfile.mkdtemp()) / "out",
+                     JobOptions(render=False, quiet=True))
+for name, d in sorted(test_kernels._dispatchers()):
+    for sig in d.signatures:
+        print(name, sig)
+"""
+
+
+@pytest.mark.parametrize("variant", ["demos", "joint, continuous"])
+def test_the_groups_warmed_for_scenarios_are_the_kernels_their_jobs_use(tmp_path, variant):
+    """What a worker warms for the scenarios (kernel_groups, then planners.warmup.warm) is what
+    their jobs then use, kernel by kernel and signature by signature, each in a fresh process:
+    nothing a run needs is left to compile in the middle of it, and nothing it does not need
+    is compiled on a first run (a first run is mostly compilation). The demos; and one of them
+    with joint interpolation and continuous vias. (Their videos' kernel: the test above.)"""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from planners.scenario import demo_scenarios
+
+    paths = [str(p) for p in demo_scenarios()]
+    if variant != "demos":
+        text = Path(paths[0]).read_text()
+        text = text.replace('interpolation = "cartesian"', 'interpolation = "joint"')
+        text = text.replace('via = "stop"', 'via = "continuous"')
+        assert 'via = "continuous"' in text and 'interpolation = "joint"' in text
+        paths = [str(tmp_path / "variant.toml")]
+        Path(paths[0]).write_text(text)
+    used = {}
+    for mode in ("warm", "run"):  # (the warm one first: the run then loads from the cache)
+        out = subprocess.run(
+            [sys.executable, "-c", _KERNELS_USED, mode, *paths], capture_output=True, text=True,
+            timeout=600, cwd=Path(__file__).parent,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr[-2000:]
+        used[mode] = out.stdout.splitlines()
+    assert used["warm"] == used["run"]
+    assert any("world.query" in line for line in used["run"])

@@ -22,9 +22,8 @@ DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 # The kernel groups (planners.warmup.GROUPS) every run needs.
 EVERY_RUN = ("ik", "world", "minima", "timing")
 # The renderer's kernel (sim.app.antialias), warmed with them where the videos are made: its
-# compile seconds for planners.warmup.deal (measured on an empty cache on 2026-12-23's evening,
-# when the VM was ~1.5x slower than for planners.warmup.COMPILE_S: a slight overestimate).
-RENDER_GROUP, RENDER_COMPILE_S = "render", 1.8
+# compile seconds for planners.warmup.deal (measured as planners.warmup.COMPILE_S, after them).
+RENDER_GROUP, RENDER_COMPILE_S = "render", 1.2
 
 
 def default_jobs(n_scenarios: int) -> int:
@@ -38,30 +37,32 @@ def scenario_count(paths: list[str]) -> int:
 
 
 def kernel_groups(paths: list[str], render: bool = False) -> tuple[str, ...]:
-    """The kernel groups (planners.warmup.GROUPS) the scenarios will need: every run needs
-    EVERY_RUN (IK, the world query, the dense checks and the time laws); the line tracker only
-    a run with Cartesian lines (the default interpolation), the time-optimal law only one with
-    lines or ``[timing] method = "time_optimal"``, the RRT-Connect only one with obstacles (the
-    searches start with it); RENDER_GROUP (the videos' anti-aliasing) where ``render``. Read
-    with tomllib alone; an unreadable file counts as needing them all (it will be reported as
-    the user error it is by the parent)."""
+    """The kernel groups (planners.warmup.GROUPS) the scenarios will need, and no others: every
+    run needs EVERY_RUN (IK, the world query, the dense checks, quintics that stop and the
+    reference torque); the line tracker only a run with Cartesian lines (the default
+    interpolation), the continuous quintics only ``via = "continuous"``, the time-optimal law
+    only ``[timing] method = "time_optimal"`` (a Cartesian line past the quintic's gate, rare,
+    compiles it when it comes), the RRT-Connect only a run with obstacles (the searches start
+    with it); RENDER_GROUP (the videos' anti-aliasing) where ``render``. Read with tomllib
+    alone; an unreadable file counts as needing them all (it will be reported as the user
+    error it is by the parent)."""
     import tomllib
 
-    lines = optimal = rrt = False
+    need = dict.fromkeys(("line", "continuous", "optimal", "rrt"), False)
     for path in [Path(p) for p in paths] or sorted(DEMO_DIR.glob("*.toml")):
         try:
             if path.stat().st_size > 2**20:  # not worth parsing twice: the parent will judge it
                 raise ValueError(path)
             table = tomllib.loads(path.read_text())
-            lines = lines or table.get("interpolation") != "joint"
             timing = table.get("timing", {})
-            optimal = optimal or (isinstance(timing, dict) and timing.get("method") == "time_optimal")
-            rrt = rrt or bool(table.get("obstacles"))
+            need["line"] |= table.get("interpolation") != "joint"
+            need["continuous"] |= table.get("via") == "continuous"
+            need["optimal"] |= isinstance(timing, dict) and timing.get("method") == "time_optimal"
+            need["rrt"] |= bool(table.get("obstacles"))
         except (OSError, ValueError, AttributeError, RecursionError):
-            lines = optimal = rrt = True
+            need = dict.fromkeys(need, True)
     # (planners.warmup.warm orders them; planners is not imported here)
-    return (EVERY_RUN + (("line",) if lines else ()) + (("optimal",) if lines or optimal else ())
-            + (("rrt",) if rrt else ()) + ((RENDER_GROUP,) if render else ()))  # fmt: skip
+    return EVERY_RUN + tuple(g for g, yes in need.items() if yes) + ((RENDER_GROUP,) if render else ())
 
 
 class Workers:
