@@ -10,6 +10,12 @@ import numpy as np
 
 from planners.kernels import kernel
 
+# Where the bisections stop. A root of p' to 1e-9 in u = t / T: |p| there is within
+# |p''| (1e-9)^2 / 2 of its extreme, below double precision's 1e-16 of it (the last bit took 52
+# halvings, this 30). The tight duration to 1e-10 of itself (33 halvings instead of 50).
+ROOT_TOL = 1e-9
+DURATION_TOL = 1e-10
+
 
 @kernel(refcounts=False)
 def _horner(c, deg, u):
@@ -25,8 +31,8 @@ def _max_abs_on_unit(c, deg, d1, br):
     """max |p(u)| over u in [0, 1] for the polynomial p = c[0] + ... + c[deg] u^deg (deg <= 4):
     at the ends and at every root of p' in (0, 1). p' is monotone between the roots of p''
     (at most two, by the quadratic formula), so each of its roots is bracketed by a sign change
-    on one of those pieces and found by bisection to the last bit. d1 and br (4,) are scratch
-    (p' and the breakpoints)."""
+    on one of those pieces and found by bisection to ROOT_TOL. d1 and br (4,) are scratch (p'
+    and the breakpoints)."""
     for k in range(4):  # p'
         d1[k] = 0.0
     for k in range(1, deg + 1):
@@ -74,7 +80,7 @@ def _max_abs_on_unit(c, deg, d1, br):
             continue
         for _ in range(200):
             xm = 0.5 * (x0 + x1)
-            if xm <= x0 or xm >= x1:
+            if xm <= x0 or xm >= x1 or x1 - x0 <= ROOT_TOL:
                 break
             fm = _horner(d1, deg - 1, xm)
             if (fm < 0.0) == (f0 < 0.0):
@@ -153,9 +159,9 @@ def _quintic_within(q0, q1, T, v0, v1, zero, vmax, amax, b, vel, acc, d1, br):
 
 @kernel
 def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
-    """Smallest T (bisection, 50 halvings after growing T_start by 1.25 until feasible) for
-    which the quintic q0 -> q1 with boundary velocities v0, v1 (zero accelerations) is within
-    the limits; -1.0 if growing 60 times never got there."""
+    """Smallest T (bisection to DURATION_TOL of T, after growing T_start by 1.25 until
+    feasible) for which the quintic q0 -> q1 with boundary velocities v0, v1 (zero
+    accelerations) is within the limits; -1.0 if growing 60 times never got there."""
     b = np.empty((6, q0.shape[0]))
     zero = np.zeros(q0.shape[0])
     pv = np.empty(5)
@@ -172,6 +178,8 @@ def tight_duration(q0, q1, v0, v1, vmax, amax, T_start):
         return -1.0
     T_lo = 0.25 * T_hi
     for _ in range(50):
+        if T_hi - T_lo <= DURATION_TOL * T_hi:
+            break
         mid = 0.5 * (T_lo + T_hi)
         if _quintic_within(q0, q1, mid, v0, v1, zero, vmax, amax, b, pv, pa, d1, br):
             T_hi = mid
