@@ -577,7 +577,8 @@ for name, d in test_kernels._dispatchers():
 def test_workers_that_start_together_compile_each_kernel_once(tmp_path):
     """Two processes warming at once on an empty cache (armsim run's two workers on a first
     run): every kernel is compiled by one of them (a cache miss), the other waits on the
-    kernel's lock and loads it (a cache hit)."""
+    kernel's lock and loads it (a cache hit); and every kernel, callees included, with one
+    type signature (a literal constant passed to a callee compiles it once more per value)."""
     import os
     import subprocess
     import sys
@@ -598,6 +599,8 @@ def test_workers_that_start_together_compile_each_kernel_once(tmp_path):
             name, n = line.split()
             misses[name] += int(n)
     assert misses and max(misses.values()) == 1, {k: v for k, v in misses.items() if v > 1}
+    signatures = Counter(name.split("(", 1)[0] for name in misses)
+    assert max(signatures.values()) == 1, sorted(k for k, v in signatures.items() if v > 1)
     both = [set(line.split()[0] for line in out.splitlines()) for out, _ in outputs]
     assert both[0] and both[1]  # each compiled some: they shared the work
 

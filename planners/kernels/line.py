@@ -111,10 +111,10 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
     sw = np.sqrt(weights)
     cost = np.empty(1)
     trace = np.empty((101, 6))
-    lm_work = lm_scratch(n, 1, 100)
+    row = n - n  # row 0 of q_min and guess[0] (a variable: a literal 0 compiles callees again)
+    lm_work = lm_scratch(n, row + 1, row + 100)  # (variables, as row: lm_scratch's one signature)
     e_lm = np.empty((1, 6))  # the LM's error of its start
     q_min = np.empty((1, n))
-    row = n - n  # row 0 of q_min and guess[0] (a variable: a literal 0 compiles callees again)
     dls_iterations = 30 + row
     s_now, ds = 0.0, ds0
     while s_now < 1.0 - 1e-12:

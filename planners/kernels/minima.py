@@ -114,6 +114,10 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
                         work.p1[c, 1], work.p1[c, 2], world.radius[c], world.shape,
                         world.position, world.rotation, world.size, o, world.iterations, np.inf,
                     ))  # fmt: skip
+    # best's columns and the first anchor, as variables: literal constants would compile _keep
+    # once per column and _may_reach twice (~1 s of a first run)
+    obstacle_col = m - m
+    floor_col, self_col = obstacle_col + 1, obstacle_col + 2
     first = np.arange(0, m, max(1, stride))
     for r in range(first.shape[0] + 1):
         j = first[r] if r < first.shape[0] else m - 1
@@ -123,12 +127,12 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
         _capsule_minima(work.pair, near, j)
         solved[j] = True
         if slack_only:
-            _keep(best, at, segment[j], 0, out[7], j)
+            _keep(best, at, segment[j], obstacle_col, out[7], j)
         else:
-            _keep(best, at, segment[j], 0, out[0], j)
-            _keep(best, at, segment[j], 1, out[3], j)
-            _keep(best, at, segment[j], 2, out[5], j)
-    anchor = 0
+            _keep(best, at, segment[j], obstacle_col, out[0], j)
+            _keep(best, at, segment[j], floor_col, out[3], j)
+            _keep(best, at, segment[j], self_col, out[5], j)
+    anchor = obstacle_col  # 0
     for j in range(1, m):
         if solved[j]:
             anchor = j
@@ -145,8 +149,8 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
         if slack_only:
             target = min(best[s, 0], rest) + mo  # obstacles matter only below this
         else:
-            _keep(best, at, s, 1, floor, j)
-            _keep(best, at, s, 2, self_d, j)
+            _keep(best, at, s, floor_col, floor, j)
+            _keep(best, at, s, self_col, self_d, j)
             target = best[s, 0]
         if O > 0 and _may_reach(near, anchor, lever, moving, q, j, target, tol):
             v = obstacle_distance(world, work.p0, work.p1, np.inf, target + tol, work.hint,
@@ -155,13 +159,13 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
             solved[j] = True
             anchor = j
             if not slack_only:
-                _keep(best, at, s, 0, v, j)
+                _keep(best, at, s, obstacle_col, v, j)
             else:
                 rest = min(rest, v - mo)
         elif not slack_only:
-            _keep(best, at, s, 0, still, j)  # the moving capsules are farther than the minimum
+            _keep(best, at, s, obstacle_col, still, j)  # the moving capsules are farther than the minimum
         if slack_only:
-            _keep(best, at, s, 0, rest, j)
+            _keep(best, at, s, obstacle_col, rest, j)
     measured = 0
     for j in range(m):
         measured += solved[j]
