@@ -81,10 +81,10 @@ def test_the_renderers_kernel_is_warmed_where_the_videos_are_made():
 
 
 _KERNELS_USED = """
-import sys, tempfile
+import sys
 from pathlib import Path
 import test_kernels
-paths = sys.argv[2:]
+out, paths = Path(sys.argv[2]), sys.argv[3:]
 if sys.argv[1] == "warm":
     from planners.warmup import warm
     from sim.app.pool import kernel_groups
@@ -92,9 +92,8 @@ if sys.argv[1] == "warm":
 else:
     from planners.scenario import load_scenario
     from sim.app.job import JobOptions, run_scenario
-    for path in paths:
-        run_scenario(load_scenario(path), Path(tempfile.mkdtemp()) / "out",
-                     JobOptions(render=False, quiet=True))
+    for k, path in enumerate(paths):
+        run_scenario(load_scenario(path), out / str(k), JobOptions(render=False, quiet=True))
 for name, d in sorted(test_kernels._dispatchers()):
     for sig in d.signatures:
         print(name, sig)
@@ -125,8 +124,8 @@ def test_the_groups_warmed_for_scenarios_are_the_kernels_their_jobs_use(tmp_path
     used = {}
     for mode in ("warm", "run"):  # (the warm one first: the run then loads from the cache)
         out = subprocess.run(
-            [sys.executable, "-c", _KERNELS_USED, mode, *paths], capture_output=True, text=True,
-            timeout=600, cwd=Path(__file__).parent,
+            [sys.executable, "-c", _KERNELS_USED, mode, str(tmp_path / "out"), *paths],
+            capture_output=True, text=True, timeout=600, cwd=Path(__file__).parent,
         )  # fmt: skip
         assert out.returncode == 0, out.stderr[-2000:]
         used[mode] = out.stdout.splitlines()
