@@ -9,6 +9,7 @@ or None. The methods, in the registry :data:`METHODS` (``planner.method`` of a s
 * ``pso`` (default): the paper's PSO via-point search, started from a certified RRT-Connect
   path (:mod:`planners.search.pso`);
 * ``rrt``: that RRT-Connect path alone, shortcut (:mod:`planners.search.rrt`);
+* ``swarm``: the paper's swarm alone, without the RRT-Connect (:mod:`planners.search.pso`);
 * ``rrtconnect``: OMPL's RRTConnect plus path simplification, the field's baseline
   (:mod:`planners.search.ompl`; ``pip install -e '.[ompl]'``).
 

@@ -12,10 +12,16 @@ The swarm starts from a free path: the certified RRT-Connect's (:mod:`planners.s
 with the search margin, else with the narrow one), whose via points (resampled to at most
 ``max_via_points``) seed a small constriction swarm (POLISH) that shortens the path under the
 fitness within +-POLISH_BOX of them. The first free of (the swarm's answer, its seed, the RRT's
-own nodes) is taken. Where the RRT finds nothing, the swarm searches alone, as the paper's
-method does: 1, then 2 ... ``max_via_points`` via points, first in a box around the straight
-joint line, then in the whole joint range, each by a fast swarm (SEARCH_SWARM) and, where its
-answer is not free, a patient one.
+own nodes) is taken. Where none of them times free, the swarm searches alone, as the paper's
+method does (:func:`swarm_alone`; also the method ``swarm``): 1, then 2 ... ``max_via_points``
+via points, first in a box around the straight joint line, then in the whole joint range, each
+by a fast swarm (SEARCH_SWARM) and, where its answer is not free, a patient one.
+
+Where the RRT-Connect finds no path at all (both its tries, 22,000 rounds), the segment fails
+at once: the swarm alone searches a smaller space (two via points at most, with the search
+margin, wider than the RRT's narrow one), and on 960 unseen scenes (seeds 5353, 7171, 7272,
+8484 and 9191, every family, both arms) it found none of the 8 such segments, after 1.4-6.2 s
+each.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ import numpy as np
 from planners.pso import PSOOptions, constriction, pso
 from planners.quintic import rest_to_rest_duration
 from planners.search.base import SEARCH_MARGIN, SegmentSearch, register
-from planners.search.rrt import narrow_nodes
+from planners.search.rrt import FIRST_ROUNDS, ROUNDS, narrow_nodes
 from planners.validity import Validity
 
 LOCAL_MARGIN = 0.75  # [rad] around the segment's joint range, for the first swarm-only search
@@ -160,14 +166,11 @@ def _resample(nodes: np.ndarray, count: int, lever: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(want, at, nodes[:, j]) for j in range(nodes.shape[1])], axis=1)
 
 
-def seeded(problem: SegmentSearch):
-    """The RRT-seeded swarm (module docstring) -> (trajectory, vias), or None where the RRT
-    found nothing or nothing it led to is free."""
+def seeded(problem: SegmentSearch, nodes: np.ndarray):
+    """The swarm seeded by the RRT-Connect's path ``nodes`` (k, n) from q_a to q_b (module
+    docstring) -> (trajectory, vias), or None where nothing it led to is free."""
     robot, pl = problem.robot, problem.scenario.planner
     q_a, q_b = problem.q_a, problem.q_b
-    nodes = narrow_nodes(problem)
-    if nodes is None:
-        return None
     lever = problem.coarse.world.lever
     rrt_vias = nodes[1:-1] if len(nodes) > 2 else 0.5 * (q_a + q_b)[None]
     V = min(len(rrt_vias), pl.max_via_points)
@@ -238,9 +241,17 @@ def swarm_alone(problem: SegmentSearch):
     return None
 
 
+def _swarm_failure(problem: SegmentSearch):
+    return problem.failure(
+        f"with up to {problem.scenario.planner.max_via_points} via points (try more "
+        "planner.particles / planner.iterations, or move an obstacle)"
+    )
+
+
 @register
 class PSO:
-    """The RRT-seeded swarm, then the swarm alone (module docstring)."""
+    """The RRT-seeded swarm, then the swarm alone where the RRT's path did not time free
+    (module docstring)."""
 
     name = "pso"
 
@@ -248,10 +259,36 @@ class PSO:
         return None
 
     def search(self, problem: SegmentSearch):
-        found = seeded(problem) or swarm_alone(problem)
-        if found is None:
+        nodes = narrow_nodes(problem)
+        if nodes is None:
+            # The straight joint line, timed and checked as the avoiding path would be: free
+            # only where it keeps the margins but not the RRT's extra clearance; otherwise what
+            # blocks it is what the message names.
+            line = np.stack([problem.q_a, 0.5 * (problem.q_a + problem.q_b), problem.q_b])
+            found = problem.timed(line)
+            if found is not None:
+                return found, line[1:2]
             raise problem.failure(
-                f"with up to {problem.scenario.planner.max_via_points} via points (try more "
-                "planner.particles / planner.iterations, or move an obstacle)"
+                f"from the RRT-Connect (none in {FIRST_ROUNDS} + {ROUNDS} rounds: move an "
+                "obstacle or a waypoint)"
             )
+        found = seeded(problem, nodes) or swarm_alone(problem)
+        if found is None:
+            raise _swarm_failure(problem)
+        return found
+
+
+@register
+class Swarm:
+    """The paper's search alone, without the RRT-Connect (:func:`swarm_alone`)."""
+
+    name = "swarm"
+
+    def available(self) -> str | None:
+        return None
+
+    def search(self, problem: SegmentSearch):
+        found = swarm_alone(problem)
+        if found is None:
+            raise _swarm_failure(problem)
         return found
