@@ -18,10 +18,10 @@ via points, first in a box around the straight joint line, then in the whole joi
 by a fast swarm (SEARCH_SWARM) and, where its answer is not free, a patient one.
 
 Where the RRT-Connect finds no path at all (both its tries, 22,000 rounds), the segment fails
-at once: the swarm alone searches a smaller space (two via points at most, with the search
-margin, wider than the RRT's narrow one), and on 960 unseen scenes (seeds 5353, 7171, 7272,
-8484 and 9191, every family, both arms) it found none of the 8 such segments, after 1.4-6.2 s
-each.
+at once: the swarm alone searches a smaller space (``max_via_points`` via points at most, 2 by
+default, and the search margin, more clearance than the RRT's narrow one), and on 960 unseen
+scenes (seeds 5353, 7171, 7272, 8484 and 9191, every family, both arms) it found none of the 8
+such segments, after 1.4-6.2 s each.
 """
 
 from __future__ import annotations
