@@ -82,8 +82,7 @@ def test_the_swarm_method_finds_a_free_detour_without_the_rrt(monkeypatch):
     """``planner.method = "swarm"``: the paper's search alone plans the blocked segment; its
     trajectory keeps every margin at every dense sample."""
     problem = _blocked_problem()
-    line = np.stack([problem.q_a, 0.5 * (problem.q_a + problem.q_b), problem.q_b])
-    assert problem.timed(line) is None  # the straight joint line is blocked
+    assert problem.timed(problem.straight_line()) is None  # the straight joint line is blocked
     monkeypatch.setattr(spso, "narrow_nodes", _never)
     traj, vias = METHODS["swarm"].search(problem)
     assert vias.shape[1] == problem.robot.n and problem.validity.free(traj).free

@@ -37,6 +37,11 @@ class SegmentSearch:
     def robot(self):
         return self.scenario.robot
 
+    def straight_line(self) -> np.ndarray:
+        """The straight joint line's nodes (3, n): q_a, its midpoint (the via point a detour's
+        timing needs) and q_b."""
+        return np.stack([self.q_a, 0.5 * (self.q_a + self.q_b), self.q_b])
+
     def timed(self, nodes: np.ndarray) -> Trajectory | None:
         """The trajectory through nodes (V + 2, n), continuous vias first if the scenario asks
         for them, then stops: the first one free (every margin at every dense sample, inside

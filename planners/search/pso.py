@@ -172,7 +172,7 @@ def seeded(problem: SegmentSearch, nodes: np.ndarray):
     robot, pl = problem.robot, problem.scenario.planner
     q_a, q_b = problem.q_a, problem.q_b
     lever = problem.coarse.world.lever
-    rrt_vias = nodes[1:-1] if len(nodes) > 2 else 0.5 * (q_a + q_b)[None]
+    rrt_vias = nodes[1:-1] if len(nodes) > 2 else problem.straight_line()[1:2]
     V = min(len(rrt_vias), pl.max_via_points)
     seed = rrt_vias if len(rrt_vias) == V else _resample(nodes, V, lever)
     rng = np.random.default_rng([pl.seed, problem.k, 99])
@@ -264,7 +264,7 @@ class PSO:
             # The straight joint line, timed and checked as the avoiding path would be: free
             # only where it keeps the margins but not the RRT's extra clearance; otherwise what
             # blocks it is what the message names.
-            line = np.stack([problem.q_a, 0.5 * (problem.q_a + problem.q_b), problem.q_b])
+            line = problem.straight_line()
             found = problem.timed(line)
             if found is not None:
                 return found, line[1:2]

@@ -76,7 +76,7 @@ class RRT:
         nodes = narrow_nodes(problem)
         if nodes is not None:
             if len(nodes) == 2:  # the straight line is free: time it through its midpoint
-                nodes = np.stack([nodes[0], 0.5 * (nodes[0] + nodes[1]), nodes[1]])
+                nodes = problem.straight_line()
             traj = problem.timed(nodes)
             if traj is not None:
                 return traj, nodes[1:-1]
