@@ -63,9 +63,29 @@ def invert_transform(T: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Rotation (..., 3, 3) -> unit quaternion [w, x, y, z] (..., 4), w >= 0."""
+    """Rotation (..., 3, 3) -> unit quaternion [w, x, y, z] (..., 4), w >= 0.
+
+    Shepperd's method, as SciPy's ``Rotation.from_matrix``: from the largest of the trace and
+    the three diagonal entries, so that no component is found by dividing by a small one; the
+    result normalised. Written out because SciPy's took 0.2 ms a call (a straight line's two
+    end orientations are converted every time it is built or tracked: 5 % of planning)."""
     R = np.asarray(R, dtype=float)
-    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    m = R.reshape(-1, 9).T  # m[3 * r + c]: entry (r, c) of every matrix
+    trace = m[0] + m[4] + m[8]
+    # The quaternion [x, y, z, w] (SciPy's order while it is built) found from each candidate
+    # (the diagonal entries, then the trace), as rows: the largest candidate's is taken.
+    both = [m[3] + m[1], m[6] + m[2], m[7] + m[5]]  # (1,0)+(0,1), (2,0)+(0,2), (2,1)+(1,2)
+    diff = [m[7] - m[5], m[2] - m[6], m[3] - m[1]]  # (2,1)-(1,2), (0,2)-(2,0), (1,0)-(0,1)
+    rows = np.array([
+        [1.0 - trace + 2.0 * m[0], both[0], both[1], diff[0]],
+        [both[0], 1.0 - trace + 2.0 * m[4], both[2], diff[1]],
+        [both[1], both[2], 1.0 - trace + 2.0 * m[8], diff[2]],
+        [diff[0], diff[1], diff[2], 1.0 + trace],
+    ])  # (candidate, component, matrix)
+    choice = np.argmax(np.stack([m[0], m[4], m[8], trace]), axis=0)
+    q = rows[choice, :, np.arange(len(trace))]  # (matrix, component)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q = q[:, [3, 0, 1, 2]]
     q = np.where(q[:, :1] < 0, -q, q)
     return q.reshape(R.shape[:-2] + (4,))
 

@@ -88,3 +88,25 @@ def test_pose_errors():
     T2[:3, :3] = [[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]
     assert abs(orientation_error(T, T2) - a) < 1e-12
     assert abs(rotation_angle(np.diag([1.0, -1.0, -1.0])) - np.pi) < 1e-12
+
+
+def test_matrix_to_quat_is_scipys_shepperd_bit_for_bit():
+    """The written-out conversion against SciPy's ``Rotation.from_matrix`` (the independent
+    source), on random rotations and on the half turns where three of Shepperd's four
+    candidates vanish and a wrong choice loses every digit; any leading shape."""
+    from scipy.spatial.transform import Rotation
+
+    from planners.transforms import matrix_to_quat, quat_to_matrix
+
+    R = Rotation.random(5000, random_state=7).as_matrix()
+    half = [np.diag(d) for d in ([1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0])]
+    near = Rotation.from_rotvec(np.array([[np.pi - 1e-9, 0, 0], [0, np.pi, 1e-7], [1, 1, 1.0]])
+                                / np.array([[1], [1], [np.sqrt(3) / np.pi]])).as_matrix()  # fmt: skip
+    R = np.concatenate([R, np.eye(3)[None], np.array(half), near])
+    expected = Rotation.from_matrix(R).as_quat(scalar_first=True)
+    expected = np.where(expected[:, :1] < 0, -expected, expected)
+    got = matrix_to_quat(R)
+    assert np.array_equal(got, expected)
+    np.testing.assert_allclose(quat_to_matrix(got), R, atol=1e-12)
+    assert matrix_to_quat(R[:6].reshape(2, 3, 3, 3)).shape == (2, 3, 4)
+    assert np.array_equal(matrix_to_quat(R[3]), got[3])

@@ -259,3 +259,18 @@ def test_the_demand_filters_are_scipys(width):
     np.testing.assert_array_equal(running_max(x, width), maximum_filter1d(x, width, mode="nearest"))
     np.testing.assert_allclose(gaussian_smooth(x, width / 2),
                                gaussian_filter1d(x, width / 2, mode="nearest"), rtol=1e-12)  # fmt: skip
+
+
+def test_limit_ratio_is_the_largest_scaled_demand_per_sample():
+    """Limits.ratio against its definition, max_j max(|qd_j| / v_j, sqrt(|qdd_j| / a_j)), for
+    one sample, a batch and a batch of batches (its joint-by-joint maximum must give the same
+    values as NumPy's reduction)."""
+    rng = np.random.default_rng(3)
+    limits = Limits(velocity=rng.uniform(0.5, 3.0, 6), acceleration=rng.uniform(1.0, 9.0, 6))
+    for shape in [(6,), (50, 6), (4, 7, 6)]:
+        qd, qdd = rng.normal(size=shape), rng.normal(size=shape)
+        expected = np.maximum((np.abs(qd) / limits.velocity).max(axis=-1),
+                              np.sqrt((np.abs(qdd) / limits.acceleration).max(axis=-1)))  # fmt: skip
+        got = limits.ratio(qd, qdd)
+        assert np.shape(got) == shape[:-1]
+        assert np.array_equal(got, expected)
