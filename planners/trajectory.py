@@ -87,10 +87,16 @@ class Trajectory:
         seg = segment_index(self.node_times, t)
         n = self.nodes.shape[1]
         q, qd, qdd = (np.empty((len(t), n)) for _ in range(3))
-        for k, segment in enumerate(self.segments):  # a handful of segments
-            mask = seg == k
-            if np.any(mask):
-                q[mask], qd[mask], qdd[mask] = segment.evaluate(t[mask] - self.node_times[k])
+        if np.all(seg[1:] >= seg[:-1]):  # times in order (every dense sampling): each segment's
+            # samples are one run of them, written through slices instead of boolean masks
+            # (the masks' gathers and scatters were 2.5 % of planning)
+            edges = np.searchsorted(seg, np.arange(len(self.segments) + 1))
+            picks = [(k, slice(edges[k], edges[k + 1])) for k in range(len(self.segments))
+                     if edges[k + 1] > edges[k]]  # fmt: skip
+        else:
+            picks = [(k, mask) for k in range(len(self.segments)) if np.any(mask := seg == k)]
+        for k, rows in picks:  # a handful of segments
+            q[rows], qd[rows], qdd[rows] = self.segments[k].evaluate(t[rows] - self.node_times[k])
         return q, qd, qdd
 
     def sample(self, dt: float) -> Samples:

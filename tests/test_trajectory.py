@@ -140,6 +140,13 @@ def test_trajectory_fields_and_sampling():
     )
     ee = tool_positions(r, tr.q)
     assert ee.shape == (len(tr.t), 3) and path_length(ee) > 0
+    # Times in any order (and outside the ends, clamped) give each time's own samples, the same
+    # bits as in order: the ordered times take the segments' runs as slices, the rest masks.
+    t = np.random.default_rng(0).permutation(np.append(tr.t[::7], [-1.0, tr.duration + 1.0]))
+    order = np.argsort(t, kind="stable")
+    for a, b in zip(tr.at(t), tr.at(t[order]), strict=True):
+        assert np.array_equal(a[order], b)
+    np.testing.assert_allclose(tr.at(t[order])[0][[0, -1]], W[[0, -1]], atol=1e-12)
 
 
 def test_round_to_control_step():
