@@ -16,7 +16,7 @@ import numpy as np
 
 from planners.scenario import Scenario
 from planners.search import SegmentSearch, method
-from planners.trajectory import Trajectory, assemble, concatenate, joint_trajectory
+from planners.trajectory import Trajectory, concatenate, joint_trajectory, unsampled
 from planners.validity import DENSE_DT, Validity
 
 
@@ -37,8 +37,9 @@ def avoiding_trajectory(scenario: Scenario, validity: Validity, coarse: Validity
     robot = scenario.robot
     q_wp = shortest.nodes
     K = len(q_wp) - 1
+    # The kept segments as they are, unsampled: concatenate() samples the whole path once.
     pieces = [
-        assemble([shortest.segments[k]], q_wp[k : k + 2], DENSE_DT, shortest.kind, "stop")
+        unsampled([shortest.segments[k]], q_wp[k : k + 2], DENSE_DT, shortest.kind, "stop")
         if not blocked[k]
         else None
         for k in range(K)
@@ -68,8 +69,8 @@ def avoiding_trajectory(scenario: Scenario, validity: Validity, coarse: Validity
                                     joint_limits=robot.qlim, timing=scenario.timing)  # fmt: skip
             if validity.free(stop).free:
                 note = f"segment {k + 1}: a rest-to-rest quintic, so that it meets the detours at rest"
-                pieces[k] = assemble([replace(stop.segments[0], note=note)], q_wp[k : k + 2],
-                                     DENSE_DT)  # fmt: skip
+                pieces[k] = unsampled([replace(stop.segments[0], note=note)], q_wp[k : k + 2],
+                                      DENSE_DT)  # fmt: skip
             else:
                 found[k] = avoid_segment(scenario, validity, coarse, q_wp[k], q_wp[k + 1], k)
                 vias[k] = found[k][1]

@@ -133,13 +133,15 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
-def assemble(
+def unsampled(
     segments, nodes, dt: float = 0.001, kind: str = "joint", via: str = "stop"
 ) -> Trajectory:
-    """A :class:`Trajectory` from segments laid end to end, sampled every dt [s]."""
+    """:func:`assemble`'s trajectory without its samples (``t`` empty): a piece for
+    :func:`concatenate`, which samples the whole once. Sampled first only to be joined, a
+    piece's samples were computed twice (a Cartesian line's IK at every millisecond of it)."""
     durations = np.array([s.duration for s in segments])
     times = np.concatenate([[0.0], np.cumsum(durations)])
-    stub = Trajectory(
+    return Trajectory(
         tuple(segments),
         np.asarray(nodes, float),
         times,
@@ -152,6 +154,14 @@ def assemble(
         kind,
         via,
     )
+
+
+def assemble(
+    segments, nodes, dt: float = 0.001, kind: str = "joint", via: str = "stop"
+) -> Trajectory:
+    """A :class:`Trajectory` from segments laid end to end, sampled every dt [s]."""
+    stub = unsampled(segments, nodes, dt, kind, via)
+    times, durations = stub.node_times, stub.segment_durations
     samples = stub.sample(dt)
     notes = tuple(dict.fromkeys(n for seg in segments if (n := getattr(seg, "note", ""))))
     return Trajectory(

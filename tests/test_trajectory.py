@@ -14,8 +14,16 @@ from planners.quintic import (
     quintic_scaling,
     rest_to_rest_duration,
 )
-from planners.segments import QuinticSegment
-from planners.trajectory import cartesian_trajectory, joint_trajectory, jtraj, path_length
+from planners.segments import CartesianSegment, QuinticSegment
+from planners.trajectory import (
+    assemble,
+    cartesian_trajectory,
+    concatenate,
+    joint_trajectory,
+    jtraj,
+    path_length,
+    unsampled,
+)
 from planners.transforms import matrix_to_quat, quat_to_matrix, slerp
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
@@ -298,3 +306,21 @@ def test_a_repeated_pose_is_a_rest_of_one_step(timing, caplog):
         assert np.all(t.qd[rest] == 0.0) and np.all(t.q[rest] == t.nodes[1])
     assert not [rec for rec in caplog.records if rec.levelno >= 30], caplog.text
     assert tr.kind == "cartesian"  # a rest is no fallback
+
+
+def test_pieces_join_unsampled_into_the_same_trajectory():
+    """The avoiding path's kept segments join unsampled (concatenate samples the whole once):
+    the same bits as joining sampled pieces, a Cartesian line among them; an unsampled piece
+    holds no samples but samples itself on demand."""
+    r = get_robot("puma560")
+    line = cartesian_trajectory(r, r.home, [fkine(r, r.home), fkine(r, r.home + 0.15)], r.limits)
+    assert any(isinstance(seg, CartesianSegment) for seg in line.segments)
+    quintic = joint_trajectory(np.stack([line.nodes[-1], r.home - 0.1]), r.limits)
+    parts = [(line.segments, line.nodes, "cartesian"), (quintic.segments, quintic.nodes, "joint")]
+    sampled = concatenate([assemble(s, n, 0.001, k) for s, n, k in parts])
+    joined = concatenate([unsampled(s, n, 0.001, k) for s, n, k in parts])
+    for name in ("t", "q", "qd", "qdd", "node_times"):
+        assert np.array_equal(getattr(joined, name), getattr(sampled, name)), name
+    assert joined.kind == sampled.kind == "mixed"
+    piece = unsampled(*parts[0][:2], 0.001, "cartesian")
+    assert piece.t.size == 0 and np.array_equal(piece.sample(0.001).q, line.q)
