@@ -176,7 +176,7 @@ class Limits:
         which divides by k only, is counted with them), so joint j needs
         ``k^2 >= |tau_j - tau0_j| / (torque_j - |tau0_j|)`` (infinite where the static part
         alone reaches the limit)."""
-        k = np.maximum(_scaled_max(qd, self.velocity), np.sqrt(_scaled_max(qdd, self.acceleration)))
+        k = np.maximum(scaled_max(qd, self.velocity), np.sqrt(scaled_max(qdd, self.acceleration)))
         if self.torque is None:
             return k
         if q is None:
@@ -212,7 +212,7 @@ class Limits:
         return out
 
 
-def _scaled_max(x: np.ndarray, scale: np.ndarray) -> np.ndarray:
+def scaled_max(x: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """``(|x| / scale).max(axis=-1)`` for x (..., n), joint by joint: NumPy reduces a short last
     axis element by element, and on (5000, 6) samples this is 4x faster (170 against 670 us),
     with the same values (a maximum is exact)."""

@@ -39,7 +39,7 @@ from planners._toppra import toppra as _toppra
 from planners.errors import TrajectoryError
 from planners.kernels import as_input
 from planners.kernels import topp as ktopp
-from planners.limits import Limits
+from planners.limits import Limits, scaled_max
 from planners.quintic import quintic_scaling, round_up
 
 
@@ -327,7 +327,7 @@ def velocity_bound(path, limits: Limits, samples: int = 8001) -> float:
 
 def _velocity_time(s: np.ndarray, d1: np.ndarray, limits: Limits) -> float:
     """:func:`velocity_bound` from the path's first derivative d1 (S, n) at s (S,)."""
-    rate = (np.abs(d1) / limits.velocity).max(axis=1)
+    rate = scaled_max(d1, limits.velocity)
     return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s)))
 
 
