@@ -33,10 +33,13 @@ def avoid_segment(scenario: Scenario, validity: Validity, coarse: Validity, q_a:
 def avoiding_trajectory(scenario: Scenario, validity: Validity, coarse: Validity,
                         shortest: Trajectory, blocked: np.ndarray):  # fmt: skip
     """The avoiding trajectory from the shortest one (whose nodes are the waypoints' solutions)
-    and its blocked segments (K,) bool -> (trajectory, via points per segment [(V_k, n)])."""
+    and its blocked segments (K,) bool -> (trajectory, via points per segment [(V_k, n)]);
+    where none is blocked, ``shortest`` itself (joined anew it would be the same samples)."""
     robot = scenario.robot
     q_wp = shortest.nodes
     K = len(q_wp) - 1
+    if not np.any(blocked) and shortest.via == scenario.via:
+        return shortest, [np.empty((0, robot.n)) for _ in range(K)]  # the shortest path itself
     # The kept segments as they are, unsampled: concatenate() samples the whole path once.
     pieces = [
         unsampled([shortest.segments[k]], q_wp[k : k + 2], DENSE_DT, shortest.kind, "stop")

@@ -181,7 +181,10 @@ def plan(scenario: Scenario) -> PlanResult:
     avoiding_traj, vias = avoiding_trajectory(scenario, validity, coarse, shortest_traj, blocked)
     timing["avoiding_search"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    avoiding = summarise("avoiding", validity, avoiding_traj, q_wp, vias)
+    if avoiding_traj is shortest_traj:  # nothing blocked: the same path, measured already
+        avoiding = replace(shortest, name="avoiding")
+    else:
+        avoiding = summarise("avoiding", validity, avoiding_traj, q_wp, vias)
     timing["checks"] += time.perf_counter() - t0
     if not avoiding.dense.free:  # cannot happen: each piece was checked
         raise PlanningError(

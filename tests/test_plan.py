@@ -193,3 +193,31 @@ def test_waypoint_ik_takes_the_nearest_turn_only_on_joints_that_turn_twice():
     puma = get_robot("puma560").with_joint_margin(0.01)
     q = np.array([0.0, 0.5, 0.0, 0.0, 0.0, 3.5])
     np.testing.assert_array_equal(nearest_turn(puma, q, np.array([0, 0.5, 0, 0, 0, -2.5])), q)
+
+
+def test_with_nothing_blocked_the_avoiding_path_is_the_shortest_measured_once():
+    """A scene whose shortest path keeps every margin: the avoiding path is that path, its
+    measures taken over (not measured again), and they are what measuring it anew gives."""
+    from dataclasses import replace
+
+    from planners.plan import summarise
+    from planners.trajectory import concatenate, unsampled
+    from planners.validity import DENSE_DT
+
+    sc = replace(load_scenario(demo_scenarios()[0]), obstacles=())
+    result = plan(sc)
+    short, avoid = result.shortest, result.avoiding
+    assert avoid.name == "avoiding" and short.name == "shortest"
+    assert avoid.trajectory is short.trajectory and all(len(v) == 0 for v in avoid.via_points)
+    # The path joined anew from its kept segments, and measured: the same bits.
+    tr = short.trajectory
+    pieces = [unsampled([seg], tr.nodes[k : k + 2], DENSE_DT, tr.kind, "stop")
+              for k, seg in enumerate(tr.segments)]  # fmt: skip
+    joined = concatenate(pieces, via=sc.via)
+    assert np.array_equal(joined.q, tr.q) and np.array_equal(joined.t, tr.t)
+    robot = sc.robot.with_joint_margin(sc.planner.joint_margin)
+    anew = summarise("avoiding", validity_of(replace(sc, robot=robot)), joined, tr.nodes,
+                     list(avoid.via_points))  # fmt: skip
+    assert anew.min_clearance == avoid.min_clearance
+    assert anew.ee_path_length == avoid.ee_path_length
+    assert np.array_equal(anew.segment_clearance, avoid.segment_clearance)
