@@ -47,6 +47,12 @@ def evaluate(scenario: Scenario) -> Evaluation:
     timing["planning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     simulator = Simulator(model, scenario.robot)
-    sims = {name: simulator.run(result.path(name).trajectory) for name in PATH_NAMES}
+    sims: dict[str, SimResult] = {}
+    for name in PATH_NAMES:
+        trajectory = result.path(name).trajectory
+        # Nothing blocked: the avoiding path is the shortest path (the same trajectory), and
+        # simulating it again would give the same bits.
+        same = [sims[other] for other in sims if result.path(other).trajectory is trajectory]
+        sims[name] = same[0] if same else simulator.run(trajectory)
     timing["simulation"] = time.perf_counter() - t0
     return Evaluation(result, xml, model, sims, timing)

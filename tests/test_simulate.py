@@ -233,3 +233,20 @@ def test_reference_torque_falls_back_to_mj_inverse_where_the_recursion_does_not_
     tau = sim._reference_torque(q, zero, zero)
     np.testing.assert_allclose(tau, _mj_inverse(model, q, zero, zero), atol=1e-12)
     assert abs(tau[0, 1]) > 0.1  # the spring's torque is in it
+
+
+def test_a_path_with_nothing_blocked_is_simulated_once():
+    """Where nothing is blocked the avoiding path is the shortest path: sim.evaluate simulates
+    it once for both names, and that is what simulating it again gives, bit for bit."""
+    from dataclasses import replace
+
+    from planners.scenario import demo_scenarios, load_scenario
+    from sim.evaluate import evaluate
+
+    sc = replace(load_scenario(demo_scenarios()[1]), obstacles=())
+    ev = evaluate(sc)
+    assert ev.result.avoiding.trajectory is ev.result.shortest.trajectory
+    assert ev.sims["avoiding"] is ev.sims["shortest"]
+    again = Simulator(ev.model, sc.robot).run(ev.result.avoiding.trajectory)
+    assert np.array_equal(again.qpos, ev.sims["shortest"].qpos)
+    assert np.array_equal(again.qvel, ev.sims["shortest"].qvel)
