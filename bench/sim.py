@@ -57,11 +57,12 @@ for path in demo_scenarios():
         return time.perf_counter() - w0, time.process_time() - c0
 
     ours = {}
-    for antialias in ("fxaa", "msaa"):
+    for key, antialias, layered in (("fxaa", "fxaa", True), ("whole", "fxaa", False),
+                                    ("msaa", "msaa", True)):  # fmt: skip
         opts = RenderOptions(antialias=antialias)
-        fr = FrameRenderer(model, opts)
+        fr = FrameRenderer(model, opts, layered=layered)
         n = sum(1 for _ in fr.iter_frames(res, "avoiding"))  # a first pass loads the filter
-        ours[antialias] = timed(lambda fr=fr, res=res: sum(1 for _ in fr.iter_frames(res, "avoiding")))
+        ours[key] = timed(lambda fr=fr, res=res: sum(1 for _ in fr.iter_frames(res, "avoiding")))
         fr.close()
     renderer = mujoco.Renderer(model, opts.height, opts.width)
     data = mujoco.MjData(model)
@@ -75,10 +76,11 @@ for path in demo_scenarios():
 
     bare = timed(bare_loop)
     renderer.close()
-    (fw, fc), (mw, mc) = ours["fxaa"], ours["msaa"]
+    (fw, fc), (ww, wc), (mw, mc) = ours["fxaa"], ours["whole"], ours["msaa"]
     print(
         f"{sc.name:12} render    {n} frames {opts.width}x{opts.height}: ours fxaa {n / fw:5.1f} fps "
-        f"({fc / n * 1e3:.1f} CPU-ms), ours msaa {n / mw:5.1f} fps ({mc / n * 1e3:.1f} CPU-ms), bare "
-        f"Renderer (msaa) {n / bare[0]:5.1f} fps ({bare[1] / n * 1e3:.1f} CPU-ms) -> fxaa/bare CPU "
-        f"x{fc / bare[1]:.2f}, msaa/bare x{mc / bare[1]:.2f}"
+        f"({fc / n * 1e3:.1f} CPU-ms; each frame drawn whole {n / ww:5.1f} fps, {wc / n * 1e3:.1f} "
+        f"CPU-ms: backdrop x{fc / wc:.2f}), ours msaa {n / mw:5.1f} fps ({mc / n * 1e3:.1f} CPU-ms), "
+        f"bare Renderer (msaa) {n / bare[0]:5.1f} fps ({bare[1] / n * 1e3:.1f} CPU-ms) -> fxaa/bare "
+        f"CPU x{fc / bare[1]:.2f}, msaa/bare x{mc / bare[1]:.2f}"
     )

@@ -85,7 +85,7 @@ def _frames(model, qs, **options):
             renderer.data.qpos[:] = q
             mujoco.mj_forward(renderer.model, renderer.data)
             renderer.renderer.update_scene(renderer.data, camera="overview", scene_option=renderer.opt)
-            out.append(renderer.renderer.render().copy())
+            out.append(renderer.draw())
         samples = renderer.model.vis.quality.offsamples
     finally:
         renderer.close()

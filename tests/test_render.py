@@ -196,7 +196,7 @@ def test_the_floor_drawn_with_few_quads_looks_as_with_a_fine_grid():
         renderer.data.qpos[:] = robot.home
         mujoco.mj_forward(m, renderer.data)
         renderer.renderer.update_scene(renderer.data, camera="overview", scene_option=renderer.opt)
-        images.append(renderer.renderer.render().astype(int))
+        images.append(renderer.draw().astype(int))
         renderer.close()
     differ = np.abs(images[0] - images[1]).max(axis=-1) > 0
     assert differ.mean() < 1e-3, differ.mean()

@@ -20,6 +20,7 @@ import numpy as np
 from planners.choices import ANTIALIAS
 from planners.errors import RenderError
 from sim.app.antialias import fxaa
+from sim.app.backdrop import Backdrop
 from sim.scene import OBSTACLE_RGBA, SceneGeoms
 from sim.simulate import ROBOT_OBSTACLE, SimResult
 
@@ -27,6 +28,7 @@ HIT_RGBA = np.array([1.0, 0.85, 0.1, 1.0])
 SLICES, STACKS = 20, 10  # tessellation of round geoms in renders (see FrameRenderer)
 TRACE_EVERY = 40  # simulation steps between end-effector trace points (40 ms)
 TRACE_RGBA = {"shortest": (0.05, 0.05, 0.05, 1.0), "avoiding": (0.1, 0.35, 1.0, 1.0)}
+DEFAULT_TRACE = (0.2, 0.2, 0.2, 1.0)  # a run of another name's
 
 
 @dataclass(frozen=True)
@@ -89,9 +91,13 @@ def frame_steps(result: SimResult, fps: int, duration: float | None = None) -> n
 class FrameRenderer:
     """A ``mujoco.Renderer`` over its own copy of a scene's model and its own MjData, drawing
     recorded sim states (``SimResult.qpos``) with trace and contact cues; it never steps
-    physics (that is :class:`sim.simulate.Simulator`'s alone)."""
+    physics (that is :class:`sim.simulate.Simulator`'s alone).
 
-    def __init__(self, model: mujoco.MjModel, options: RenderOptions):
+    ``layered``: draw the static background once (:mod:`sim.app.backdrop`) where the view
+    allows it and the antialiasing is not multisampled: the same frames at half the cost on a
+    software renderer. False draws every frame whole."""
+
+    def __init__(self, model: mujoco.MjModel, options: RenderOptions, layered: bool = True):
         options.validate(model)
         # Its own copy of the model: the renderer recolours touched obstacles and sets the
         # visual scales and buffer size, which must not leak into the simulator's model.
@@ -129,10 +135,20 @@ class FrameRenderer:
         self.opt.flags[mujoco.mjtVisFlag.mjVIS_CONTACTPOINT] = True
         self.opt.geomgroup[:] = [1, 1, 1, 0, 0, 0]  # world, obstacles, visual; not collision/sites
         self.obstacle_geoms = SceneGeoms.of(model).obstacle_geoms
+        # Obstacles opaque: MuJoCo draws a translucent geom twice over what is behind it, so
+        # OBSTACLE_RGBA's alpha of 0.85 showed 2 % of it (1 - 0.15 ** 2 opaque; measured on the
+        # demos: at most 5 of 255 levels apart from opaque), and an opaque obstacle leaves the
+        # background to be drawn once (Backdrop).
+        model.geom_rgba[self.obstacle_geoms, 3] = 1.0
         self.base_rgba = model.geom_rgba.copy()
         self.overlay = Overlay(options.height)
         model.vis.scale.contactwidth = 0.04
         model.vis.scale.contactheight = 0.01
+        self.backdrop = None
+        if layered and options.antialias != "msaa":
+            drawn = [HIT_RGBA, model.vis.rgba.contactpoint, DEFAULT_TRACE, *TRACE_RGBA.values()]
+            self.backdrop = Backdrop.make(self.renderer, model, self.data, options.camera,
+                                          self.opt, np.array(drawn), self.obstacle_geoms)  # fmt: skip
 
     def close(self) -> None:
         self.renderer.close()
@@ -148,13 +164,11 @@ class FrameRenderer:
         iterators of several runs may be interleaved on one renderer."""
         m, d = self.model, self.data
         steps = frame_steps(result, self.options.fps)
-        legend = (
-            self.overlay.legend(TRACE_RGBA.get(name, (0.2, 0.2, 0.2, 1.0))) if overlay else None
-        )
+        legend = self.overlay.legend(TRACE_RGBA.get(name, DEFAULT_TRACE)) if overlay else None
         hits = result.contacts.of_kind(ROBOT_OBSTACLE)
         hit_steps = result.contacts.step[hits]
         hit_obstacles = result.contacts.obstacle[hits]
-        trace_rgba = np.array(TRACE_RGBA.get(name, (0.2, 0.2, 0.2, 1.0)), dtype=np.float32)
+        trace_rgba = np.array(TRACE_RGBA.get(name, DEFAULT_TRACE), dtype=np.float32)
         try:
             for f, k in enumerate(steps):
                 d.qpos[:] = result.qpos[k]
@@ -167,14 +181,22 @@ class FrameRenderer:
                     m.geom_rgba[self.obstacle_geoms[int(o)]] = HIT_RGBA
                 self.renderer.update_scene(d, camera=self.options.camera, scene_option=self.opt)
                 self._trace(result.ee[: k + 1 : TRACE_EVERY], trace_rgba)
-                frame = self.renderer.render()  # the renderer's own buffer: copied next
-                frame = fxaa(frame) if self.options.antialias == "fxaa" else frame.copy()
+                frame = self.draw()
+                if self.options.antialias == "fxaa":
+                    frame = fxaa(frame)
                 if overlay:
                     paste(frame, self.overlay.title(title or name, float(result.t[k])))
                     paste(frame, legend, bottom=True)
                 yield frame
         finally:
             m.geom_rgba[:] = self.base_rgba
+
+    def draw(self) -> np.ndarray:
+        """The renderer's current scene as a new (height, width, 3) uint8 frame, before
+        antialiasing (FXAA) and the overlay."""
+        if self.backdrop is not None:
+            return self.backdrop.render()
+        return self.renderer.render().copy()  # the renderer's own buffer: copied
 
     def _trace(self, points: np.ndarray, rgba: np.ndarray) -> None:
         scene = self.renderer.scene
