@@ -19,13 +19,13 @@ from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from planners.errors import TrajectoryError
 from planners.ik import LM_MARGIN, IKProblem, track_ik
 from planners.kernels import line as kline
 from planners.kinematics import fkine
 from planners.robots import Robot
+from planners.spline import CubicSpline
 from planners.transforms import matrix_to_quat
 
 FINE_JOINT_STEP = 0.02  # [rad] most any joint moves between two grid points of a line
@@ -187,7 +187,7 @@ def track_cartesian_line(
             f"{s_fail:.3f} (limit {max_joint_step} rad); the line passes a singularity"
         )
     path = CartesianPath(
-        robot, T_start, T_end, s_grid, q_grid, CubicSpline(s_grid, q_grid, axis=0),
+        robot, T_start, T_end, s_grid, q_grid, CubicSpline(s_grid, q_grid),
         np.asarray(weights, float), label,
     )  # fmt: skip
     return _follow_the_line(path)
@@ -216,5 +216,5 @@ def _follow_the_line(path: CartesianPath) -> CartesianPath:
         order = np.argsort(s_grid, kind="stable")
         s_grid, q_grid = s_grid[order], q_grid[order]
         path = replace(path, s_grid=s_grid, q_grid=q_grid,
-                       spline=CubicSpline(s_grid, q_grid, axis=0))  # fmt: skip
+                       spline=CubicSpline(s_grid, q_grid))  # fmt: skip
     return path

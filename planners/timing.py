@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from planners._toppra import toppra as _toppra
 from planners.errors import TrajectoryError
@@ -41,6 +40,7 @@ from planners.kernels import as_input
 from planners.kernels import topp as ktopp
 from planners.limits import Limits, scaled_max
 from planners.quintic import quintic_scaling, round_up
+from planners.spline import CubicSpline
 
 
 class TimeLaw(Protocol):

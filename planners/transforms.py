@@ -3,33 +3,86 @@
 Conventions: transforms are (..., 4, 4); rotations (..., 3, 3); quaternions are
 scalar-first ``[w, x, y, z]`` as in MuJoCo; ``rpy`` is roll-pitch-yaw [rad],
 ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` as in the Robotics Toolbox's ``rpy2r``.
+
+Euler angles and roll-pitch-yaw become matrices here as SciPy's ``Rotation.from_euler(...)
+.as_matrix()`` makes them, bit for bit (elementary quaternions composed, then the matrix; the
+test holds them equal), without importing ``scipy.spatial`` (0.38 s of a fresh process's imports,
+which every run that turns an obstacle would pay). The other conversions (quaternions, matrix to
+roll-pitch-yaw) import SciPy's ``Rotation`` where they are first used: robot files and the scene
+generator.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from planners.kernels import rotation as krotation
+
+
+def _rotation():
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
+
+def _axis_quat(axis: int, angle: np.ndarray) -> np.ndarray:
+    """(..., 4) [x, y, z, w] quaternions of turns by ``angle`` [rad] (...) about axis 0, 1, 2."""
+    q = np.zeros(angle.shape + (4,))
+    q[..., 3] = np.cos(angle / 2.0)
+    q[..., axis] = np.sin(angle / 2.0)
+    return q
+
+
+def _compose(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The product p q of [x, y, z, w] quaternions (..., 4), in SciPy's order of operations."""
+    cross = np.cross(p[..., :3], q[..., :3])
+    xyz = [p[..., 3] * q[..., k] + q[..., 3] * p[..., k] + cross[..., k] for k in range(3)]
+    w = p[..., 3] * q[..., 3] - p[..., 0] * q[..., 0] - p[..., 1] * q[..., 1] - p[..., 2] * q[..., 2]
+    return np.stack([*xyz, w], axis=-1)
+
+
+def _quat_matrix(quat: np.ndarray) -> np.ndarray:
+    """[x, y, z, w] quaternions (..., 4), unit or near it -> (..., 3, 3), as SciPy's ``as_matrix``."""
+    x, y, z, w = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    rows = [x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw),
+            2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw),
+            2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]  # fmt: skip
+    return np.stack(rows, axis=-1).reshape(quat.shape[:-1] + (3, 3))
+
+
+def _euler_matrix(angles: np.ndarray, intrinsic: bool) -> np.ndarray:
+    """Turns about x, y, z by ``angles`` (..., 3) [rad]: about the moving axes (``intrinsic``,
+    R = Rx Ry Rz) or the fixed ones (R = Rz Ry Rx) -> (..., 3, 3)."""
+    q = _axis_quat(0, angles[..., 0])
+    for axis in (1, 2):
+        turn = _axis_quat(axis, angles[..., axis])
+        q = _compose(q, turn) if intrinsic else _compose(turn, q)
+    return _quat_matrix(q)
 
 
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw [rad] (..., 3) -> rotation matrix (..., 3, 3), R = Rz(y) Ry(p) Rx(r)."""
     rpy = np.asarray(rpy, dtype=float)
-    return (
-        Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_matrix().reshape(rpy.shape[:-1] + (3, 3))
-    )
+    if rpy.shape[-1:] != (3,):
+        raise ValueError(f"roll-pitch-yaw must be (..., 3), got {rpy.shape}")
+    return _euler_matrix(rpy, intrinsic=False)
 
 
 def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
     """Rotation matrix (..., 3, 3) -> roll-pitch-yaw [rad] (..., 3)."""
     R = np.asarray(R, dtype=float)
-    return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler("xyz").reshape(R.shape[:-2] + (3,))
+    return _rotation().from_matrix(R.reshape(-1, 3, 3)).as_euler("xyz").reshape(R.shape[:-2] + (3,))
 
 
 def euler_to_matrix(euler: np.ndarray) -> np.ndarray:
-    """MuJoCo's default ``euler`` (eulerseq="xyz", axes moving with the frame) -> (3, 3)."""
-    return Rotation.from_euler("XYZ", np.asarray(euler, dtype=float)).as_matrix()
+    """MuJoCo's default ``euler`` (eulerseq="xyz", axes moving with the frame) (..., 3) [rad]
+    -> (..., 3, 3), R = Rx Ry Rz."""
+    euler = np.asarray(euler, dtype=float)
+    if euler.shape[-1:] != (3,):
+        raise ValueError(f"euler must be (..., 3), got {euler.shape}")
+    return _euler_matrix(euler, intrinsic=True)
 
 
 def make_transform(
@@ -95,7 +148,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Quaternion [w, x, y, z] (..., 4) -> rotation (..., 3, 3)."""
     q = np.asarray(q, dtype=float)
     return (
-        Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
+        _rotation().from_quat(q.reshape(-1, 4), scalar_first=True)
         .as_matrix()
         .reshape(q.shape[:-1] + (3, 3))
     )

@@ -110,3 +110,30 @@ def test_matrix_to_quat_is_scipys_shepperd_bit_for_bit():
     np.testing.assert_allclose(quat_to_matrix(got), R, atol=1e-12)
     assert matrix_to_quat(R[:6].reshape(2, 3, 3, 3)).shape == (2, 3, 4)
     assert np.array_equal(matrix_to_quat(R[3]), got[3])
+
+
+def test_euler_and_rpy_matrices_are_scipys_bit_for_bit():
+    """MuJoCo's euler (moving axes) and roll-pitch-yaw (fixed axes) against SciPy's
+    ``from_euler(...).as_matrix()``: random angles over several turns, the quarter and half
+    turns, zero; any leading shape. And each is its product of axis turns (a closed form)."""
+    from scipy.spatial.transform import Rotation
+
+    from planners.transforms import euler_to_matrix, rpy_to_matrix
+
+    rng = np.random.default_rng(11)
+    special = np.array(np.meshgrid(*[[0.0, np.pi / 2, -np.pi / 2, np.pi, -np.pi]] * 3)).reshape(3, -1).T
+    angles = np.concatenate([rng.uniform(-7.0, 7.0, (5000, 3)), special])
+    assert np.array_equal(euler_to_matrix(angles), Rotation.from_euler("XYZ", angles).as_matrix())
+    assert np.array_equal(rpy_to_matrix(angles), Rotation.from_euler("xyz", angles).as_matrix())
+    assert euler_to_matrix(angles[:6].reshape(2, 3, 3)).shape == (2, 3, 3, 3)
+
+    def turn(axis, a):
+        c, s = np.cos(a), np.sin(a)
+        R = np.eye(3)
+        i, j = (axis + 1) % 3, (axis + 2) % 3  # cyclic: about y, z turns to x
+        R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+        return R
+
+    a, b, c = angles[0]
+    np.testing.assert_allclose(euler_to_matrix(angles[0]), turn(0, a) @ turn(1, b) @ turn(2, c), atol=1e-14)
+    np.testing.assert_allclose(rpy_to_matrix(angles[0]), turn(2, c) @ turn(1, b) @ turn(0, a), atol=1e-14)

@@ -1,0 +1,48 @@
+"""The cubic spline's tridiagonal system, solved as LAPACK's ``dgtsv`` solves it (Gaussian
+elimination with partial pivoting, the reference algorithm's order of operations): the same
+bits as SciPy's ``solve_banded((1, 1), ...)``, which calls it (:mod:`planners.spline`)."""
+
+from __future__ import annotations
+
+from planners.kernels import kernel
+
+
+@kernel(refcounts=False, nogil=True)
+def gtsv(dl, d, du, du2, b):
+    """Solve A x = b in place for the (n, n) tridiagonal A with subdiagonal ``dl`` (n - 1,),
+    diagonal ``d`` (n,) and superdiagonal ``du`` (n - 1,) (all overwritten by the
+    factorisation; ``du2`` (n,) scratch for its second superdiagonal) and right-hand sides
+    ``b`` (n, k), overwritten by x. Returns 0, or i + 1 where pivot i is exactly zero (A
+    singular; b is then left part-solved, as LAPACK's INFO)."""
+    n, k = b.shape[0], b.shape[1]
+    for i in range(n - 1):
+        du2[i] = 0.0
+        if abs(d[i]) >= abs(dl[i]):  # no row interchange
+            if d[i] == 0.0:
+                return i + 1
+            fact = dl[i] / d[i]
+            d[i + 1] = d[i + 1] - fact * du[i]
+            for j in range(k):
+                b[i + 1, j] = b[i + 1, j] - fact * b[i, j]
+        else:  # interchange rows i and i + 1
+            fact = d[i] / dl[i]
+            d[i] = dl[i]
+            temp = d[i + 1]
+            d[i + 1] = du[i] - fact * temp
+            if i < n - 2:
+                du2[i] = du[i + 1]
+                du[i + 1] = -fact * du2[i]
+            du[i] = temp
+            for j in range(k):
+                temp = b[i, j]
+                b[i, j] = b[i + 1, j]
+                b[i + 1, j] = temp - fact * b[i + 1, j]
+    if d[n - 1] == 0.0:
+        return n
+    for j in range(k):  # back substitution with U
+        b[n - 1, j] = b[n - 1, j] / d[n - 1]
+        if n > 1:
+            b[n - 2, j] = (b[n - 2, j] - du[n - 2] * b[n - 1, j]) / d[n - 2]
+        for i in range(n - 3, -1, -1):
+            b[i, j] = (b[i, j] - du[i] * b[i + 1, j] - du2[i] * b[i + 2, j]) / d[i]
+    return 0
