@@ -45,31 +45,18 @@ class CubicSpline:
         slope = np.diff(y, axis=0) / dxr
         s = _knot_slopes(x, dx, dxr, y, slope)
         t = (s[:-1] + s[1:] - 2 * slope) / dxr
-        self.x = x
+        self.x = as_input(x)
         self.c = np.stack((t / dxr, (slope - s[:-1]) / dxr - t, s[:-1], y[:-1]))
+        self._c = as_input(self.c.reshape(4, len(x) - 1, -1))  # (4, m - 1, k) for the kernel
         self._shape = y.shape[1:]
 
     def __call__(self, x, nu: int = 0) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         if nu not in (0, 1, 2, 3):
             raise ValueError(f"nu must be 0, 1, 2 or 3, got {nu}")
-        flat = x.ravel()
-        knots = self.x
-        i = np.clip(np.searchsorted(knots, flat, side="right") - 1, 0, len(knots) - 2)
-        c = self.c.reshape(4, len(knots) - 1, -1)[:, i]  # (4, N, k) the pieces at x
-        h = (flat - knots[i])[:, None]  # (N, 1) from each piece's knot
-        if nu == 0:  # PPoly's power sum: c3 + c2 h + c1 h h + c0 h h h, in that order
-            hh = h * h
-            out = c[3] + c[2] * h
-            out = out + c[1] * hh
-            out = out + c[0] * (hh * h)
-        elif nu == 1:  # c2 + c1 h 2 + c0 h h 3
-            out = c[2] + c[1] * h * 2.0
-            out = out + c[0] * (h * h) * 3.0
-        elif nu == 2:  # c1 2 + c0 h 6
-            out = c[1] * 2.0 + c[0] * h * 6.0
-        else:
-            out = c[0] * 6.0 + 0.0 * h
+        flat = as_input(x.ravel())
+        out = np.empty((len(flat), self.c[0, 0].size))
+        kspline.evaluate(self._c, self.x, flat, nu, out)
         return out.reshape(x.shape + self._shape)
 
 

@@ -46,3 +46,39 @@ def gtsv(dl, d, du, du2, b):
         for i in range(n - 3, -1, -1):
             b[i, j] = (b[i, j] - du[i] * b[i + 1, j] - du2[i] * b[i + 2, j]) / d[i]
     return 0
+
+
+@kernel(nogil=True)
+def evaluate(c, x, xp, nu, out):
+    """SciPy's ``PPoly`` evaluation into ``out`` (N, k): the ``nu``-th derivative (0-3) at each
+    of ``xp`` (N,) of the piecewise cubics ``c`` (4, m - 1, k) (highest power first, in
+    ``xp - x[i]``) over the knots ``x`` (m,), the end pieces extended beyond them. The piece
+    is the one with x[i] <= xp < x[i + 1] (the last for xp = x[m - 1]); the power sum is
+    SciPy's, term by term in its order (c_j h^(3-j-nu) times the derivative's factor)."""
+    m = x.shape[0]
+    for p in range(xp.shape[0]):
+        v = xp[p]
+        lo, hi = 0, m - 2  # bisection for the piece
+        if v >= x[m - 1]:
+            lo = m - 2
+        elif v > x[0]:
+            while lo < hi:
+                mid = (lo + hi + 1) // 2
+                if x[mid] <= v:
+                    lo = mid
+                else:
+                    hi = mid - 1
+        h = v - x[lo]
+        for j in range(out.shape[1]):
+            res = 0.0
+            z = 1.0
+            for kp in range(4):
+                if kp < nu:
+                    continue
+                factor = 1.0
+                for f in range(kp, kp - nu, -1):
+                    factor *= f
+                res = res + c[3 - kp, lo, j] * z * factor
+                if kp < 3:
+                    z *= h
+            out[p, j] = res
