@@ -153,3 +153,24 @@ def test_bad_antialias_is_refused():
     model, _ = scene_model(get_robot("vx300"), [])
     with pytest.raises(RenderError, match="antialias must be one of fxaa, msaa, none, got 'ssaa'"):
         FrameRenderer(model, RenderOptions(antialias="ssaa"))
+
+
+def test_a_part_of_a_frame_filters_as_the_whole_does_beyond_its_reach():
+    """Each output pixel reads only the pixels within REACH of it, with weights that depend on
+    offsets, not on where the pixel lies: a crop's filtered interior is the whole frame's, bit
+    for bit (the backdrop filters only the part of a frame that moved). Noise and hard-edged
+    shapes make every pixel an edge; crops at odd offsets and against the frame's borders."""
+    from sim.app.antialias import REACH
+
+    rng = np.random.default_rng(5)
+    frame = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    yy, xx = np.mgrid[:120, :160]
+    frame[(yy - 60) ** 2 + (xx - 70) ** 2 < 900] = [250, 240, 30]  # a disc, its edge at every angle
+    frame[(yy > 3 * xx - 100) & (yy < 3 * xx - 60)] = 10  # a steep bar
+    whole = fxaa(frame)
+    for r0, r1, c0, c1 in ((17, 101, 33, 150), (0, 77, 0, 91), (45, 120, 59, 160), (9, 30, 101, 127)):
+        part = fxaa(np.ascontiguousarray(frame[r0:r1, c0:c1]))
+        a0, a1 = (r0 + REACH if r0 else 0), (r1 - REACH if r1 < 120 else 120)
+        b0, b1 = (c0 + REACH if c0 else 0), (c1 - REACH if c1 < 160 else 160)
+        np.testing.assert_array_equal(part[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0], whole[a0:a1, b0:b1])
+    assert (whole != frame).mean() > 0.3  # the filter changed much of it

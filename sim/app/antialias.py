@@ -30,17 +30,30 @@ from planners.kernels import kernel
 THRESHOLD = 0.125  # least local contrast filtered, relative to the brightest luma around
 THRESHOLD_MIN = 1.0 / 24.0  # ... and absolute (luma in [0, 1]): dark noise is left alone
 SHARPNESS = 8.0  # how far the wide taps reach on edges near the axes (FXAA's edgeSharpness)
+# [px] the farthest a pixel's output reads: the wide taps at up to 2 x 2 px along the edge,
+# bilinear (one pixel further); the corners and the narrow taps read one pixel around
+REACH = 5
 
 
 @kernel(refcounts=False)
-def _tap(img, fy, fx, acc, weight):
-    """``acc += weight`` x the bilinear sample of ``img`` at (fy, fx) [px], clamped."""
+def _tap(img, y, x, oy, ox, acc, weight):
+    """``acc += weight`` x the bilinear sample of ``img`` at pixel (y, x) moved by (oy, ox)
+    [px], clamped to the frame. The weights come from the offsets alone, never from y + oy:
+    the filter is the same wherever a pixel lies, so a part of a frame filters as the whole
+    does (:mod:`sim.app.backdrop` filters only the part that moved)."""
     h, w = img.shape[0], img.shape[1]
-    fy = min(max(fy, 0.0), h - 1.0)
-    fx = min(max(fx, 0.0), w - 1.0)
-    y0, x0 = int(fy), int(fx)
+    iy, ix = math.floor(oy), math.floor(ox)
+    ty, tx = oy - iy, ox - ix
+    y0, x0 = y + int(iy), x + int(ix)
+    if y0 < 0:
+        y0, ty = 0, 0.0
+    elif y0 >= h - 1:
+        y0, ty = h - 1, 0.0
+    if x0 < 0:
+        x0, tx = 0, 0.0
+    elif x0 >= w - 1:
+        x0, tx = w - 1, 0.0
     y1, x1 = min(y0 + 1, h - 1), min(x0 + 1, w - 1)
-    ty, tx = fy - y0, fx - x0
     for c in range(3):
         top = img[y0, x0, c] * (1.0 - tx) + img[y0, x1, c] * tx
         bottom = img[y1, x0, c] * (1.0 - tx) + img[y1, x1, c] * tx
@@ -83,12 +96,12 @@ def _fxaa(img, out, threshold, threshold_min, sharpness):
             dy2 = min(max(dy / reach, -2.0), 2.0)
             for c in range(3):
                 narrow[c] = 0.0
-            _tap(img, y - 0.5 * dy, x - 0.5 * dx, narrow, 0.5)
-            _tap(img, y + 0.5 * dy, x + 0.5 * dx, narrow, 0.5)
+            _tap(img, y, x, -0.5 * dy, -0.5 * dx, narrow, 0.5)
+            _tap(img, y, x, 0.5 * dy, 0.5 * dx, narrow, 0.5)
             for c in range(3):
                 wide[c] = 0.5 * narrow[c]
-            _tap(img, y - 2.0 * dy2, x - 2.0 * dx2, wide, 0.25)
-            _tap(img, y + 2.0 * dy2, x + 2.0 * dx2, wide, 0.25)
+            _tap(img, y, x, -2.0 * dy2, -2.0 * dx2, wide, 0.25)
+            _tap(img, y, x, 2.0 * dy2, 2.0 * dx2, wide, 0.25)
             luma = wide[1] * 4.0
             pick = narrow if luma < lo or luma > hi else wide
             for c in range(3):

@@ -25,6 +25,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from sim.app.antialias import REACH, fxaa
+
 OPAQUE = 0.995  # MuJoCo draws a geom in its transparent pass below this alpha
 
 
@@ -64,6 +66,7 @@ class Backdrop:
 
     def __init__(self, renderer: mujoco.Renderer, hidden: int, static: np.ndarray):
         self.renderer, self.hidden, self.static = renderer, hidden, static
+        self.smooth: np.ndarray | None = None  # the background under FXAA, top row first
         h, w = renderer.height, renderer.width
         self.rect = mujoco.MjrRect(0, 0, w, h)
         self.rgb = np.empty((h, w, 3), np.uint8)  # GL row order (bottom row first)
@@ -80,11 +83,13 @@ class Backdrop:
         option: mujoco.MjvOption,
         moving_rgba: np.ndarray,
         recoloured: np.ndarray,
+        antialias: bool = False,
     ) -> Backdrop | None:
         """Draw the background of ``camera``'s frames as ``option`` shows them, or None where
         frames must be drawn whole. ``moving_rgba``: (k, 4) every colour drawn besides the
         model's geoms (decorations, contact points); ``recoloured``: geom ids the caller
-        recolours between frames (never background)."""
+        recolours between frames (never background); ``antialias``: frames are given under
+        FXAA (:meth:`render`)."""
         cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if not static_view(model, cam) or not hasattr(renderer, "_mjr_context"):
             return None
@@ -104,6 +109,8 @@ class Backdrop:
             return None
         backdrop = Backdrop(renderer, int(hidden[0]), static)
         backdrop._draw_background(model, data, camera)
+        if antialias:
+            backdrop.smooth = fxaa(np.ascontiguousarray(backdrop.rgb[::-1]))
         return backdrop
 
     def _draw_background(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str) -> None:
@@ -136,9 +143,32 @@ class Backdrop:
 
     def render(self) -> np.ndarray:
         """The frame of the renderer's current scene (updated with the static geoms hidden),
-        (height, width, 3) uint8, top row first: a new array."""
+        (height, width, 3) uint8, top row first, a new array; under FXAA where :meth:`make`
+        was asked for it.
+
+        FXAA reads at most :data:`sim.app.antialias.REACH` pixels around each pixel, so
+        beyond that distance from every moving pixel the filtered frame is the filtered
+        background: the filter runs on the moving pixels' bounding box grown by REACH (and
+        reads REACH further), the rest is copied from the background's."""
         self._render(self._front, self._front_depth, skybox=False)
         front = np.flatnonzero(self._front_depth >= self.depth)
         frame = self.rgb.copy()
         frame.reshape(-1, 3)[front] = self._front.reshape(-1, 3)[front]
-        return np.ascontiguousarray(frame[::-1])
+        frame = np.ascontiguousarray(frame[::-1])
+        if self.smooth is None:
+            return frame
+        out = self.smooth.copy()
+        if front.size:
+            h, w = self.depth.shape
+            rows, cols = h - 1 - front // w, front % w  # top row first
+            box = _grown(rows.min(), rows.max(), cols.min(), cols.max(), REACH, h, w)
+            read = _grown(*box, REACH, h, w)
+            (a0, a1, b0, b1), (r0, r1, c0, c1) = box, read
+            part = fxaa(frame[r0 : r1 + 1, c0 : c1 + 1])
+            out[a0 : a1 + 1, b0 : b1 + 1] = part[a0 - r0 : a1 - r0 + 1, b0 - c0 : b1 - c0 + 1]
+        return out
+
+
+def _grown(r0, r1, c0, c1, by: int, h: int, w: int) -> tuple[int, int, int, int]:
+    """Rows r0..r1 and columns c0..c1 (inclusive) grown by ``by`` pixels, within h x w."""
+    return max(int(r0) - by, 0), min(int(r1) + by, h - 1), max(int(c0) - by, 0), min(int(c1) + by, w - 1)

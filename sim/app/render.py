@@ -148,7 +148,8 @@ class FrameRenderer:
         if layered and options.antialias != "msaa":
             drawn = [HIT_RGBA, model.vis.rgba.contactpoint, DEFAULT_TRACE, *TRACE_RGBA.values()]
             self.backdrop = Backdrop.make(self.renderer, model, self.data, options.camera,
-                                          self.opt, np.array(drawn), self.obstacle_geoms)  # fmt: skip
+                                          self.opt, np.array(drawn), self.obstacle_geoms,
+                                          antialias=options.antialias == "fxaa")  # fmt: skip
 
     def close(self) -> None:
         self.renderer.close()
@@ -182,8 +183,6 @@ class FrameRenderer:
                 self.renderer.update_scene(d, camera=self.options.camera, scene_option=self.opt)
                 self._trace(result.ee[: k + 1 : TRACE_EVERY], trace_rgba)
                 frame = self.draw()
-                if self.options.antialias == "fxaa":
-                    frame = fxaa(frame)
                 if overlay:
                     paste(frame, self.overlay.title(title or name, float(result.t[k])))
                     paste(frame, legend, bottom=True)
@@ -192,11 +191,12 @@ class FrameRenderer:
             m.geom_rgba[:] = self.base_rgba
 
     def draw(self) -> np.ndarray:
-        """The renderer's current scene as a new (height, width, 3) uint8 frame, before
-        antialiasing (FXAA) and the overlay."""
+        """The renderer's current scene as a new (height, width, 3) uint8 frame, under the
+        options' antialiasing, before the overlay."""
         if self.backdrop is not None:
             return self.backdrop.render()
-        return self.renderer.render().copy()  # the renderer's own buffer: copied
+        frame = self.renderer.render()  # the renderer's own buffer: filtered or copied
+        return fxaa(frame) if self.options.antialias == "fxaa" else frame.copy()
 
     def _trace(self, points: np.ndarray, rgba: np.ndarray) -> None:
         scene = self.renderer.scene
