@@ -69,8 +69,8 @@ def _variant(model, change):
 
 
 def test_views_that_change_with_the_pose_are_drawn_whole(through):
-    """A camera on a link, a light that casts shadows, a reflective floor, a translucent link,
-    multisampling: no backdrop, and the frames are what the GL draws."""
+    """A camera on a link, a light that casts shadows, a reflective floor, a translucent link
+    or site, multisampling: no backdrop, and the frames are what the GL draws."""
     model, sim = through
     robot_geoms = np.flatnonzero(SceneGeoms.of(model).link > 0)
     floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
@@ -88,8 +88,12 @@ def test_views_that_change_with_the_pose_are_drawn_whole(through):
     def glass(m):
         m.geom_rgba[robot_geoms[0], 3] = 0.5
 
+    def glass_site(m):
+        m.site_group[0], m.site_rgba[0] = 0, [0.2, 0.8, 0.2, 0.4]
+
     small = RenderOptions(width=64, height=48, fps=10)
-    for change in (on_link, shadow, shiny, glass):
+    assert model.nsite > 0
+    for change in (on_link, shadow, shiny, glass, glass_site):
         renderer = _renderer(_variant(model, change), small)
         try:
             assert renderer.backdrop is None, change.__name__

@@ -30,14 +30,20 @@ from sim.app.antialias import REACH, fxaa
 OPAQUE = 0.995  # MuJoCo draws a geom in its transparent pass below this alpha
 
 
-def effective_rgba(model: mujoco.MjModel) -> np.ndarray:
-    """(ngeom, 4) the colour MuJoCo draws each geom with: its own ``rgba`` unless it is the
-    default (0.5, 0.5, 0.5, 1) and the geom has a material, then the material's."""
-    rgba = model.geom_rgba.copy()
-    matid = model.geom_matid
+def effective_rgba(model: mujoco.MjModel, kind: str = "geom") -> np.ndarray:
+    """(n, 4) the colour MuJoCo draws each geom (or ``kind="site"``) with: its own ``rgba``
+    unless that is the default (0.5, 0.5, 0.5, 1) and it has a material, then the material's."""
+    rgba = getattr(model, f"{kind}_rgba").copy()
+    matid = getattr(model, f"{kind}_matid")
     default = np.all(rgba == np.float32([0.5, 0.5, 0.5, 1.0]), axis=1) & (matid >= 0)
     rgba[default] = model.mat_rgba[matid[default]]
     return rgba
+
+
+def _shown(groups: np.ndarray, visible) -> np.ndarray:
+    """Which of the elements in ``groups`` an option's group flags ``visible`` show."""
+    visible = np.asarray(visible)
+    return visible[np.clip(groups, 0, len(visible) - 1)].astype(bool)
 
 
 def static_view(model: mujoco.MjModel, camera: int) -> bool:
@@ -98,13 +104,15 @@ class Backdrop:
         hidden = np.flatnonzero(np.asarray(option.geomgroup) == 0)
         if not len(hidden):
             return None
-        group = np.clip(model.geom_group, 0, len(option.geomgroup) - 1)
-        shown = np.asarray(option.geomgroup)[group].astype(bool)
+        shown = _shown(model.geom_group, option.geomgroup)
         opaque = effective_rgba(model)[:, 3] >= OPAQUE
         static = shown & opaque & (model.body_weldid[model.geom_bodyid] == 0)
         static[recoloured] = False
         if not static.any() or np.any(shown & ~static & ~opaque):
             return None  # nothing to gain, or a translucent moving geom
+        sites = _shown(model.site_group, option.sitegroup)  # drawn with each frame
+        if np.any(effective_rgba(model, "site")[sites, 3] < OPAQUE):
+            return None
         if np.any(np.asarray(moving_rgba)[:, 3] < OPAQUE):
             return None
         backdrop = Backdrop(renderer, int(hidden[0]), static)
