@@ -38,7 +38,7 @@ def avoiding_trajectory(scenario: Scenario, validity: Validity, coarse: Validity
     robot = scenario.robot
     q_wp = shortest.nodes
     K = len(q_wp) - 1
-    if not np.any(blocked) and shortest.via == scenario.via:
+    if not np.any(blocked):
         return shortest, [np.empty((0, robot.n)) for _ in range(K)]  # the shortest path itself
     # The kept segments as they are, unsampled: concatenate() samples the whole path once.
     pieces = [

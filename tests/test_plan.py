@@ -195,16 +195,20 @@ def test_waypoint_ik_takes_the_nearest_turn_only_on_joints_that_turn_twice():
     np.testing.assert_array_equal(nearest_turn(puma, q, np.array([0, 0.5, 0, 0, 0, -2.5])), q)
 
 
-def test_with_nothing_blocked_the_avoiding_path_is_the_shortest_measured_once():
+@pytest.mark.parametrize("interpolation, via", [("cartesian", "stop"), ("cartesian", "continuous"),
+                                                ("joint", "continuous")])  # fmt: skip
+def test_with_nothing_blocked_the_avoiding_path_is_the_shortest_measured_once(interpolation, via):
     """A scene whose shortest path keeps every margin: the avoiding path is that path, its
-    measures taken over (not measured again), and they are what measuring it anew gives."""
+    measures taken over (not measured again), and they are what measuring it anew gives. Also
+    where the shortest path rests where the scenario asked for continuous via points (its
+    Cartesian lines rest at the waypoints): joined anew it is the same samples."""
     from dataclasses import replace
 
     from planners.plan import summarise
     from planners.trajectory import concatenate, unsampled
     from planners.validity import DENSE_DT
 
-    sc = replace(load_scenario(demo_scenarios()[0]), obstacles=())
+    sc = replace(load_scenario(demo_scenarios()[0]), obstacles=(), interpolation=interpolation, via=via)
     result = plan(sc)
     short, avoid = result.shortest, result.avoiding
     assert avoid.name == "avoiding" and short.name == "shortest"
