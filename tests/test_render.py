@@ -236,3 +236,32 @@ def test_the_overview_camera_frames_every_obstacle_and_waypoint():
             pts += [ob.position + r * e for e in np.vstack([np.eye(3), -np.eye(3)])]
         inside = _in_view(model, data, "overview", np.array(pts), 640 / 480)
         assert inside.all(), (sc.name, np.array(pts)[~inside])
+
+
+def test_one_run_under_both_names_is_drawn_once_and_titled_with_both(run, tmp_path, monkeypatch):
+    """Nothing blocked: the avoiding path is the shortest path and sim.evaluate hands the same
+    run for both. Its frames are drawn once (not twice), the two videos are the same file,
+    titled with both names, and the comparison shows it on both sides."""
+    from sim.app.render import write_run_videos
+
+    model, sim = run
+    options = RenderOptions(width=96, height=64, fps=10)
+    renderer = _renderer(model, options)
+    drawn = []
+    draw = renderer.draw
+    monkeypatch.setattr(renderer, "draw", lambda: drawn.append(1) or draw())
+    try:
+        titles = {"shortest": "A", "avoiding": "B"}
+        paths = write_run_videos(renderer, {"shortest": sim, "avoiding": sim}, titles, tmp_path)
+        draws = len(drawn)
+        expected = list(renderer.iter_frames(sim, "avoiding", "A = B (nothing blocked)"))
+    finally:
+        renderer.close()
+    n = len(frame_steps(sim, options.fps))
+    assert draws == n  # once per frame, not once per video
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+    _, video = read_video(paths[0])
+    _, both = read_video(paths[2])
+    assert video.shape == (n, 64, 96, 3) and both.shape == (n, 64, 192, 3)
+    assert np.abs(video.astype(int) - np.stack(expected).astype(int)).mean() < 6.0  # its title
+    assert np.abs(both[:, :, :96].astype(int) - both[:, :, 96:].astype(int)).mean() < 3.0

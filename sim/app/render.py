@@ -388,13 +388,31 @@ def write_run_videos(
     both side by side (each frame titled ``titles[name]`` with its time and the legend, in
     sync; the shorter run holds its last frame).
 
-    Frames stream to three ffmpeg encoders as they are drawn, so encoding runs beside
-    rendering (in ffmpeg's processes) and memory holds one frame per run, not the videos."""
+    Frames stream to ffmpeg encoders as they are drawn, so encoding runs beside rendering (in
+    ffmpeg's processes) and memory holds one frame per run, not the videos. Where both names
+    hold the same run (nothing was blocked, so the avoiding path is the shortest path), its
+    frames are drawn once, in the second name's colours and titled with both names, and the
+    second video is a copy of the first."""
+    import shutil
+
     (a, run_a), (b, run_b) = runs.items()
     fps = renderer.options.fps
     shape = (renderer.options.height, renderer.options.width)
-    n = max(len(frame_steps(run_a, fps)), len(frame_steps(run_b, fps)))
     paths = [folder / f"{a}.mp4", folder / f"{b}.mp4", folder / "comparison.mp4"]
+    if run_a is run_b:
+        title = f"{titles[a]} = {titles[b]} (nothing blocked)"
+        with (
+            VideoEncoder(paths[0], shape, fps) as alone,
+            VideoEncoder(paths[2], (shape[0], 2 * shape[1]), fps) as both,
+        ):
+            for frame in renderer.iter_frames(run_b, b, title):
+                alone.add(frame)
+                both.add(np.concatenate([frame, frame], axis=1))
+                if progress:
+                    progress(2)
+        shutil.copyfile(paths[0], paths[1])
+        return paths
+    n = max(len(frame_steps(run_a, fps)), len(frame_steps(run_b, fps)))
     with (
         VideoEncoder(paths[0], shape, fps) as wa,
         VideoEncoder(paths[1], shape, fps) as wb,
