@@ -57,3 +57,12 @@ def test_the_paths_figure_raises_no_numeric_warning(tmp_path):
         plots.paths_3d_plot(tmp_path / "paths.png", plans, scenario, "probe")
     assert (tmp_path / "paths.png").stat().st_size > 10_000
 
+
+
+def test_log_axes_label_decades_in_plain_text():
+    """Decades as 10 and a superscript exponent (plain text, not mathtext); anything else, and
+    what no log axis holds, unlabelled."""
+    from sim.app.plots import _power_of_ten
+
+    assert [_power_of_ten(v) for v in (1e-3, 1.0, 10.0, 1e12)] == ["10⁻³", "10⁰", "10¹", "10¹²"]
+    assert [_power_of_ten(v) for v in (2e-3, 0.0, -1.0, float("nan"), float("inf"))] == [""] * 5

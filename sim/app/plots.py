@@ -21,6 +21,27 @@ COLOURS = {"shortest": "black", "avoiding": "tab:blue"}
 MAX_BAR_STEPS = 40
 MAX_IK_PANELS = 8
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_of_ten(y: float, _pos=None) -> str:
+    """A log axis's decade label, ``10`` with its exponent in Unicode superscripts, as plain
+    text: matplotlib's own labels are mathtext, whose parser was half of the IK figure's time
+    (py-spy: 55 % of it in pyparsing), and look the same."""
+    if not np.isfinite(y) or y <= 0:
+        return ""
+    e = float(np.log10(y))
+    k = int(round(e))
+    return "10" + str(k).translate(_SUPERSCRIPT) if abs(e - k) < 1e-9 else ""
+
+
+def _decade_labels(*axes) -> None:
+    """Plain-text decade labels (:func:`_power_of_ten`) on the y axes of log plots."""
+    from matplotlib.ticker import FuncFormatter
+
+    for ax in axes:
+        ax.yaxis.set_major_formatter(FuncFormatter(_power_of_ten))
+
 
 def _margins(fig, left: float, right: float, top: float, bottom: float, **space) -> None:
     """Fixed margins [inch] around the axes grid (``space``: hspace / wspace as fractions).
@@ -185,6 +206,7 @@ def ik_convergence_plot(out: Path, order, study, solved, scenario_name: str) -> 
         for ax in (top, bottom):
             ax.grid(alpha=0.3)
             ax.minorticks_off()
+        _decade_labels(top, bottom)
     axes[0, 0].set_ylabel("position error [m]")
     axes[1, 0].set_ylabel("fitness (Eq. 5)")
     axes[0, 0].legend(fontsize=7)
@@ -224,6 +246,7 @@ def _ik_convergence_summary(out: Path, order, study, solved, scenario_name: str)
     axes[2].set(xlabel="waypoint", ylabel="final position error [m]",
                 title="the solver used (PSO + LM)")  # fmt: skip
     axes[2].grid(alpha=0.3)
+    _decade_labels(*axes)
     fig.suptitle(f"{scenario_name}: IK convergence of {len(study)} waypoints (thin: each one)")
     _margins(fig, left=0.8, right=0.2, top=0.6, bottom=0.6, wspace=0.3)
     fig.savefig(out, dpi=90)
