@@ -162,9 +162,9 @@ class Backdrop:
         front = np.flatnonzero(self._front_depth >= self.depth)
         frame = self.rgb.copy()
         frame.reshape(-1, 3)[front] = self._front.reshape(-1, 3)[front]
-        frame = np.ascontiguousarray(frame[::-1])
+        frame = frame[::-1]  # top row first: a view, copied once by whoever reads it
         if self.smooth is None:
-            return frame
+            return np.ascontiguousarray(frame)
         out = self.smooth.copy()
         if front.size:
             h, w = self.depth.shape
