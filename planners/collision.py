@@ -28,6 +28,7 @@ those differences is its ``slack`` (>= 0 free).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Sequence
@@ -266,9 +267,9 @@ class CollisionModel:
         segments: int = 1,
         margins: Margins | None = None,
         stride: int = 64,
-    ) -> tuple[np.ndarray, np.ndarray, int]:
+    ) -> tuple[np.ndarray, np.ndarray, int, int]:
         """Exact per-segment minima of the world query over samples q (m, n) of one motion,
-        solving the obstacles only at the samples that could hold a minimum
+        posing the arm and solving the obstacles only at the samples that could hold a minimum
         (:func:`planners.kernels.minima.trajectory_minima`).
 
         Args:
@@ -280,8 +281,8 @@ class CollisionModel:
 
         Returns:
             best (K, 3) [m] and at (K, 3) (the first sample holding each, -1 where a kind has
-            nothing), as the kernel returns them, and at how many samples the obstacles were
-            solved.
+            nothing), as the kernel returns them; at how many samples the obstacles were
+            solved, and at how many the arm was posed (its forward kinematics).
         """
         q = as_input(np.atleast_2d(np.asarray(q, dtype=float)))
         if segment is None:
@@ -293,7 +294,8 @@ class CollisionModel:
         slack_only = margins is not None
         return kminima.trajectory_minima(
             self.robot.chain, self.kernel_world, q, segment, int(segments), self.capsule_lever,
-            _margin_array(margins if slack_only else Margins()), slack_only, int(stride), tol,
+            self.floor_lever, self.pair_lever, _margin_array(margins if slack_only else Margins()),
+            slack_only, int(stride), tol,
         )  # fmt: skip
 
     def bounded_violations(
@@ -379,6 +381,33 @@ class CollisionModel:
                 if moved.any():
                     reach = max(t[i:e].sum() + r for e, r in zip(f[moved], radius[k][moved], strict=True))
                     lever[k, i] = 1.0 if c.prismatic[i] else reach
+        return lever
+
+    @cached_property
+    def pair_lever(self) -> np.ndarray:
+        """(P, n) per pair of the arm's own capsules that collide (``kernel_world.pairs``), a
+        bound of how fast their distance changes with joint i's motion: the sum of both
+        capsules' :attr:`capsule_lever`, except for a joint that moves every endpoint of both
+        (it moves the pair rigidly, so their distance not at all): 0."""
+        w = self.kernel_world
+        pairs = w.pairs.reshape(-1, 2)
+        joint = np.arange(self.robot.n)
+        rigid = np.minimum(w.cap_frame[pairs[:, 0]].min(axis=1), w.cap_frame[pairs[:, 1]].min(axis=1))
+        lever = self.capsule_lever[pairs[:, 0]] + self.capsule_lever[pairs[:, 1]]
+        return np.where(rigid[:, None] > joint[None, :], 0.0, lever).reshape(len(pairs), self.robot.n)
+
+    @cached_property
+    def floor_lever(self) -> np.ndarray:
+        """(F, n) per floor capsule (:attr:`floor_caps`), a bound of how fast its floor
+        distance (the height of its lower end) changes with joint i's motion: its
+        :attr:`capsule_lever`, except joint 1's, whose axis is fixed (the base frame's z axis
+        u): turning about it changes a height by at most sqrt(1 - u_z^2) of the motion,
+        sliding along it by |u_z| (a vertical first axis: 0 and 1)."""
+        lever = self.capsule_lever[self.floor_caps].copy()
+        if lever.size:
+            u_z = float(self.robot.chain.base[2, 2])
+            tilt = abs(u_z) if self.robot.chain.prismatic[0] else math.sqrt(max(0.0, 1.0 - u_z * u_z))
+            lever[:, 0] *= min(1.0, tilt + 1e-12)  # the rounding of u_z, on the safe side
         return lever
 
     @cached_property

@@ -176,7 +176,7 @@ class Validity:
             segment, K = np.zeros(len(t), dtype=np.int64), 1
         else:
             segment, K = segment_index(np.asarray(times, dtype=float), t), len(times) - 1
-        best, _, measured = self.world.minima(q, segment, K)
+        best, _, measured, _ = self.world.minima(q, segment, K)
         return DenseCheck(t, q, ee, segment, best[:, 0].copy(), best[:, 1].copy(),
                           best[:, 2].copy(), self.range_violation(q), self.margins,
                           measured)  # fmt: skip
@@ -186,7 +186,7 @@ class Validity:
         exact minimum, with the sample that holds it): a search's test of a candidate, where
         the per-kind distances are not needed."""
         _, q, _ = self._samples(traj, DENSE_DT, DENSE_EE_STEP)
-        best, at, _ = self.world.minima(q, margins=self.margins)
+        best, at, _, _ = self.world.minima(q, margins=self.margins)
         k = max(int(at[0, 0]), 0)
         slack = float(best[0, 0])
         free = slack >= 0.0 and float(self.range_violation(q).max()) <= JOINT_RANGE_TOL

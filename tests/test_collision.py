@@ -194,12 +194,13 @@ def _worlds():
 def test_minima_are_those_of_measuring_every_sample():
     """CollisionModel.minima (branch and bound on certified motion) gives, per segment, the
     same minimum of every kind, and of the slack, as the world query of every sample, and the
-    same first sample holding it, to the bit; while solving the obstacles at few samples."""
+    same first sample holding it, to the bit; while solving the obstacles at few samples, and
+    posing the arm at fewer than all."""
     from planners.collision import Margins
 
     margins = Margins(0.02, 0.01, 0.005)
     rng = np.random.default_rng(11)
-    solved = total = 0
+    solved = posed_all = total = 0
     for name, obstacles in _worlds().items():
         robot = get_robot(name)
         model = CollisionModel.make(robot, obstacles)
@@ -211,28 +212,30 @@ def test_minima_are_those_of_measuring_every_sample():
             segment = np.sort(segment)
             every = model.world(q)
             slack = model.slack(q, margins)
-            best, at, measured = model.minima(q, segment, K, stride=int(rng.integers(8, 100)))
+            best, at, measured, posed = model.minima(q, segment, K, stride=int(rng.integers(8, 100)))
             for c, kind in enumerate([every.obstacle, every.floor, every.self]):
                 for k in range(K):
                     rows = np.flatnonzero(segment == k)
                     j = rows[np.argmin(kind[rows])]
                     assert best[k, c] == kind[j] and at[k, c] == j, (name, trial, c, k)
-            one, first, _ = model.minima(q, margins=margins)
+            one, first, _, posed_slack = model.minima(q, margins=margins)
             assert one[0, 0] == slack.min() and first[0, 0] == np.argmin(slack), (name, trial)
             solved += measured
+            posed_all += posed + posed_slack
             total += len(q)
     assert solved < 0.5 * total  # what it is for: most samples' obstacles never solved
+    assert posed_all < 1.5 * total  # and many samples never posed (of 2 x total)
 
 
 def test_minima_of_an_empty_world_and_of_no_samples():
     robot = get_robot("vx300")
     model = CollisionModel.make(robot, [], floor=False)
     q = _wandering(robot, np.random.default_rng(2), 200)
-    best, at, _ = model.minima(q)
+    best, at, _, _ = model.minima(q)
     assert best[0, 0] == np.inf and at[0, 0] == -1 and best[0, 1] == np.inf
     assert best[0, 2] == model.world(q).self.min()
-    best, at, measured = CollisionModel.make(robot, _worlds()["vx300"]).minima(q[:0])
-    assert np.all(best == np.inf) and np.all(at == -1) and measured == 0
+    best, at, measured, posed = CollisionModel.make(robot, _worlds()["vx300"]).minima(q[:0])
+    assert np.all(best == np.inf) and np.all(at == -1) and measured == posed == 0
 
 
 def test_capsule_lever_bounds_every_capsule_point():

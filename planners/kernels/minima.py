@@ -7,15 +7,14 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.distance import capsule_obstacle
+from planners.kernels.distance import capsule_obstacle, segment_segment
 from planners.kernels.world import (
     SKIP_GUARD,
+    _sphere_gap,
     arm_pose,
     configuration_query,
-    floor_distance,
     obstacle_distance,
     scratch,
-    self_distance,
 )
 
 
@@ -52,28 +51,86 @@ def _may_reach(near, anchor, lever, moving, q, j, target, tol):
     return False
 
 
+@kernel(refcounts=False)
+def _posed(world, p0, p1, limit, floor_at, self_at):
+    """The floor and self distances of one posed sample (capsules p0, p1 (C, 3)), as
+    :func:`planners.kernels.world.floor_distance` and :func:`~planners.kernels.world.
+    self_distance` compute them (the same bits; the arm's own pairs exact below ``limit``),
+    keeping each floor capsule's distance in floor_at (F,) and each pair's distance, or the
+    lower bound it was skipped at, in self_at (P,): the anchor of :func:`_rest_lower`."""
+    floor = np.inf
+    radii = world.radius
+    for j in range(world.floor_caps.shape[0]):
+        f = world.floor_caps[j]
+        v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
+        floor_at[j] = v
+        floor = min(floor, v)
+    self_d = np.inf
+    for j in range(world.pairs.shape[0]):
+        i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
+        r01 = radii[i0] + radii[i1]
+        gap = _sphere_gap(p0, p1, i0, i1) - r01
+        if gap >= min(self_d, limit):
+            self_at[j] = gap
+            continue
+        v = segment_segment(
+            p0[i0, 0], p0[i0, 1], p0[i0, 2], p1[i0, 0], p1[i0, 1], p1[i0, 2],
+            p0[i1, 0], p0[i1, 1], p0[i1, 2], p1[i1, 0], p1[i1, 1], p1[i1, 2],
+        ) - r01  # fmt: skip
+        self_at[j] = v
+        if v < self_d:
+            self_d = v
+    return floor, self_d
+
+
+@kernel(refcounts=False)
+def _rest_lower(q, j, posed, floor_at, self_at, floor_lever, pair_lever):
+    """Lower bounds of sample j's floor and self distances [m] from those of the posed sample
+    ``posed`` (:func:`_posed`): a floor capsule's distance shrinks by no more than
+    ``sum_i floor_lever[k, i] |dq_i|``, a pair's by no more than ``sum_i pair_lever[k, i]
+    |dq_i|`` (:attr:`planners.collision.CollisionModel.floor_lever`, ``pair_lever``)."""
+    floor = np.inf
+    for k in range(floor_lever.shape[0]):
+        b = 0.0
+        for i in range(q.shape[1]):
+            b += floor_lever[k, i] * abs(q[j, i] - q[posed, i])
+        floor = min(floor, floor_at[k] - b)
+    self_d = np.inf
+    for k in range(pair_lever.shape[0]):
+        b = 0.0
+        for i in range(q.shape[1]):
+            b += pair_lever[k, i] * abs(q[j, i] - q[posed, i])
+        self_d = min(self_d, self_at[k] - b)
+    return floor, self_d
+
+
 @kernel(nogil=True)
-def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, stride, tol):
+def trajectory_minima(chain, world, q, segment, K, lever, floor_lever, pair_lever, margins, slack_only,
+                      stride, tol):  # fmt: skip
     """Exact per-segment minima of the world query over a trajectory's samples q (m, n),
     solving the obstacles (the costly part: golden-section searches) only at the samples that
     could hold a minimum (branch and bound on certified motion).
 
-    Every sample gets its forward kinematics and its exact floor and self distances; the
-    capsules fixed in the base keep the same obstacle distances, measured once. Between two
-    configurations no point of capsule c moves more than ``sum_i lever[c, i] |dq_i|`` (the
-    bound :mod:`planners.kernels.rrt` certifies its edges with, per capsule), so its obstacle
-    distances change by no more than that. A first pass measures every ``stride``-th sample
+    The capsules fixed in the base keep the same obstacle distances, measured once. Between
+    two configurations no point of capsule c moves more than ``sum_i lever[c, i] |dq_i|`` (the
+    bound :mod:`planners.kernels.rrt` certifies its edges with, per capsule), so its distances
+    to an obstacle change by no more than that; its floor distance and a pair of the arm's own
+    capsules' distance change by no more than ``floor_lever``'s and ``pair_lever``'s sums,
+    which leave out what cannot change them. A first pass measures every ``stride``-th sample
     whole (and the last), which bounds each minimum from above; the second walks the samples
-    in order and solves a sample's obstacles only where their lower bound, from the last
-    sample solved, does not exceed by more than ``tol`` [m] (the query's own error: its
-    golden-section bracket) what its segment's minimum could still be. A sample left out
-    therefore cannot hold a smaller value: the minima, and the first sample holding each, are
-    those of measuring every sample.
+    in order. A sample is posed (its forward kinematics, its exact floor and self distances)
+    only where their lower bounds from the last posed sample do not exceed, by more than
+    SKIP_GUARD, what its segment's minima could still be; its obstacles are solved only where
+    their lower bound from the last sample solved does not exceed it by more than ``tol`` [m]
+    (the query's own error: its golden-section bracket). A sample left out therefore cannot
+    hold a smaller value: the minima, and the first sample holding each, are those of
+    measuring every sample.
 
     Args:
         segment: (m,) int64, nondecreasing: the segment (0 ... K - 1) each sample belongs to.
         lever: (C, n) the motion bound's weights per capsule
-            (planners.collision.CollisionModel.capsule_lever).
+            (planners.collision.CollisionModel.capsule_lever); floor_lever (F, n) per floor
+            capsule, pair_lever (P, n) per pair (CollisionModel.floor_lever, pair_lever).
         margins: (3,) [m] obstacle, floor and self margins (used with slack_only).
         slack_only: minimise only the slack (min over kinds of distance - margin), as the
             query computes it; else the obstacle, floor and self distances.
@@ -82,10 +139,11 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
         best (K, 3) [m]: per segment the smallest obstacle, floor and self distance (slack_only:
         the slack in column 0, the other columns +inf); at (K, 3) int64: the first sample
         holding each (-1 where a kind has nothing); the number of samples whose obstacles were
-        solved.
+        solved, and the number posed.
     """
     m, n = q.shape
     C, O = world.cap_frame.shape[0], world.shape.shape[0]
+    F, P = world.floor_caps.shape[0], world.pairs.shape[0]
     mo, mf, ms = margins[0], margins[1], margins[2]
     best = np.full((K, 3), np.inf)
     at = np.full((K, 3), -1, dtype=np.int64)
@@ -95,7 +153,11 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
     solved = np.zeros(m, dtype=np.bool_)
     work = scratch(n, C, world.shape.shape[0])
     if m == 0:
-        return best, at, 0
+        return best, at, 0, 0
+    # The last posed sample's floor distance per floor capsule and distance (or lower bound)
+    # per pair of the arm's own capsules.
+    floor_at = np.empty(world.floor_caps.shape[0])
+    self_at = np.empty(world.pairs.shape[0])
     # The capsules no joint moves (fixed in the base, a row of zero levers): the same
     # endpoints, so the same distances, everywhere.
     moving = np.zeros(C, dtype=np.bool_)
@@ -119,6 +181,7 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
     obstacle_col = m - m
     floor_col, self_col = obstacle_col + 1, obstacle_col + 2
     first = np.arange(0, m, max(1, stride))
+    count = 0  # the samples posed (forward kinematics)
     for r in range(first.shape[0] + 1):
         j = first[r] if r < first.shape[0] else m - 1
         if solved[j]:
@@ -126,25 +189,49 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
         out = configuration_query(chain, world, q, j, margins, np.inf, slack_only, np.inf, work)
         _capsule_minima(work.pair, near, j)
         solved[j] = True
+        count += 1
         if slack_only:
             _keep(best, at, segment[j], obstacle_col, out[7], j)
         else:
             _keep(best, at, segment[j], obstacle_col, out[0], j)
             _keep(best, at, segment[j], floor_col, out[3], j)
             _keep(best, at, segment[j], self_col, out[5], j)
-    anchor = obstacle_col  # 0
+    anchor = obstacle_col  # 0: the last sample whose obstacles were solved
+    posed = anchor  # the last sample posed: samples 0 and every solved one
+    arm_pose(chain, world, q, posed, work)
+    _posed(world, work.p0, work.p1, np.inf, floor_at, self_at)
+    count += 1
     for j in range(1, m):
         if solved[j]:
-            anchor = j
+            anchor = posed = j
+            arm_pose(chain, world, q, j, work)
+            _posed(world, work.p0, work.p1, np.inf, floor_at, self_at)
+            count += 1
             continue
         s = segment[j]
+        # Left unposed where neither its floor nor its self distance can come below the
+        # segment's minima so far (slack_only: the slack's), nor its obstacles (as below).
+        floor_low, self_low = _rest_lower(q, j, posed, floor_at, self_at, floor_lever, pair_lever)
+        if slack_only:
+            far = min(floor_low - mf, self_low - ms, still - mo) > best[s, 0] + SKIP_GUARD
+            target = best[s, 0] + mo
+        else:
+            # (a kind the arm has none of, +inf everywhere, never holds a new minimum)
+            far = ((F == 0 or floor_low > best[s, 1] + SKIP_GUARD)
+                   and (P == 0 or self_low > best[s, 2] + SKIP_GUARD))  # fmt: skip
+            target = best[s, 0]
+        if far and not (O > 0 and _may_reach(near, anchor, lever, moving, q, j, target, tol)):
+            if not slack_only:
+                _keep(best, at, s, obstacle_col, still, j)  # no moving capsule comes nearer
+            continue
         arm_pose(chain, world, q, j, work)
-        floor = floor_distance(world, work.p0, work.p1)[0]
+        posed = j
+        count += 1
         # The arm's own pairs only where they could hold a new minimum: exact below the
         # segment's smallest so far (slack_only: of the slack, plus the self margin), plus
         # SKIP_GUARD so that no rounding of the sum can leave out a pair that would.
         below = best[s, 0] + ms if slack_only else best[s, 2]
-        self_d = self_distance(world, work.p0, work.p1, below + SKIP_GUARD)[0]
+        floor, self_d = _posed(world, work.p0, work.p1, below + SKIP_GUARD, floor_at, self_at)
         rest = min(floor - mf, self_d - ms, still - mo)  # the slack but for moving capsules
         if slack_only:
             target = min(best[s, 0], rest) + mo  # obstacles matter only below this
@@ -169,4 +256,4 @@ def trajectory_minima(chain, world, q, segment, K, lever, margins, slack_only, s
     measured = 0
     for j in range(m):
         measured += solved[j]
-    return best, at, measured
+    return best, at, measured, count
