@@ -198,6 +198,14 @@ def concatenate(trajectories: Sequence[Trajectory], via: str | None = None) -> T
     )
 
 
+# A continuous via velocity halved below this fraction of its joint's velocity limit becomes a
+# stop. It used to be halved down to 1e-9 rad/s, about 30 halvings, each re-timing the segments
+# that share it: a detour whose via points sit against a joint's limit (the quintic between
+# them overshoots the range whatever the velocity) took 55-112 re-timings (39-78 ms, on 3 of
+# seed 5151's 120 scenes). 1 % of the limit is at most 7 halvings.
+VIA_STOP = 0.01
+
+
 def _check_nodes(q_nodes, limits: Limits) -> np.ndarray:
     W = np.asarray(q_nodes, dtype=float)
     if W.ndim != 2 or W.shape[0] < 2:
@@ -269,9 +277,10 @@ def joint_trajectory(
                         raise TrajectoryError("the segment overshoots the joint range")
             except TrajectoryError:
                 # No duration fits these boundary velocities: halve the via velocities at the
-                # segment's ends (to zero, a stop, in the end) and redo from the first segment
-                # that shares them.
-                V[k : k + 2] = np.where(np.abs(V[k : k + 2]) > 1e-9, 0.5 * V[k : k + 2], 0.0)
+                # segment's ends (to zero, a stop, once below VIA_STOP of the joint's limit)
+                # and redo from the first segment that shares them.
+                halved = 0.5 * V[k : k + 2]
+                V[k : k + 2] = np.where(np.abs(halved) > VIA_STOP * limits.velocity, halved, 0.0)
                 k = max(k - 1, 0)
                 segments = segments[:k]
                 continue

@@ -14,8 +14,10 @@ import pytest
 from planners import get_robot
 from planners.errors import PlanningError
 from planners.generate import SuiteOptions, generate_suite
+from planners.quintic import rest_to_rest_duration
 from planners.scenario import scenario_from_dict
-from planners.trajectory import joint_trajectory
+from planners.segments import REST, via_velocities
+from planners.trajectory import VIA_STOP, joint_trajectory
 from planners.validity import JOINT_RANGE_TOL
 from sim.evaluate import evaluate
 
@@ -60,7 +62,7 @@ def test_continuous_vias_never_leave_the_joint_range():
     robot = get_robot("puma560")
     lim = robot.qlim
     rng = np.random.default_rng(0)
-    overshot = 0
+    overshot = halvings = 0
     for _ in range(40):
         W = rng.uniform(lim[:, 0], lim[:, 1], (4, 6))
         W[1] = lim[:, 1] - rng.uniform(0.0, 0.2, 6)
@@ -75,7 +77,28 @@ def test_continuous_vias_never_leave_the_joint_range():
             lo, hi = seg.position_range()
             assert np.all(hi <= lim[:, 1] + 1e-12) and np.all(lo >= lim[:, 0] - 1e-12)
         assert robot.limits.within(*tr.peaks(), rel=1e-9)
+        halvings = max(halvings, _via_halvings(tr, W, robot.limits))
     assert overshot >= 10
+    assert 2 <= halvings <= 7  # halved where it overshoots, then a stop below VIA_STOP of the limit
+
+
+def _via_halvings(tr, W, limits) -> int:
+    """The most times any via velocity of ``tr`` (through nodes W) was halved from the
+    mean-slope rule's; a velocity is either that rule's, or that halved h times and still above
+    VIA_STOP of its joint's limit, or a stop."""
+    rest = np.array([max(rest_to_rest_duration(W[k + 1] - W[k], limits), REST)
+                     for k in range(len(W) - 1)])  # fmt: skip
+    rule = via_velocities(W, rest, limits)
+    most = 0
+    for k, seg in enumerate(tr.segments[1:], start=1):
+        v = seg.evaluate(np.zeros(1))[1][0]
+        moving = v != 0.0
+        h = np.round(np.log2(rule[k][moving] / v[moving]))
+        assert np.allclose(v[moving] * 2.0**h, rule[k][moving], rtol=1e-12)
+        halved = h > 0
+        assert np.all(np.abs(v[moving][halved]) > VIA_STOP * limits.velocity[moving][halved])
+        most = max(most, int(h.max(initial=0)))
+    return most
 
 
 # Found by a search over random pairs of low waypoints (seed 5, the first of three): the
