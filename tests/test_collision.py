@@ -238,6 +238,43 @@ def test_minima_of_an_empty_world_and_of_no_samples():
     assert np.all(best == np.inf) and np.all(at == -1) and measured == posed == 0
 
 
+def _pair_distance(p0, p1, r, i, j):
+    """Distances (m,) between capsules i and j of endpoints p0, p1 (m, C, 3), radii r (C,)."""
+    from planners.kernels.distance import segment_segment_many
+
+    ends = (np.ascontiguousarray(x[:, c]) for c in (i, j) for x in (p0, p1))
+    return segment_segment_many(*ends) - r[i] - r[j]
+
+
+def test_pair_and_floor_levers_bound_those_distances():
+    """Between two configurations, a pair of the arm's capsules' distance changes by no more
+    than sum_i pair_lever[p, i] |dq_i|, a floor capsule's floor distance by no more than
+    floor_lever's (what the dense checks' unposed samples rest on), and both are tighter than
+    the capsules' own levers: the joints that move a pair rigidly, and the vertical first axis
+    for the floor, count for nothing."""
+    rng = np.random.default_rng(4)
+    for name in ("puma560", "vx300", "panda", "ur5e"):
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, [])
+        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (500, robot.n))
+        b = a + rng.normal(0.0, 0.3, a.shape)
+        pairs, floor = model.kernel_world.pairs, model.floor_caps
+        assert len(pairs) and len(floor), name
+        pa0, pa1, r = model.capsule_segments(a)
+        pb0, pb1, _ = model.capsule_segments(b)
+
+        for k, (i, j) in enumerate(pairs):
+            change = np.abs(_pair_distance(pb0, pb1, r, i, j) - _pair_distance(pa0, pa1, r, i, j))
+            assert np.all(change <= np.abs(b - a) @ model.pair_lever[k] + 1e-12), (name, k)
+        for k, c in enumerate(floor):
+            low_a = np.minimum(pa0[:, c, 2], pa1[:, c, 2])
+            low_b = np.minimum(pb0[:, c, 2], pb1[:, c, 2])
+            assert np.all(np.abs(low_b - low_a) <= np.abs(b - a) @ model.floor_lever[k] + 1e-12)
+        assert np.all(model.floor_lever[:, 0] < 1e-9), name  # every arm here stands upright
+        both = model.capsule_lever[pairs[:, 0]] + model.capsule_lever[pairs[:, 1]]
+        assert np.all(model.pair_lever <= both) and np.any(model.pair_lever < both), name
+
+
 def test_capsule_lever_bounds_every_capsule_point():
     """No point of capsule c moves farther than sum_i capsule_lever[c, i] |dq_i| between two
     configurations (what the minima and the RRT's certified lines rest on); the capsules fixed
