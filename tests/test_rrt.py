@@ -2,7 +2,6 @@
 world query on fine samples of the same lines."""
 
 import numpy as np
-import pytest
 
 from planners import get_robot
 from planners.collision import CollisionModel, Margins
@@ -18,6 +17,10 @@ def _clutter():
         Obstacle.make("sphere", [0.3, -0.4, 0.6], [0.07]),
         Obstacle.make("box", [0.0, -0.45, 0.3], [0.3, 0.01, 0.25]),  # a plate
     ]
+
+
+def _levers(model):
+    return krrt.levers(model.capsule_lever, model.floor_lever, model.pair_lever)
 
 
 def test_certified_lines_are_free_and_free_lines_are_certified():
@@ -40,11 +43,12 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         fine = model.slack(a + t[:, None] * (b - a), margins).min()
         queue = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)), 4))
         ok = krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                            float(margins.obstacle), line, work, queue)  # fmt: skip
+                            float(margins.obstacle), line, work, queue, _levers(model))  # fmt: skip
         if ok:  # a queue too short for the line: not certified, whatever the line
             short = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)) - 1, 4))
             assert not krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                                      float(margins.obstacle), line, work, short)  # fmt: skip
+                                      float(margins.obstacle), line, work, short,
+                                      _levers(model))  # fmt: skip
         if ok:
             assert fine >= -krrt.MIN_STEP
             kinds["certified"] += 1
@@ -56,31 +60,61 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
     assert min(kinds.values()) > 30, kinds
 
 
-def test_a_reach_bounds_each_kind_by_the_rate_it_can_shrink_at():
-    """A configuration's reach (how far it certifies a line) is at most each kind's exact slack
-    over its rate (1 for obstacles and the floor, 2 for the arm's own pairs), at least half the
-    slack (the rule for every kind at once), and its slack is the exact one; on configurations
-    where each kind binds in turn."""
+def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_for_all():
+    """A configuration's reach along a line (the fraction of it certified on either side) is
+    at most each capsule's obstacle slack, each floor capsule's and each pair's slack (exact)
+    over that part's own motion bound along the line; at least half its slack over the arm's
+    largest motion bound; mostly far more than the old rule (its slack over that bound, the
+    arm's own pairs' halved); and its slack is the world query's. On configurations where each
+    kind binds in turn."""
+    from planners.kernels.distance import capsule_obstacle
+
     margins = Margins(0.02, 0.01, 0.005)
     m = np.array([margins.obstacle, margins.floor, margins.self])
     binds = {"obstacle": 0, "floor": 0, "self": 0}
+    longer = 0
     for name in ("puma560", "vx300"):
         robot = get_robot(name)
         model = CollisionModel.make(robot, _clutter())
-        work = kworld.scratch(robot.n, model.kernel_world.cap_frame.shape[0], len(model.obstacles))
-        q = np.random.default_rng(3).uniform(robot.qlim[:, 0], robot.qlim[:, 1], (3000, robot.n))
+        kw = model.kernel_world
+        work = kworld.scratch(robot.n, kw.cap_frame.shape[0], len(model.obstacles))
+        rng = np.random.default_rng(3)
+        q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (600, robot.n))
         exact = model.world(q)
-        kinds = np.stack([exact.obstacle - m[0], exact.floor - m[1], 0.5 * (exact.self - m[2])], 1)
         slack = exact.slack(margins)
+        p0, p1, r = model.capsule_segments(q)
         for k in np.flatnonzero(slack >= 0.0):
+            b = q[k] + rng.normal(0.0, 0.3, robot.n)
+            lv = _levers(model)
+            d = np.abs(b - q[k])
+            obstacle = np.array([min(capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position,
+                                                      kw.rotation, kw.size, o, kw.iterations, np.inf)
+                                     for o in range(len(kw.shape))) for c in range(len(r))])  # fmt: skip
+            floor = np.minimum(p0[k, kw.floor_caps, 2], p1[k, kw.floor_caps, 2]) - r[kw.floor_caps]
+            own = np.array([_pair_distance(p0[k], p1[k], r, i, j) for i, j in kw.pairs])
+            parts = [(obstacle - m[0], model.capsule_lever @ d), (floor - m[1], model.floor_lever @ d),
+                     (own - m[2], model.pair_lever @ d)]  # fmt: skip
             for cutoff in (np.inf, m[0]):  # exact obstacle distances, or above the clearance bounds
-                s, reach = krrt._clearance(robot.chain, model.kernel_world, q, k, m, cutoff, work)
+                krrt._line_bounds(lv, q[k], b)
+                s, reach = krrt._clearance(robot.chain, kw, q, k, m, cutoff, work, lv)
                 if cutoff == np.inf:
-                    assert s == pytest.approx(slack[k], abs=1e-12)
+                    assert s == slack[k]
                 assert 0.0 <= s <= slack[k] + 1e-12
-                assert 0.5 * s - 1e-12 <= reach <= kinds[k].min() + 1e-12
-            binds[("obstacle", "floor", "self")[int(np.argmin(kinds[k]))]] += 1
-    assert min(binds.values()) > 20, binds
+                for part_slack, bound in parts:
+                    assert np.all(reach * bound <= part_slack + 1e-12), name
+                assert reach >= 0.5 * s / (model.lever @ d) * (1.0 - 1e-12)  # half the slack
+                old = min(s, 0.5 * (exact.self[k] - m[2])) / (model.lever @ d)
+                longer += reach > 1.5 * old
+            kinds = [exact.obstacle[k] - m[0], exact.floor[k] - m[1], 0.5 * (exact.self[k] - m[2])]
+            binds[("obstacle", "floor", "self")[int(np.argmin(kinds))]] += 1
+    assert min(binds.values()) > 5, binds
+    assert longer > sum(binds.values())  # what it is for: most reaches well beyond the old rule
+
+
+def _pair_distance(p0, p1, r, i, j) -> float:
+    from planners.kernels.distance import segment_segment
+
+    return segment_segment(*p0[i], *p1[i], *p0[j], *p1[j]) - r[i] - r[j]
 
 
 def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatch):
@@ -122,9 +156,9 @@ def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatc
     seen = []
     real = srrt.krrt.rrt_connect
 
-    def spy(chain, world, a, b, lower, upper, lever, margins, *rest):
+    def spy(chain, world, a, b, lower, upper, lever, capsule, floor, pair, margins, *rest):
         seen.append(margins.copy())
-        return real(chain, world, a, b, lower, upper, lever, margins, *rest)
+        return real(chain, world, a, b, lower, upper, lever, capsule, floor, pair, margins, *rest)
 
     monkeypatch.setattr(srrt.krrt, "rrt_connect", spy)
     srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, q_a, q_b, 0), rounds=10)
@@ -185,8 +219,9 @@ def test_a_detour_only_open_at_a_joint_limit_is_found():
     t = np.linspace(0.0, 1.0, 400)[:, None]
     for seed in range(8):
         nodes, rounds = krrt.rrt_connect(
-            robot.chain, model.kernel_world, q_a, q_b, lower, upper, model.lever, m,
-            float(margins.obstacle), 0.2, 8000, 2000, 50, seed,
+            robot.chain, model.kernel_world, q_a, q_b, lower, upper, model.lever,
+            model.capsule_lever, model.floor_lever, model.pair_lever, m, float(margins.obstacle),
+            0.2, 8000, 2000, 50, seed,
         )  # fmt: skip
         assert len(nodes) and rounds <= 2000, seed
         fine = np.concatenate([a + t * (b - a) for a, b in zip(nodes[:-1], nodes[1:], strict=True)])

@@ -7,14 +7,15 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.distance import capsule_obstacle, segment_segment
+from planners.kernels.distance import capsule_obstacle
 from planners.kernels.world import (
     SKIP_GUARD,
-    _sphere_gap,
     arm_pose,
     configuration_query,
+    floor_each,
     obstacle_distance,
     scratch,
+    self_each,
 )
 
 
@@ -58,29 +59,7 @@ def _posed(world, p0, p1, limit, floor_at, self_at):
     self_distance` compute them (the same bits; the arm's own pairs exact below ``limit``),
     keeping each floor capsule's distance in floor_at (F,) and each pair's distance, or the
     lower bound it was skipped at, in self_at (P,): the anchor of :func:`_rest_lower`."""
-    floor = np.inf
-    radii = world.radius
-    for j in range(world.floor_caps.shape[0]):
-        f = world.floor_caps[j]
-        v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
-        floor_at[j] = v
-        floor = min(floor, v)
-    self_d = np.inf
-    for j in range(world.pairs.shape[0]):
-        i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
-        r01 = radii[i0] + radii[i1]
-        gap = _sphere_gap(p0, p1, i0, i1) - r01
-        if gap >= min(self_d, limit):
-            self_at[j] = gap
-            continue
-        v = segment_segment(
-            p0[i0, 0], p0[i0, 1], p0[i0, 2], p1[i0, 0], p1[i0, 1], p1[i0, 2],
-            p0[i1, 0], p0[i1, 1], p0[i1, 2], p1[i1, 0], p1[i1, 1], p1[i1, 2],
-        ) - r01  # fmt: skip
-        self_at[j] = v
-        if v < self_d:
-            self_d = v
-    return floor, self_d
+    return floor_each(world, p0, p1, floor_at), self_each(world, p0, p1, limit, self_at)
 
 
 @kernel(refcounts=False)

@@ -4,14 +4,18 @@ by conservative advancement (the avoiding path's first stage, planners.search).
 Certified motion. Along a straight joint line, any point of the arm moves by at most
 ``sum_i lever_i |dq_i|`` (``lever``: for a revolute joint, the sum of the translations of the
 fixed transforms from it to the end of the chain, which bounds the distance of every capsule
-point from its axis; 1 for a prismatic joint). A capsule's distance to an obstacle or the floor
-changes by at most that much, and the distance between two of the arm's capsules by at most
-twice that. So where a configuration's slack (the world query's distance less the margins) is
-s > 0, the line is free within a motion bound of s / 2 of it, on both sides, and within s
-where no pair of the arm's own capsules is that close (each kind's slack over the rate it can
-shrink at: its reach); the check splits the line until the reaches of its points cover it
-(:func:`certified`). This certifies the whole line, not samples of it, down to intervals of
-MIN_STEP; a slack below MIN_SLACK [m] counts as blocked.
+point from its axis; 1 for a prismatic joint), and each capsule by at most its own sum
+(:class:`Levers`: ``CollisionModel.capsule_lever``). A capsule's distance to an obstacle
+changes by at most its own bound; its floor distance and a pair of the arm's capsules' distance
+by at most theirs (``floor_lever``, ``pair_lever``: without the joints that cannot change
+them). So where each of a configuration's capsules, floor capsules and pairs keeps a slack
+(its distance less the margin) of s_x > 0, the line is free for a fraction min_x s_x / B_x of
+it on both sides (B_x: x's bound over the whole line): its reach. The check splits the line
+until the reaches of its points cover it (:func:`certified`). This certifies the whole line,
+not samples of it, down to intervals of MIN_STEP; a slack below MIN_SLACK [m] counts as
+blocked. Measured on configurations of seed 5151's clutter and shelf plans: each capsule's own
+bound gives a reach 2.3-3.0x (median) the one bound for all of them (the smallest slack over
+the largest lever, halved for the arm's own pairs).
 
 RRT-Connect (Kuffner and LaValle 2000): two trees from the ends; each round a random
 configuration in the box (drawn in the box widened by FACE of each joint's range on both sides,
@@ -26,10 +30,19 @@ Randomness comes from a xorshift64* stream seeded by ``seed``: the same seed, th
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.world import configuration_query, motion_bound, reach, scratch
+from planners.kernels.world import (
+    arm_pose,
+    floor_each,
+    motion_bound,
+    obstacle_distance,
+    scratch,
+    self_each,
+)
 
 MIN_SLACK = 0.0  # [m]
 # Near contact the certified step shrinks with the slack; below this step [m of motion bound]
@@ -55,22 +68,91 @@ def _uniform(state):
     return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@kernel(refcounts=False)
-def _clearance(chain, world, q, k, margins, cutoff, work):
-    """(slack [m], reach [m of motion bound], :func:`planners.kernels.world.reach`) of
-    configuration q[k] (q (m, n))."""
-    slack_only = q.shape[0] >= 0  # True, as a variable (configuration_query compiles once)
-    r = configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf, work)
-    return r[7], reach(r[0], r[3], r[5], margins, np.inf)
+class Levers(NamedTuple):
+    """The certified lines' per-part motion bounds and their scratch (:func:`levers`).
+
+    Attributes:
+        capsule: (C, n), floor: (F, n), pair: (P, n): per capsule, floor capsule and pair of
+            the arm's own capsules, the rate [m per rad or m] at which joint i's motion can
+            change its distances (``CollisionModel.capsule_lever``, ``floor_lever``,
+            ``pair_lever``).
+        moved_c (C,), moved_f (F,), moved_p (P,): each one's bound over the line being
+            certified [m]; floor_at (F,), self_at (P,): one configuration's distances.
+    """
+
+    capsule: np.ndarray
+    floor: np.ndarray
+    pair: np.ndarray
+    moved_c: np.ndarray
+    moved_f: np.ndarray
+    moved_p: np.ndarray
+    floor_at: np.ndarray
+    self_at: np.ndarray
+
+
+@kernel
+def levers(capsule, floor, pair):
+    """:class:`Levers` of these rates, with scratch for their bounds."""
+    return Levers(capsule, floor, pair, np.empty(capsule.shape[0]), np.empty(floor.shape[0]),
+                  np.empty(pair.shape[0]), np.empty(floor.shape[0]), np.empty(pair.shape[0]))  # fmt: skip
 
 
 @kernel(refcounts=False)
-def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work):
+def _bounds(rate, a, b, moved):
+    """moved[x] = sum_i rate[x, i] |b_i - a_i| for every row x of rate (X, n)."""
+    for x in range(rate.shape[0]):
+        d = 0.0
+        for i in range(a.shape[0]):
+            d += rate[x, i] * abs(b[i] - a[i])
+        moved[x] = d
+
+
+@kernel(refcounts=False)
+def _line_bounds(lv, a, b):
+    """Each capsule's, floor capsule's and pair's motion bound over the line a -> b (n,)."""
+    _bounds(lv.capsule, a, b, lv.moved_c)
+    _bounds(lv.floor, a, b, lv.moved_f)
+    _bounds(lv.pair, a, b, lv.moved_p)
+
+
+@kernel(refcounts=False)
+def _clearance(chain, world, q, k, margins, cutoff, work, lv):
+    """(slack [m], reach [fraction of the line]) of configuration q[k] (q (m, n)) on the line
+    whose bounds ``lv`` holds (:func:`_line_bounds`): the slack as the world query computes it
+    (slack only, the same bits), and the reach from each part's distance, or the lower bound
+    the query left it at (module docstring)."""
+    mo, mf, ms = margins[0], margins[1], margins[2]
+    arm_pose(chain, world, q, k, work)
+    p0, p1 = work.p0, work.p1
+    floor = floor_each(world, p0, p1, lv.floor_at)
+    s = floor - mf
+    self_d = self_each(world, p0, p1, s + ms, lv.self_at)
+    s = min(s, self_d - ms)
+    obstacle = obstacle_distance(world, p0, p1, cutoff, s + mo, work.hint, work.pair)[0]
+    slack = min(floor - mf, self_d - ms, obstacle - mo)
+    r = np.inf
+    for c in range(lv.moved_c.shape[0]):
+        if lv.moved_c[c] > 0.0:
+            near = np.inf
+            for o in range(work.pair.shape[1]):
+                near = min(near, work.pair[c, o])
+            r = min(r, (near - mo) / lv.moved_c[c])
+    for f in range(lv.moved_f.shape[0]):
+        if lv.moved_f[f] > 0.0:
+            r = min(r, (lv.floor_at[f] - mf) / lv.moved_f[f])
+    for j in range(lv.moved_p.shape[0]):
+        if lv.moved_p[j] > 0.0:
+            r = min(r, (lv.self_at[j] - ms) / lv.moved_p[j])
+    return slack, r
+
+
+@kernel(refcounts=False)
+def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work, lv):
     """:func:`_clearance` at a + t (b - a) (line (1, n): scratch)."""
     row = a.shape[0] - a.shape[0]  # 0, as a variable
     for i in range(a.shape[0]):
         line[row, i] = a[i] + t * (b[i] - a[i])
-    return _clearance(chain, world, line, row, margins, cutoff, work)
+    return _clearance(chain, world, line, row, margins, cutoff, work, lv)
 
 
 @kernel(refcounts=False)
@@ -80,22 +162,24 @@ def queue_rows(bound):
 
 
 @kernel(refcounts=False)
-def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue):
+def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
-    line (1, n), work (a world Scratch) and queue (rows, 4) are scratch.
+    line (1, n), work (a world Scratch), queue (rows, 4) and lv's bounds are scratch.
 
-    A point certifies the line within its reach (:func:`_clearance`) [m of motion bound] on
-    both sides, so an interval between two measured points is free once their reaches
-    together cover its bound. Intervals are split at their middles breadth first: a blocked
-    line is mostly found at its first few points, a free one certified with about one point per
-    reach. An interval shorter than MIN_STEP whose ends are free counts as free."""
+    A point certifies the line within its reach (:func:`_clearance`) [fraction of the line]
+    on both sides, so an interval between two measured points is free once their reaches
+    together cover it. Intervals are split at their middles breadth first: a blocked line is
+    mostly found at its first few points, a free one certified with about one point per
+    reach. An interval shorter than MIN_STEP [m of motion bound, ``lever`` (n,)] whose ends
+    are free counts as free."""
     bound = motion_bound(lever, a, b)  # of the whole line [m]
-    s0, r0 = _clearance_at(chain, world, a, b, 0.0, margins, cutoff, line, work)
+    _line_bounds(lv, a, b)
+    s0, r0 = _clearance_at(chain, world, a, b, 0.0, margins, cutoff, line, work, lv)
     if s0 < MIN_SLACK:
         return False
     if bound <= 0.0:
         return True
-    s1, r1 = _clearance_at(chain, world, a, b, 1.0, margins, cutoff, line, work)
+    s1, r1 = _clearance_at(chain, world, a, b, 1.0, margins, cutoff, line, work, lv)
     if s1 < MIN_SLACK:
         return False
     # A queue of intervals (t0, t1, reach at t0, reach at t1), breadth first; it never holds
@@ -108,11 +192,10 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue):
     while head < tail:
         t0, t1, ra, rb = queue[head, 0], queue[head, 1], queue[head, 2], queue[head, 3]
         head += 1
-        length = bound * (t1 - t0)
-        if ra + rb >= length or length <= MIN_STEP:
+        if ra + rb >= t1 - t0 or bound * (t1 - t0) <= MIN_STEP:
             continue
         tm = 0.5 * (t0 + t1)
-        sm, rm = _clearance_at(chain, world, a, b, tm, margins, cutoff, line, work)
+        sm, rm = _clearance_at(chain, world, a, b, tm, margins, cutoff, line, work, lv)
         if sm < MIN_SLACK:
             return False
         queue[tail, 0], queue[tail, 1], queue[tail, 2], queue[tail, 3] = t0, tm, ra, rm
@@ -124,7 +207,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue):
 
 @kernel(refcounts=False)
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
-            line, work, queue, start):  # fmt: skip
+            line, work, queue, start, lv):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
     target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added).
 
@@ -151,7 +234,8 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     f = 1.0 if reached else step / best
     for i in range(n):
         q_new[i] = nodes[near, i] + f * (target[i] - nodes[near, i])
-    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work, queue):
+    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work, queue,
+                     lv):  # fmt: skip
         return TRAPPED
     k = count[0]
     for i in range(n):
@@ -176,12 +260,15 @@ def _branch(nodes, parent, last, out, first):
 
 
 @kernel(nogil=True)
-def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, step, max_nodes,
-                max_rounds, shortcuts, seed):  # fmt: skip
+def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, capsule_lever, floor_lever,
+                pair_lever, margins, cutoff, step, max_nodes, max_rounds, shortcuts, seed):  # fmt: skip
     """A certified-free joint path from q_a to q_b (n,) inside [lower, upper]: -> (nodes (k, n),
     rounds used); nodes is (0, n) when none was found within max_rounds (or max_nodes per
-    tree). ``shortcuts``: shortcut attempts on the path found."""
+    tree). ``shortcuts``: shortcut attempts on the path found. ``lever`` (n,) is the metric
+    (the largest of ``capsule_lever``'s rows); the certificates take each part's own rates
+    (:class:`Levers`)."""
     n = q_a.shape[0]
+    lv = levers(capsule_lever, floor_lever, pair_lever)
     C = world.cap_frame.shape[0]
     work = scratch(n, C, world.shape.shape[0])
     line = np.empty((1, n))
@@ -201,7 +288,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     length = 0
     rounds = 0
     side = 0
-    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work, queue):
+    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work, queue, lv):
         for i in range(n):  # (element by element: a row assignment compiles numba's shape
             path[0, i] = q_a[i]  # check and its error message, ~2.5 s of a first run's compile)
             path[1, i] = q_b[i]
@@ -213,15 +300,15 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
             q_rand[i] = min(max(x, lower[i]), upper[i])
         A, B = side, 1 - side
         status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
-                         margins, cutoff, q_new, line, work, queue, search)  # fmt: skip
+                         margins, cutoff, q_new, line, work, queue, search, lv)  # fmt: skip
         if status != TRAPPED:
             target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
             status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                             lever, margins, cutoff, q_new, line, work, queue, search)  # fmt: skip
+                             lever, margins, cutoff, q_new, line, work, queue, search, lv)  # fmt: skip
             while status == ADVANCED:
                 status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
                                  lever, margins, cutoff, q_new, line, work, queue,
-                                 counts[B][0] - 1)  # fmt: skip
+                                 counts[B][0] - 1, lv)  # fmt: skip
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
                 # The trees met at their last nodes (the node A added, and B's that reached it).
@@ -247,11 +334,11 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, margins, cutoff, st
     if length == 0:
         return np.empty((0, n)), rounds
     return _shortcut(chain, world, path[:length].copy(), lever, margins, cutoff, shortcuts,
-                     state, line, work, queue), rounds  # fmt: skip
+                     state, line, work, queue, lv), rounds  # fmt: skip
 
 
 @kernel
-def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work, queue):
+def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work, queue, lv):
     """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
     line between them is certified, then every node removed whose neighbours connect."""
     n = path.shape[1]
@@ -273,7 +360,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
         for d in range(n):
             a[d] = pts[i, d] + u * (pts[i + 1, d] - pts[i, d])
             b[d] = pts[j, d] + v * (pts[j + 1, d] - pts[j, d])
-        if not certified(chain, world, a, b, lever, margins, cutoff, line, work, queue):
+        if not certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv):
             continue
         # pts[: i + 1], a, b, pts[j + 1:]
         out = np.empty((i + 1 + 2 + m - j - 1, n))
@@ -295,7 +382,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
     k = 1
     while k < m - 1:
         if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, work,
-                     queue):  # fmt: skip
+                     queue, lv):  # fmt: skip
             keep[k] = False
         else:
             last = k

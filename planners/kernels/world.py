@@ -147,6 +147,43 @@ def self_distance(world, p0, p1, limit):
 
 
 @kernel(refcounts=False)
+def floor_each(world, p0, p1, floor_at):
+    """:func:`floor_distance`'s smallest value (the same bits), keeping each floor capsule's
+    distance in floor_at (F,)."""
+    floor = np.inf
+    radii = world.radius
+    for j in range(world.floor_caps.shape[0]):
+        f = world.floor_caps[j]
+        v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
+        floor_at[j] = v
+        floor = min(floor, v)
+    return floor
+
+
+@kernel(refcounts=False)
+def self_each(world, p0, p1, limit, self_at):
+    """:func:`self_distance`'s smallest value (the same bits, exact below ``limit``), keeping
+    each pair's distance, or the lower bound it was skipped at, in self_at (P,)."""
+    self_d = np.inf
+    radii = world.radius
+    for j in range(world.pairs.shape[0]):
+        i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
+        r01 = radii[i0] + radii[i1]
+        gap = _sphere_gap(p0, p1, i0, i1) - r01
+        if gap >= min(self_d, limit):
+            self_at[j] = gap
+            continue
+        v = segment_segment(
+            p0[i0, 0], p0[i0, 1], p0[i0, 2], p1[i0, 0], p1[i0, 1], p1[i0, 2],
+            p0[i1, 0], p0[i1, 1], p0[i1, 2], p1[i1, 0], p1[i1, 1], p1[i1, 2],
+        ) - r01  # fmt: skip
+        self_at[j] = v
+        if v < self_d:
+            self_d = v
+    return self_d
+
+
+@kernel(refcounts=False)
 def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
     """The smallest obstacle distance [m] of the capsules p0, p1 (C, 3), its obstacle and its
     capsule; exact below min(cutoff, limit) [m] (``cutoff``: boxes and cylinders whose lower
