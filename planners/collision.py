@@ -411,6 +411,12 @@ class CollisionModel:
         return lever
 
     @cached_property
+    def part_lever(self) -> np.ndarray:
+        """(C + F + P, n): :attr:`capsule_lever`, :attr:`floor_lever` and :attr:`pair_lever`
+        stacked, the rows of :class:`planners.kernels.world.Parts`."""
+        return np.ascontiguousarray(np.vstack([self.capsule_lever, self.floor_lever, self.pair_lever]))
+
+    @cached_property
     def lever(self) -> np.ndarray:
         """(n,) the largest of :attr:`capsule_lever` over the capsules: a bound of how far any
         capsule point moves per unit of joint i's motion."""

@@ -19,8 +19,8 @@ def _clutter():
     ]
 
 
-def _levers(model):
-    return krrt.levers(model.capsule_lever, model.floor_lever, model.pair_lever)
+def _parts(model):
+    return kworld.parts(model.kernel_world, model.part_lever)
 
 
 def test_certified_lines_are_free_and_free_lines_are_certified():
@@ -43,12 +43,13 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         fine = model.slack(a + t[:, None] * (b - a), margins).min()
         queue = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)), 4))
         ok = krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                            float(margins.obstacle), line, work, queue, _levers(model))  # fmt: skip
+                            float(margins.obstacle), np.empty((2, n)), line, work, queue,
+                            _parts(model))  # fmt: skip
         if ok:  # a queue too short for the line: not certified, whatever the line
             short = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)) - 1, 4))
             assert not krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                                      float(margins.obstacle), line, work, short,
-                                      _levers(model))  # fmt: skip
+                                      float(margins.obstacle), np.empty((2, n)), line, work,
+                                      short, _parts(model))  # fmt: skip
         if ok:
             assert fine >= -krrt.MIN_STEP
             kinds["certified"] += 1
@@ -85,7 +86,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
         p0, p1, r = model.capsule_segments(q)
         for k in np.flatnonzero(slack >= 0.0):
             b = q[k] + rng.normal(0.0, 0.3, robot.n)
-            lv = _levers(model)
+            pt = _parts(model)
             d = np.abs(b - q[k])
             obstacle = np.array([min(capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position,
                                                       kw.rotation, kw.size, o, kw.iterations, np.inf)
@@ -95,8 +96,8 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
             parts = [(obstacle - m[0], model.capsule_lever @ d), (floor - m[1], model.floor_lever @ d),
                      (own - m[2], model.pair_lever @ d)]  # fmt: skip
             for cutoff in (np.inf, m[0]):  # exact obstacle distances, or above the clearance bounds
-                krrt._line_bounds(lv, q[k], b)
-                s, reach = krrt._clearance(robot.chain, kw, q, k, m, cutoff, work, lv)
+                kworld.part_bounds(pt, np.stack([q[k], b]), 0, 1)
+                s, reach = krrt._clearance(robot.chain, kw, q, k, m, cutoff, work, pt)
                 if cutoff == np.inf:
                     assert s == slack[k]
                 assert 0.0 <= s <= slack[k] + 1e-12
@@ -156,9 +157,9 @@ def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatc
     seen = []
     real = srrt.krrt.rrt_connect
 
-    def spy(chain, world, a, b, lower, upper, lever, capsule, floor, pair, margins, *rest):
+    def spy(chain, world, a, b, lower, upper, lever, part_lever, margins, *rest):
         seen.append(margins.copy())
-        return real(chain, world, a, b, lower, upper, lever, capsule, floor, pair, margins, *rest)
+        return real(chain, world, a, b, lower, upper, lever, part_lever, margins, *rest)
 
     monkeypatch.setattr(srrt.krrt, "rrt_connect", spy)
     srrt.rrt_nodes(SegmentSearch(sc, validity, coarse, q_a, q_b, 0), rounds=10)
@@ -219,9 +220,8 @@ def test_a_detour_only_open_at_a_joint_limit_is_found():
     t = np.linspace(0.0, 1.0, 400)[:, None]
     for seed in range(8):
         nodes, rounds = krrt.rrt_connect(
-            robot.chain, model.kernel_world, q_a, q_b, lower, upper, model.lever,
-            model.capsule_lever, model.floor_lever, model.pair_lever, m, float(margins.obstacle),
-            0.2, 8000, 2000, 50, seed,
+            robot.chain, model.kernel_world, q_a, q_b, lower, upper, model.lever, model.part_lever,
+            m, float(margins.obstacle), 0.2, 8000, 2000, 50, seed,
         )  # fmt: skip
         assert len(nodes) and rounds <= 2000, seed
         fine = np.concatenate([a + t * (b - a) for a, b in zip(nodes[:-1], nodes[1:], strict=True)])

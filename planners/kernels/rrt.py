@@ -5,10 +5,11 @@ Certified motion. Along a straight joint line, any point of the arm moves by at 
 ``sum_i lever_i |dq_i|`` (``lever``: for a revolute joint, the sum of the translations of the
 fixed transforms from it to the end of the chain, which bounds the distance of every capsule
 point from its axis; 1 for a prismatic joint), and each capsule by at most its own sum
-(:class:`Levers`: ``CollisionModel.capsule_lever``). A capsule's distance to an obstacle
+(``CollisionModel.capsule_lever``). A capsule's distance to an obstacle
 changes by at most its own bound; its floor distance and a pair of the arm's capsules' distance
 by at most theirs (``floor_lever``, ``pair_lever``: without the joints that cannot change
-them). So where each of a configuration's capsules, floor capsules and pairs keeps a slack
+them; the three together: :class:`planners.kernels.world.Parts`). So where each of a
+configuration's capsules, floor capsules and pairs keeps a slack
 (its distance less the margin) of s_x > 0, the line is free for a fraction min_x s_x / B_x of
 it on both sides (B_x: x's bound over the whole line): its reach. The check splits the line
 until the reaches of its points cover it (:func:`certified`). This certifies the whole line,
@@ -30,19 +31,10 @@ Randomness comes from a xorshift64* stream seeded by ``seed``: the same seed, th
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.world import (
-    arm_pose,
-    floor_each,
-    motion_bound,
-    obstacle_distance,
-    scratch,
-    self_each,
-)
+from planners.kernels.world import motion_bound, part_bounds, part_query, parts, scratch
 
 MIN_SLACK = 0.0  # [m]
 # Near contact the certified step shrinks with the slack; below this step [m of motion bound]
@@ -68,91 +60,27 @@ def _uniform(state):
     return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-class Levers(NamedTuple):
-    """The certified lines' per-part motion bounds and their scratch (:func:`levers`).
-
-    Attributes:
-        capsule: (C, n), floor: (F, n), pair: (P, n): per capsule, floor capsule and pair of
-            the arm's own capsules, the rate [m per rad or m] at which joint i's motion can
-            change its distances (``CollisionModel.capsule_lever``, ``floor_lever``,
-            ``pair_lever``).
-        moved_c (C,), moved_f (F,), moved_p (P,): each one's bound over the line being
-            certified [m]; floor_at (F,), self_at (P,): one configuration's distances.
-    """
-
-    capsule: np.ndarray
-    floor: np.ndarray
-    pair: np.ndarray
-    moved_c: np.ndarray
-    moved_f: np.ndarray
-    moved_p: np.ndarray
-    floor_at: np.ndarray
-    self_at: np.ndarray
-
-
-@kernel
-def levers(capsule, floor, pair):
-    """:class:`Levers` of these rates, with scratch for their bounds."""
-    return Levers(capsule, floor, pair, np.empty(capsule.shape[0]), np.empty(floor.shape[0]),
-                  np.empty(pair.shape[0]), np.empty(floor.shape[0]), np.empty(pair.shape[0]))  # fmt: skip
-
-
 @kernel(refcounts=False)
-def _bounds(rate, a, b, moved):
-    """moved[x] = sum_i rate[x, i] |b_i - a_i| for every row x of rate (X, n)."""
-    for x in range(rate.shape[0]):
-        d = 0.0
-        for i in range(a.shape[0]):
-            d += rate[x, i] * abs(b[i] - a[i])
-        moved[x] = d
-
-
-@kernel(refcounts=False)
-def _line_bounds(lv, a, b):
-    """Each capsule's, floor capsule's and pair's motion bound over the line a -> b (n,)."""
-    _bounds(lv.capsule, a, b, lv.moved_c)
-    _bounds(lv.floor, a, b, lv.moved_f)
-    _bounds(lv.pair, a, b, lv.moved_p)
-
-
-@kernel(refcounts=False)
-def _clearance(chain, world, q, k, margins, cutoff, work, lv):
+def _clearance(chain, world, q, k, margins, cutoff, work, pt):
     """(slack [m], reach [fraction of the line]) of configuration q[k] (q (m, n)) on the line
-    whose bounds ``lv`` holds (:func:`_line_bounds`): the slack as the world query computes it
-    (slack only, the same bits), and the reach from each part's distance, or the lower bound
-    the query left it at (module docstring)."""
-    mo, mf, ms = margins[0], margins[1], margins[2]
-    arm_pose(chain, world, q, k, work)
-    p0, p1 = work.p0, work.p1
-    floor = floor_each(world, p0, p1, lv.floor_at)
-    s = floor - mf
-    self_d = self_each(world, p0, p1, s + ms, lv.self_at)
-    s = min(s, self_d - ms)
-    obstacle = obstacle_distance(world, p0, p1, cutoff, s + mo, work.hint, work.pair)[0]
-    slack = min(floor - mf, self_d - ms, obstacle - mo)
+    whose parts' bounds pt.moved holds (:func:`planners.kernels.world.part_bounds`): the slack
+    as the world query computes it (slack only, the same bits), and the reach from each part's
+    slack (module docstring)."""
+    slack = part_query(chain, world, q, k, margins, cutoff, work, pt)
     r = np.inf
-    for c in range(lv.moved_c.shape[0]):
-        if lv.moved_c[c] > 0.0:
-            near = np.inf
-            for o in range(work.pair.shape[1]):
-                near = min(near, work.pair[c, o])
-            r = min(r, (near - mo) / lv.moved_c[c])
-    for f in range(lv.moved_f.shape[0]):
-        if lv.moved_f[f] > 0.0:
-            r = min(r, (lv.floor_at[f] - mf) / lv.moved_f[f])
-    for j in range(lv.moved_p.shape[0]):
-        if lv.moved_p[j] > 0.0:
-            r = min(r, (lv.self_at[j] - ms) / lv.moved_p[j])
+    for x in range(pt.moved.shape[0]):
+        if pt.moved[x] > 0.0:
+            r = min(r, pt.slack[x] / pt.moved[x])
     return slack, r
 
 
 @kernel(refcounts=False)
-def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work, lv):
+def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work, pt):
     """:func:`_clearance` at a + t (b - a) (line (1, n): scratch)."""
     row = a.shape[0] - a.shape[0]  # 0, as a variable
     for i in range(a.shape[0]):
         line[row, i] = a[i] + t * (b[i] - a[i])
-    return _clearance(chain, world, line, row, margins, cutoff, work, lv)
+    return _clearance(chain, world, line, row, margins, cutoff, work, pt)
 
 
 @kernel(refcounts=False)
@@ -162,9 +90,10 @@ def queue_rows(bound):
 
 
 @kernel(refcounts=False)
-def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv):
+def certified(chain, world, a, b, lever, margins, cutoff, ends, line, work, queue, pt):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
-    line (1, n), work (a world Scratch), queue (rows, 4) and lv's bounds are scratch.
+    ends (2, n), line (1, n), work (a world Scratch), queue (rows, 4) and pt (the arm's
+    :class:`~planners.kernels.world.Parts`) are scratch.
 
     A point certifies the line within its reach (:func:`_clearance`) [fraction of the line]
     on both sides, so an interval between two measured points is free once their reaches
@@ -173,13 +102,16 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv)
     reach. An interval shorter than MIN_STEP [m of motion bound, ``lever`` (n,)] whose ends
     are free counts as free."""
     bound = motion_bound(lever, a, b)  # of the whole line [m]
-    _line_bounds(lv, a, b)
-    s0, r0 = _clearance_at(chain, world, a, b, 0.0, margins, cutoff, line, work, lv)
+    for i in range(a.shape[0]):
+        ends[0, i], ends[1, i] = a[i], b[i]
+    first = a.shape[0] - a.shape[0]  # 0 and 1 as variables (literals compile part_bounds again)
+    part_bounds(pt, ends, first, first + 1)
+    s0, r0 = _clearance_at(chain, world, a, b, 0.0, margins, cutoff, line, work, pt)
     if s0 < MIN_SLACK:
         return False
     if bound <= 0.0:
         return True
-    s1, r1 = _clearance_at(chain, world, a, b, 1.0, margins, cutoff, line, work, lv)
+    s1, r1 = _clearance_at(chain, world, a, b, 1.0, margins, cutoff, line, work, pt)
     if s1 < MIN_SLACK:
         return False
     # A queue of intervals (t0, t1, reach at t0, reach at t1), breadth first; it never holds
@@ -195,7 +127,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv)
         if ra + rb >= t1 - t0 or bound * (t1 - t0) <= MIN_STEP:
             continue
         tm = 0.5 * (t0 + t1)
-        sm, rm = _clearance_at(chain, world, a, b, tm, margins, cutoff, line, work, lv)
+        sm, rm = _clearance_at(chain, world, a, b, tm, margins, cutoff, line, work, pt)
         if sm < MIN_SLACK:
             return False
         queue[tail, 0], queue[tail, 1], queue[tail, 2], queue[tail, 3] = t0, tm, ra, rm
@@ -207,7 +139,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv)
 
 @kernel(refcounts=False)
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
-            line, work, queue, start, lv):  # fmt: skip
+            line, work, queue, start, ends, pt):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
     target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added).
 
@@ -234,8 +166,8 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     f = 1.0 if reached else step / best
     for i in range(n):
         q_new[i] = nodes[near, i] + f * (target[i] - nodes[near, i])
-    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work, queue,
-                     lv):  # fmt: skip
+    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, ends, line, work,
+                     queue, pt):  # fmt: skip
         return TRAPPED
     k = count[0]
     for i in range(n):
@@ -260,15 +192,16 @@ def _branch(nodes, parent, last, out, first):
 
 
 @kernel(nogil=True)
-def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, capsule_lever, floor_lever,
-                pair_lever, margins, cutoff, step, max_nodes, max_rounds, shortcuts, seed):  # fmt: skip
+def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins, cutoff, step,
+                max_nodes, max_rounds, shortcuts, seed):  # fmt: skip
     """A certified-free joint path from q_a to q_b (n,) inside [lower, upper]: -> (nodes (k, n),
     rounds used); nodes is (0, n) when none was found within max_rounds (or max_nodes per
     tree). ``shortcuts``: shortcut attempts on the path found. ``lever`` (n,) is the metric
-    (the largest of ``capsule_lever``'s rows); the certificates take each part's own rates
-    (:class:`Levers`)."""
+    (the largest of the capsules' rates); the certificates take each part's own rates
+    (``part_lever`` (X, n), :class:`planners.kernels.world.Parts`)."""
     n = q_a.shape[0]
-    lv = levers(capsule_lever, floor_lever, pair_lever)
+    pt = parts(world, part_lever)
+    ends = np.empty((2, n))
     C = world.cap_frame.shape[0]
     work = scratch(n, C, world.shape.shape[0])
     line = np.empty((1, n))
@@ -288,7 +221,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, capsule_lever, floo
     length = 0
     rounds = 0
     side = 0
-    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work, queue, lv):
+    if certified(chain, world, q_a, q_b, lever, margins, cutoff, ends, line, work, queue, pt):
         for i in range(n):  # (element by element: a row assignment compiles numba's shape
             path[0, i] = q_a[i]  # check and its error message, ~2.5 s of a first run's compile)
             path[1, i] = q_b[i]
@@ -300,15 +233,15 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, capsule_lever, floo
             q_rand[i] = min(max(x, lower[i]), upper[i])
         A, B = side, 1 - side
         status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
-                         margins, cutoff, q_new, line, work, queue, search, lv)  # fmt: skip
+                         margins, cutoff, q_new, line, work, queue, search, ends, pt)  # fmt: skip
         if status != TRAPPED:
             target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
             status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                             lever, margins, cutoff, q_new, line, work, queue, search, lv)  # fmt: skip
+                             lever, margins, cutoff, q_new, line, work, queue, search, ends, pt)  # fmt: skip
             while status == ADVANCED:
                 status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
                                  lever, margins, cutoff, q_new, line, work, queue,
-                                 counts[B][0] - 1, lv)  # fmt: skip
+                                 counts[B][0] - 1, ends, pt)  # fmt: skip
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
                 # The trees met at their last nodes (the node A added, and B's that reached it).
@@ -334,11 +267,11 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, capsule_lever, floo
     if length == 0:
         return np.empty((0, n)), rounds
     return _shortcut(chain, world, path[:length].copy(), lever, margins, cutoff, shortcuts,
-                     state, line, work, queue, lv), rounds  # fmt: skip
+                     state, ends, line, work, queue, pt), rounds  # fmt: skip
 
 
 @kernel
-def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work, queue, lv):
+def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, ends, line, work, queue, pt):
     """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
     line between them is certified, then every node removed whose neighbours connect."""
     n = path.shape[1]
@@ -360,7 +293,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
         for d in range(n):
             a[d] = pts[i, d] + u * (pts[i + 1, d] - pts[i, d])
             b[d] = pts[j, d] + v * (pts[j + 1, d] - pts[j, d])
-        if not certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, lv):
+        if not certified(chain, world, a, b, lever, margins, cutoff, ends, line, work, queue, pt):
             continue
         # pts[: i + 1], a, b, pts[j + 1:]
         out = np.empty((i + 1 + 2 + m - j - 1, n))
@@ -381,8 +314,8 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line,
     last = 0
     k = 1
     while k < m - 1:
-        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, work,
-                     queue, lv):  # fmt: skip
+        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, ends, line,
+                     work, queue, pt):  # fmt: skip
             keep[k] = False
         else:
             last = k

@@ -231,6 +231,71 @@ def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
     return obstacle, obstacle_index, obstacle_cap
 
 
+class Parts(NamedTuple):
+    """The parts of the arm whose distances bound how far a configuration certifies a motion:
+    its capsules (their obstacle distance), its floor capsules (the floor's) and its pairs of
+    capsules that collide (their own), X = C + F + P rows in that order (:func:`parts`).
+
+    Attributes:
+        lever: (X, n) the rate [m per rad, or per m] at which joint i's motion can change each
+            part's distance (``CollisionModel.part_lever``).
+        moved: (X,) each part's bound over one motion (:func:`part_bounds`) [m].
+        slack: (X,) one configuration's slack per part (:func:`part_query`) [m].
+        floor_at: (F,), self_at: (P,): that configuration's floor and pair distances [m].
+    """
+
+    lever: np.ndarray
+    moved: np.ndarray
+    slack: np.ndarray
+    floor_at: np.ndarray
+    self_at: np.ndarray
+
+
+@kernel
+def parts(world, lever):
+    """:class:`Parts` of the world's arm with these rates (X, n), with their scratch."""
+    X = lever.shape[0]
+    return Parts(lever, np.empty(X), np.empty(X), np.empty(world.floor_caps.shape[0]),
+                 np.empty(world.pairs.shape[0]))  # fmt: skip
+
+
+@kernel(refcounts=False)
+def part_bounds(pt, q, a, b):
+    """Each part's motion bound [m] from q[a] to q[b] (q (m, n)) into pt.moved:
+    sum_i lever[x, i] |q[b, i] - q[a, i]|."""
+    for x in range(pt.lever.shape[0]):
+        d = 0.0
+        for i in range(q.shape[1]):
+            d += pt.lever[x, i] * abs(q[b, i] - q[a, i])
+        pt.moved[x] = d
+
+
+@kernel(refcounts=False)
+def part_query(chain, world, q, k, margins, cutoff, work, pt):
+    """:func:`configuration_query`'s slack of q[k] (slack only, no ceiling: the same bits),
+    and each part's slack into pt.slack: its distance less its margin, or where the query left
+    a distance at a lower bound (a pair it did not need), that bound's."""
+    mo, mf, ms = margins[0], margins[1], margins[2]
+    arm_pose(chain, world, q, k, work)
+    p0, p1 = work.p0, work.p1
+    floor = floor_each(world, p0, p1, pt.floor_at)
+    s = floor - mf
+    self_d = self_each(world, p0, p1, s + ms, pt.self_at)
+    s = min(s, self_d - ms)
+    obstacle = obstacle_distance(world, p0, p1, cutoff, s + mo, work.hint, work.pair)[0]
+    C, F = work.pair.shape[0], pt.floor_at.shape[0]
+    for c in range(C):
+        near = np.inf
+        for o in range(work.pair.shape[1]):
+            near = min(near, work.pair[c, o])
+        pt.slack[c] = near - mo
+    for f in range(F):
+        pt.slack[C + f] = pt.floor_at[f] - mf
+    for j in range(pt.self_at.shape[0]):
+        pt.slack[C + F + j] = pt.self_at[j] - ms
+    return min(floor - mf, self_d - ms, obstacle - mo)
+
+
 @kernel(refcounts=False)
 def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling, work):
     """The world query of configuration q[k] (q (m, n)); ``work`` is a :class:`Scratch` (its

@@ -48,8 +48,7 @@ def rrt_nodes(problem: SegmentSearch, rounds: int | None = None,
     seed = int(np.random.default_rng([problem.scenario.planner.seed, problem.k]).integers(2**62))
     nodes, _ = krrt.rrt_connect(
         robot.chain, coarse.world.kernel_world, as_input(problem.q_a), as_input(problem.q_b),
-        robot.lower, robot.upper, coarse.world.lever, coarse.world.capsule_lever,
-        coarse.world.floor_lever, coarse.world.pair_lever, wider.margin_array,
+        robot.lower, robot.upper, coarse.world.lever, coarse.world.part_lever, wider.margin_array,
         float(wider.margins.obstacle), STEP, NODES, ROUNDS if rounds is None else rounds,
         SHORTCUTS, seed,
     )  # fmt: skip
