@@ -20,7 +20,7 @@ def _clutter():
 
 
 def _parts(model):
-    return kworld.parts(model.kernel_world, model.part_lever)
+    return kworld.parts(model.part_lever)
 
 
 def test_certified_lines_are_free_and_free_lines_are_certified():
@@ -32,7 +32,7 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
     margins = Margins(0.02, 0.01, 0.005)
     m = np.array([margins.obstacle, margins.floor, margins.self])
     n = robot.n
-    work = kworld.scratch(n, model.kernel_world.cap_frame.shape[0], len(model.obstacles))
+    work = kworld.scratch(model.kernel_world, n)
     line = np.empty((1, n))
     rng = np.random.default_rng(21)
     t = np.linspace(0.0, 1.0, 2000)
@@ -78,7 +78,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
         robot = get_robot(name)
         model = CollisionModel.make(robot, _clutter())
         kw = model.kernel_world
-        work = kworld.scratch(robot.n, kw.cap_frame.shape[0], len(model.obstacles))
+        work = kworld.scratch(kw, robot.n)
         rng = np.random.default_rng(3)
         q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (600, robot.n))
         exact = model.world(q)

@@ -12,10 +12,10 @@ from planners.kernels.world import (
     SKIP_GUARD,
     arm_pose,
     configuration_query,
-    floor_each,
+    floor_distance,
     obstacle_distance,
     scratch,
-    self_each,
+    self_distance,
 )
 
 
@@ -54,12 +54,11 @@ def _may_reach(near, anchor, lever, moving, q, j, target, tol):
 
 @kernel(refcounts=False)
 def _posed(world, p0, p1, limit, floor_at, self_at):
-    """The floor and self distances of one posed sample (capsules p0, p1 (C, 3)), as
-    :func:`planners.kernels.world.floor_distance` and :func:`~planners.kernels.world.
-    self_distance` compute them (the same bits; the arm's own pairs exact below ``limit``),
-    keeping each floor capsule's distance in floor_at (F,) and each pair's distance, or the
-    lower bound it was skipped at, in self_at (P,): the anchor of :func:`_rest_lower`."""
-    return floor_each(world, p0, p1, floor_at), self_each(world, p0, p1, limit, self_at)
+    """The smallest floor and self distances of one posed sample (capsules p0, p1 (C, 3); the
+    arm's own pairs exact below ``limit``), keeping each floor capsule's distance in floor_at
+    (F,) and each pair's, or the lower bound it was skipped at, in self_at (P,): the anchor of
+    :func:`_rest_lower`."""
+    return floor_distance(world, p0, p1, floor_at)[0], self_distance(world, p0, p1, limit, self_at)[0]
 
 
 @kernel(refcounts=False)
@@ -130,7 +129,7 @@ def trajectory_minima(chain, world, q, segment, K, lever, floor_lever, pair_leve
     # could not be the smallest).
     near = np.full((m, C), np.inf)
     solved = np.zeros(m, dtype=np.bool_)
-    work = scratch(n, C, world.shape.shape[0])
+    work = scratch(world, n)
     if m == 0:
         return best, at, 0, 0
     # The last posed sample's floor distance per floor capsule and distance (or lower bound)

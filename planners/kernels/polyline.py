@@ -112,7 +112,7 @@ def polyline_fitness(chain, world, q_a, q_b, X, s, time_cost, bound, order, mean
     steps = np.empty(N)
     known = np.empty(N)
     violation = np.empty(N)
-    work = scratch(n, world.cap_frame.shape[0], world.shape.shape[0])
+    work = scratch(world, n)
     slack_only = P >= 0  # True, as a variable (the query compiles once)
     for p in range(P):
         for i in range(n):

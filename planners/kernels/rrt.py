@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.world import motion_bound, part_bounds, part_query, parts, scratch
+from planners.kernels.world import configuration_query, motion_bound, part_bounds, parts, scratch
 
 MIN_SLACK = 0.0  # [m]
 # Near contact the certified step shrinks with the slack; below this step [m of motion bound]
@@ -66,12 +66,25 @@ def _clearance(chain, world, q, k, margins, cutoff, work, pt):
     whose parts' bounds pt.moved holds (:func:`planners.kernels.world.part_bounds`): the slack
     as the world query computes it (slack only, the same bits), and the reach from each part's
     slack (module docstring)."""
-    slack = part_query(chain, world, q, k, margins, cutoff, work, pt)
+    slack_only = q.shape[0] >= 0  # True, as a variable (configuration_query compiles once)
+    out = configuration_query(chain, world, q, k, margins, cutoff, slack_only, np.inf, work)
+    # Each part's slack (its distance, or the lower bound the query left it at, less its
+    # margin) over its bound: the parts in Parts' order, capsules, floor capsules, pairs.
     r = np.inf
-    for x in range(pt.moved.shape[0]):
-        if pt.moved[x] > 0.0:
-            r = min(r, pt.slack[x] / pt.moved[x])
-    return slack, r
+    C, O, F = work.pair.shape[0], work.pair.shape[1], work.floor_at.shape[0]
+    for c in range(C):
+        if pt.moved[c] > 0.0:
+            near = np.inf
+            for o in range(O):
+                near = min(near, work.pair[c, o])
+            r = min(r, (near - margins[0]) / pt.moved[c])
+    for f in range(F):
+        if pt.moved[C + f] > 0.0:
+            r = min(r, (work.floor_at[f] - margins[1]) / pt.moved[C + f])
+    for j in range(work.self_at.shape[0]):
+        if pt.moved[C + F + j] > 0.0:
+            r = min(r, (work.self_at[j] - margins[2]) / pt.moved[C + F + j])
+    return out[7], r
 
 
 @kernel(refcounts=False)
@@ -200,10 +213,9 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins
     (the largest of the capsules' rates); the certificates take each part's own rates
     (``part_lever`` (X, n), :class:`planners.kernels.world.Parts`)."""
     n = q_a.shape[0]
-    pt = parts(world, part_lever)
+    pt = parts(part_lever)
     ends = np.empty((2, n))
-    C = world.cap_frame.shape[0]
-    work = scratch(n, C, world.shape.shape[0])
+    work = scratch(world, n)
     line = np.empty((1, n))
     q_new = np.empty(n)
     q_rand = np.empty(n)

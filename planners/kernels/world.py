@@ -52,9 +52,10 @@ class Scratch(NamedTuple):
     """Working arrays of one world query (:func:`scratch`), reused from one configuration to
     the next: ``frames`` (n + 1, 4, 4), ``T`` (4, 4), capsule endpoints ``p0``, ``p1`` (C, 3),
     ``hint`` (2,) int64: the (capsule, obstacle) pair that was closest at the previous
-    configuration (-1: none yet), measured first at the next; ``pair`` (C, O) [m] each pair's
-    distance at the last configuration (exact, or a lower bound where it could not be the
-    closest)."""
+    configuration (-1: none yet), measured first at the next; at the last configuration,
+    ``pair`` (C, O) [m] each capsule and obstacle's distance, ``floor_at`` (F,) each floor
+    capsule's and ``self_at`` (P,) each pair of the arm's own capsules' (exact, or a lower
+    bound where it could not be the closest)."""
 
     frames: np.ndarray
     T: np.ndarray
@@ -62,16 +63,20 @@ class Scratch(NamedTuple):
     p1: np.ndarray
     hint: np.ndarray
     pair: np.ndarray
+    floor_at: np.ndarray
+    self_at: np.ndarray
 
 
 @kernel
-def scratch(n, C, O):
-    """A :class:`Scratch` for a chain of n joints, C capsules and O obstacles, with no hint."""
+def scratch(world, n):
+    """A :class:`Scratch` for a chain of n joints in ``world``, with no hint."""
     hint = np.empty(2, dtype=np.int64)
     hint[0] = -1
     hint[1] = -1
+    C, O = world.cap_frame.shape[0], world.shape.shape[0]
     return Scratch(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((C, 3)),
-                   np.empty((C, 3)), hint, np.empty((C, O)))  # fmt: skip
+                   np.empty((C, 3)), hint, np.empty((C, O)), np.empty(world.floor_caps.shape[0]),
+                   np.empty(world.pairs.shape[0]))  # fmt: skip
 
 
 @kernel(refcounts=False)
@@ -112,59 +117,27 @@ def arm_pose(chain, world, q, k, work):
 
 
 @kernel(refcounts=False)
-def floor_distance(world, p0, p1):
+def floor_distance(world, p0, p1, floor_at):
     """The smallest floor distance [m] of the capsules p0, p1 (C, 3) and its capsule (+inf
-    without floor capsules)."""
+    without floor capsules); each floor capsule's distance into floor_at (F,)."""
     floor, floor_cap = np.inf, 0
     radii = world.radius
     for j in range(world.floor_caps.shape[0]):
         f = world.floor_caps[j]
         v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
+        floor_at[j] = v
         if v < floor:
             floor, floor_cap = v, f
     return floor, floor_cap
 
 
 @kernel(refcounts=False)
-def self_distance(world, p0, p1, limit):
+def self_distance(world, p0, p1, limit, self_at):
     """The smallest distance [m] between the capsule pairs that collide, and its pair, exact
     below ``limit`` [m] (a pair whose bounding-sphere gap reaches min(limit, the smallest so
-    far) is skipped; +inf without pairs)."""
+    far) is skipped; +inf without pairs); each pair's distance, or the lower bound it was
+    skipped at, into self_at (P,)."""
     self_d, self_pair = np.inf, 0
-    radii = world.radius
-    for j in range(world.pairs.shape[0]):
-        i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
-        r01 = radii[i0] + radii[i1]
-        if _sphere_gap(p0, p1, i0, i1) - r01 >= min(self_d, limit):
-            continue
-        v = segment_segment(
-            p0[i0, 0], p0[i0, 1], p0[i0, 2], p1[i0, 0], p1[i0, 1], p1[i0, 2],
-            p0[i1, 0], p0[i1, 1], p0[i1, 2], p1[i1, 0], p1[i1, 1], p1[i1, 2],
-        ) - r01  # fmt: skip
-        if v < self_d:
-            self_d, self_pair = v, j
-    return self_d, self_pair
-
-
-@kernel(refcounts=False)
-def floor_each(world, p0, p1, floor_at):
-    """:func:`floor_distance`'s smallest value (the same bits), keeping each floor capsule's
-    distance in floor_at (F,)."""
-    floor = np.inf
-    radii = world.radius
-    for j in range(world.floor_caps.shape[0]):
-        f = world.floor_caps[j]
-        v = min(p0[f, 2], p1[f, 2]) - radii[f] - world.floor_height
-        floor_at[j] = v
-        floor = min(floor, v)
-    return floor
-
-
-@kernel(refcounts=False)
-def self_each(world, p0, p1, limit, self_at):
-    """:func:`self_distance`'s smallest value (the same bits, exact below ``limit``), keeping
-    each pair's distance, or the lower bound it was skipped at, in self_at (P,)."""
-    self_d = np.inf
     radii = world.radius
     for j in range(world.pairs.shape[0]):
         i0, i1 = world.pairs[j, 0], world.pairs[j, 1]
@@ -179,8 +152,8 @@ def self_each(world, p0, p1, limit, self_at):
         ) - r01  # fmt: skip
         self_at[j] = v
         if v < self_d:
-            self_d = v
-    return self_d
+            self_d, self_pair = v, j
+    return self_d, self_pair
 
 
 @kernel(refcounts=False)
@@ -234,29 +207,23 @@ def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
 class Parts(NamedTuple):
     """The parts of the arm whose distances bound how far a configuration certifies a motion:
     its capsules (their obstacle distance), its floor capsules (the floor's) and its pairs of
-    capsules that collide (their own), X = C + F + P rows in that order (:func:`parts`).
+    capsules that collide (their own), X = C + F + P rows in that order; after a query, their
+    distances are in its Scratch's ``pair``, ``floor_at`` and ``self_at``.
 
     Attributes:
         lever: (X, n) the rate [m per rad, or per m] at which joint i's motion can change each
             part's distance (``CollisionModel.part_lever``).
         moved: (X,) each part's bound over one motion (:func:`part_bounds`) [m].
-        slack: (X,) one configuration's slack per part (:func:`part_query`) [m].
-        floor_at: (F,), self_at: (P,): that configuration's floor and pair distances [m].
     """
 
     lever: np.ndarray
     moved: np.ndarray
-    slack: np.ndarray
-    floor_at: np.ndarray
-    self_at: np.ndarray
 
 
 @kernel
-def parts(world, lever):
-    """:class:`Parts` of the world's arm with these rates (X, n), with their scratch."""
-    X = lever.shape[0]
-    return Parts(lever, np.empty(X), np.empty(X), np.empty(world.floor_caps.shape[0]),
-                 np.empty(world.pairs.shape[0]))  # fmt: skip
+def parts(lever):
+    """:class:`Parts` with these rates (X, n), with their scratch."""
+    return Parts(lever, np.empty(lever.shape[0]))
 
 
 @kernel(refcounts=False)
@@ -268,32 +235,6 @@ def part_bounds(pt, q, a, b):
         for i in range(q.shape[1]):
             d += pt.lever[x, i] * abs(q[b, i] - q[a, i])
         pt.moved[x] = d
-
-
-@kernel(refcounts=False)
-def part_query(chain, world, q, k, margins, cutoff, work, pt):
-    """:func:`configuration_query`'s slack of q[k] (slack only, no ceiling: the same bits),
-    and each part's slack into pt.slack: its distance less its margin, or where the query left
-    a distance at a lower bound (a pair it did not need), that bound's."""
-    mo, mf, ms = margins[0], margins[1], margins[2]
-    arm_pose(chain, world, q, k, work)
-    p0, p1 = work.p0, work.p1
-    floor = floor_each(world, p0, p1, pt.floor_at)
-    s = floor - mf
-    self_d = self_each(world, p0, p1, s + ms, pt.self_at)
-    s = min(s, self_d - ms)
-    obstacle = obstacle_distance(world, p0, p1, cutoff, s + mo, work.hint, work.pair)[0]
-    C, F = work.pair.shape[0], pt.floor_at.shape[0]
-    for c in range(C):
-        near = np.inf
-        for o in range(work.pair.shape[1]):
-            near = min(near, work.pair[c, o])
-        pt.slack[c] = near - mo
-    for f in range(F):
-        pt.slack[C + f] = pt.floor_at[f] - mf
-    for j in range(pt.self_at.shape[0]):
-        pt.slack[C + F + j] = pt.self_at[j] - ms
-    return min(floor - mf, self_d - ms, obstacle - mo)
 
 
 @kernel(refcounts=False)
@@ -319,9 +260,9 @@ def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling
     arm_pose(chain, world, q, k, work)
     p0, p1, T = work.p0, work.p1, work.T
     s = ceiling if slack_only else np.inf  # the smallest slack so far (or the ceiling)
-    floor, floor_cap = floor_distance(world, p0, p1)
+    floor, floor_cap = floor_distance(world, p0, p1, work.floor_at)
     s = min(s, floor - mf)
-    self_d, self_pair = self_distance(world, p0, p1, s + ms if slack_only else np.inf)
+    self_d, self_pair = self_distance(world, p0, p1, s + ms if slack_only else np.inf, work.self_at)
     s = min(s, self_d - ms)
     obstacle, obstacle_index, obstacle_cap = obstacle_distance(
         world, p0, p1, cutoff, s + mo if slack_only else np.inf, work.hint, work.pair
@@ -343,12 +284,11 @@ def query(chain, world, q, margins, cutoff, slack_only):
         (m, 3) [m].
     """
     m, n = q.shape
-    C = world.cap_frame.shape[0]
     obstacle, floor, self_d, slack = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     o_index, o_cap = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
     f_cap, pair = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
     tip = np.empty((m, 3))
-    work = scratch(n, C, world.shape.shape[0])
+    work = scratch(world, n)
     for k in range(m):
         (obstacle[k], o_index[k], o_cap[k], floor[k], f_cap[k], self_d[k], pair[k], slack[k],
          tip[k, 0], tip[k, 1], tip[k, 2]) = configuration_query(
@@ -446,12 +386,11 @@ def bounded_violations(chain, world, q, order, base_value, bound, mean_weight, m
         bound), else the last one, and measured (L,): at how many samples the query ran.
     """
     L, N, n = q.shape
-    C = world.cap_frame.shape[0]
     violation = np.zeros((L, N))
     done = np.ones(L, dtype=np.bool_)
     lower = np.empty(L)
     measured = np.zeros(L, dtype=np.int64)
-    work = scratch(n, C, world.shape.shape[0])
+    work = scratch(world, n)
     known = np.empty(N)
     for l in range(L):
         done[l], lower[l], measured[l] = path_violations(
