@@ -57,29 +57,23 @@ def _posed(world, p0, p1, limit, floor_at, self_at):
     """The smallest floor and self distances of one posed sample (capsules p0, p1 (C, 3); the
     arm's own pairs exact below ``limit``), keeping each floor capsule's distance in floor_at
     (F,) and each pair's, or the lower bound it was skipped at, in self_at (P,): the anchor of
-    :func:`_rest_lower`."""
+    :func:`_above`."""
     return floor_distance(world, p0, p1, floor_at)[0], self_distance(world, p0, p1, limit, self_at)[0]
 
 
 @kernel(refcounts=False)
-def _rest_lower(q, j, posed, floor_at, self_at, floor_lever, pair_lever):
-    """Lower bounds of sample j's floor and self distances [m] from those of the posed sample
-    ``posed`` (:func:`_posed`): a floor capsule's distance shrinks by no more than
-    ``sum_i floor_lever[k, i] |dq_i|``, a pair's by no more than ``sum_i pair_lever[k, i]
-    |dq_i|`` (:attr:`planners.collision.CollisionModel.floor_lever`, ``pair_lever``)."""
-    floor = np.inf
-    for k in range(floor_lever.shape[0]):
+def _above(at, lever, q, j, posed, limit):
+    """Whether every part's distance at sample j stays above ``limit`` [m] by its lower bound
+    from the posed sample ``posed``: at[k] (its distance there) less sum_i lever[k, i] |dq_i|
+    (:attr:`planners.collision.CollisionModel.floor_lever`, ``pair_lever``); stops at the
+    first part that may not (where a sample must be posed, that is mostly the first)."""
+    for k in range(lever.shape[0]):
         b = 0.0
         for i in range(q.shape[1]):
-            b += floor_lever[k, i] * abs(q[j, i] - q[posed, i])
-        floor = min(floor, floor_at[k] - b)
-    self_d = np.inf
-    for k in range(pair_lever.shape[0]):
-        b = 0.0
-        for i in range(q.shape[1]):
-            b += pair_lever[k, i] * abs(q[j, i] - q[posed, i])
-        self_d = min(self_d, self_at[k] - b)
-    return floor, self_d
+            b += lever[k, i] * abs(q[j, i] - q[posed, i])
+        if at[k] - b <= limit:
+            return False
+    return True
 
 
 @kernel(nogil=True)
@@ -187,16 +181,17 @@ def trajectory_minima(chain, world, q, segment, K, lever, floor_lever, pair_leve
             count += 1
             continue
         s = segment[j]
-        # Left unposed where neither its floor nor its self distance can come below the
-        # segment's minima so far (slack_only: the slack's), nor its obstacles (as below).
-        floor_low, self_low = _rest_lower(q, j, posed, floor_at, self_at, floor_lever, pair_lever)
+        # Left unposed where neither its self nor its floor distances can come below the
+        # segment's minima so far (slack_only: the slack's, plus each kind's margin), nor its
+        # obstacles (as below). A kind the arm has none of never holds a new minimum.
         if slack_only:
-            far = min(floor_low - mf, self_low - ms, still - mo) > best[s, 0] + SKIP_GUARD
+            low = best[s, 0] + SKIP_GUARD
+            far = (still - mo > low and _above(self_at, pair_lever, q, j, posed, low + ms)
+                   and _above(floor_at, floor_lever, q, j, posed, low + mf))  # fmt: skip
             target = best[s, 0] + mo
         else:
-            # (a kind the arm has none of, +inf everywhere, never holds a new minimum)
-            far = ((F == 0 or floor_low > best[s, 1] + SKIP_GUARD)
-                   and (P == 0 or self_low > best[s, 2] + SKIP_GUARD))  # fmt: skip
+            far = ((P == 0 or _above(self_at, pair_lever, q, j, posed, best[s, 2] + SKIP_GUARD))
+                   and (F == 0 or _above(floor_at, floor_lever, q, j, posed, best[s, 1] + SKIP_GUARD)))  # fmt: skip
             target = best[s, 0]
         if far and not (O > 0 and _may_reach(near, anchor, lever, moving, q, j, target, tol)):
             if not slack_only:
