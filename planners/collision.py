@@ -384,6 +384,18 @@ class CollisionModel:
         return lever
 
     @cached_property
+    def tool_lever(self) -> np.ndarray:
+        """(n,) [m/rad, or m/m for a prismatic joint] a bound of how far the tool point moves
+        per unit of joint i's motion, by :attr:`capsule_lever`'s rule for a point fixed in X_n
+        (the tool's translation from it)."""
+        c, robot = self.robot.chain, self.robot
+        t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
+        t = t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
+        tip = float(np.linalg.norm(np.asarray(c.tool)[:3, 3]))
+        reach = np.array([t[i:].sum() + tip for i in range(robot.n)])
+        return np.where(c.prismatic, 1.0, reach)
+
+    @cached_property
     def pair_lever(self) -> np.ndarray:
         """(P, n) per pair of the arm's own capsules that collide (``kernel_world.pairs``), a
         bound of how fast their distance changes with joint i's motion: the sum of both

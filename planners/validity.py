@@ -185,20 +185,31 @@ class Validity:
         """Whether a trajectory is free on :meth:`dense`'s samples, from the slack alone (its
         exact minimum, with the sample that holds it): a search's test of a candidate, where
         the per-kind distances are not needed."""
-        _, q, _ = self._samples(traj, DENSE_DT, DENSE_EE_STEP)
+        _, q, _ = self._samples(traj, DENSE_DT, DENSE_EE_STEP, tool=False)
         best, at, _, _ = self.world.minima(q, margins=self.margins)
         k = max(int(at[0, 0]), 0)
         slack = float(best[0, 0])
         free = slack >= 0.0 and float(self.range_violation(q).max()) <= JOINT_RANGE_TOL
         return FreeCheck(free, slack, q[k])
 
-    def _samples(self, traj, dt: float, ee_step: float):
+    def _samples(self, traj, dt: float, ee_step: float, tool: bool = True):
         """Samples (t, q, tool positions) of a trajectory every dt, subdivided where the tool
-        moves more than ee_step."""
+        moves more than ee_step. Without ``tool`` (None for the positions), the tool is placed
+        only at the ends of the steps it could move more than ee_step in (its motion bound
+        from the joints', :attr:`CollisionModel.tool_lever`): the same samples."""
         samples = traj.sample(dt)
         t, q = samples.t, samples.q
-        ee = self.world.tool_positions(q)
-        steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
+        if tool:
+            ee = self.world.tool_positions(q)
+            steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
+        else:
+            ee = None
+            bound = np.abs(np.diff(q, axis=0)) @ self.world.tool_lever
+            steps = np.zeros(len(bound))
+            far = np.flatnonzero(bound > ee_step * (1.0 - 1e-6))  # the rest cannot split
+            if far.size:
+                ends = self.world.tool_positions(np.concatenate([q[far], q[far + 1]]))
+                steps[far] = np.linalg.norm(ends[far.size :] - ends[: far.size], axis=1)
         splits = np.maximum(np.ceil(steps / ee_step).astype(int), 1)
         split = np.flatnonzero(splits > 1)
         if split.size:
@@ -215,8 +226,9 @@ class Validity:
             t_all = np.empty(new.size)
             q_all = np.empty((new.size, q.shape[1]))
             ee_all = np.empty((new.size, 3))
-            t_all[kept], q_all[kept], ee_all[kept] = t, q, ee
+            t_all[kept], q_all[kept] = t, q
             t_all[new], q_all[new] = t_new, q_new
-            ee_all[new] = self.world.tool_positions(q_new)
-            t, q, ee = t_all, q_all, ee_all
+            if tool:
+                ee_all[kept], ee_all[new] = ee, self.world.tool_positions(q_new)
+            t, q, ee = t_all, q_all, ee_all if tool else None
         return t, q, ee

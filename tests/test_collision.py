@@ -275,6 +275,50 @@ def test_pair_and_floor_levers_bound_those_distances():
         assert np.all(model.pair_lever <= both) and np.any(model.pair_lever < both), name
 
 
+def test_tool_lever_bounds_the_tool_s_motion():
+    """No motion moves the tool point farther than sum_i tool_lever[i] |dq_i|, and the bound is
+    not loose by orders (what a free check's skipped tool placements rest on)."""
+    rng = np.random.default_rng(6)
+    for name in ("puma560", "vx300", "panda", "ur5e"):
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, [])
+        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (2000, robot.n))
+        b = a + rng.normal(0.0, 0.05, a.shape)
+        moved = np.linalg.norm(model.tool_positions(b) - model.tool_positions(a), axis=1)
+        bound = np.abs(b - a) @ model.tool_lever
+        assert np.all(moved <= bound + 1e-12), name
+        assert np.median(moved / bound) > 0.1, name
+
+
+def test_a_free_check_samples_what_the_dense_check_samples():
+    """Validity.free places the tool only where its motion bound could split a step: its
+    samples are the dense check's, split where the tool moves more than DENSE_EE_STEP (a fast
+    line that splits often, and a slow one that never does), and its slack is the minimum of
+    the dense check's."""
+    from dataclasses import replace
+
+    from planners.collision import Margins
+    from planners.trajectory import joint_trajectory
+    from planners.validity import DENSE_DT, DENSE_EE_STEP, Validity
+
+    robot = get_robot("puma560")
+    validity = Validity.make(robot, _worlds()["puma560"], Margins(0.02, 0.01, 0.005))
+    rng = np.random.default_rng(8)
+    split = 0
+    fast = replace(robot.limits, velocity=8.0 * robot.limits.velocity,
+                   acceleration=64.0 * robot.limits.acceleration)  # fmt: skip
+    for limits in (robot.limits, fast):
+        nodes = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (3, robot.n))
+        traj = joint_trajectory(nodes, limits, dt=DENSE_DT)
+        t, q, ee = validity._samples(traj, DENSE_DT, DENSE_EE_STEP)
+        t2, q2, ee2 = validity._samples(traj, DENSE_DT, DENSE_EE_STEP, tool=False)
+        assert np.array_equal(t, t2) and np.array_equal(q, q2) and ee2 is None
+        split += len(t) - len(traj.t)
+        check = validity.free(traj)
+        assert check.min_slack == float(validity.slack(q).min())
+    assert split > 0
+
+
 def test_capsule_lever_bounds_every_capsule_point():
     """No point of capsule c moves farther than sum_i capsule_lever[c, i] |dq_i| between two
     configurations (what the minima and the RRT's certified lines rest on); the capsules fixed
