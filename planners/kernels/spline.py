@@ -53,32 +53,42 @@ def evaluate(c, x, xp, nu, out):
     """SciPy's ``PPoly`` evaluation into ``out`` (N, k): the ``nu``-th derivative (0-3) at each
     of ``xp`` (N,) of the piecewise cubics ``c`` (4, m - 1, k) (highest power first, in
     ``xp - x[i]``) over the knots ``x`` (m,), the end pieces extended beyond them. The piece
-    is the one with x[i] <= xp < x[i + 1] (the last for xp = x[m - 1]); the power sum is
-    SciPy's, term by term in its order (c_j h^(3-j-nu) times the derivative's factor)."""
+    is the one with x[i] <= xp < x[i + 1] (the last for xp = x[m - 1]): the previous point's
+    or the next (points in order), else found by bisection. The power sum is SciPy's, term by
+    term in its order: ``res = res + c_j h^p factor`` from 0.0, each power of h formed by
+    repeated products as its loop forms them, written out per order (a factor of 1 and a
+    power h^0 = 1 multiply exactly, so they are left out)."""
     m = x.shape[0]
+    lo = 0
     for p in range(xp.shape[0]):
         v = xp[p]
-        lo, hi = 0, m - 2  # bisection for the piece
         if v >= x[m - 1]:
             lo = m - 2
-        elif v > x[0]:
-            while lo < hi:
-                mid = (lo + hi + 1) // 2
-                if x[mid] <= v:
-                    lo = mid
-                else:
-                    hi = mid - 1
+        elif not (v > x[0]):
+            lo = 0
+        elif not (x[lo] <= v and v < x[lo + 1]):
+            if x[lo] <= v and lo + 2 < m and v < x[lo + 2]:
+                lo += 1
+            else:
+                lo, hi = 0, m - 2  # bisection for the piece
+                while lo < hi:
+                    mid = (lo + hi + 1) // 2
+                    if x[mid] <= v:
+                        lo = mid
+                    else:
+                        hi = mid - 1
         h = v - x[lo]
-        for j in range(out.shape[1]):
-            res = 0.0
-            z = 1.0
-            for kp in range(4):
-                if kp < nu:
-                    continue
-                factor = 1.0
-                for f in range(kp, kp - nu, -1):
-                    factor *= f
-                res = res + c[3 - kp, lo, j] * z * factor
-                if kp < 3:
-                    z *= h
-            out[p, j] = res
+        h2 = h * h
+        if nu == 0:
+            h3 = h2 * h
+            for j in range(out.shape[1]):
+                out[p, j] = (((0.0 + c[3, lo, j]) + c[2, lo, j] * h) + c[1, lo, j] * h2) + c[0, lo, j] * h3
+        elif nu == 1:
+            for j in range(out.shape[1]):
+                out[p, j] = ((0.0 + c[2, lo, j]) + c[1, lo, j] * h * 2.0) + c[0, lo, j] * h2 * 3.0
+        elif nu == 2:
+            for j in range(out.shape[1]):
+                out[p, j] = (0.0 + c[1, lo, j] * 2.0) + c[0, lo, j] * h * 6.0
+        else:
+            for j in range(out.shape[1]):
+                out[p, j] = 0.0 + c[0, lo, j] * 6.0
