@@ -31,7 +31,10 @@ def test_values_and_derivatives_are_scipys_bit_for_bit():
         if len(x) < 2:
             continue
         ours, ref = CubicSpline(x, y), Reference(x, y, axis=0)
-        at = np.concatenate([x, rng.uniform(x[0] - 0.2, x[-1] + 0.2, 100)])  # knots, between, past
+        # knots, points between and past them in any order, and in order (each piece from the
+        # one before, some a few pieces on)
+        wide = rng.uniform(x[0] - 0.2, x[-1] + 0.2, 100)
+        at = np.concatenate([x, wide, np.sort(wide), np.sort(rng.uniform(x[0], x[-1], 7 * len(x)))])
         for nu in range(4):
             np.testing.assert_array_equal(ours(at, nu), ref(at, nu), err_msg=f"m={len(x)} nu={nu}")
             cases += 1
