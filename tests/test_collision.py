@@ -238,6 +238,15 @@ def test_minima_of_an_empty_world_and_of_no_samples():
     assert np.all(best == np.inf) and np.all(at == -1) and measured == posed == 0
 
 
+def _motions(rng, count, spread):
+    """Per built-in arm (name, its CollisionModel without obstacles, a, b): ``count`` random
+    configurations a (count, n) in its range and b = a + N(0, spread^2) [rad]."""
+    for name in ("puma560", "vx300", "panda", "ur5e"):
+        robot = get_robot(name)
+        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (count, robot.n))
+        yield name, CollisionModel.make(robot, []), a, a + rng.normal(0.0, spread, a.shape)
+
+
 def _pair_distance(p0, p1, r, i, j):
     """Distances (m,) between capsules i and j of endpoints p0, p1 (m, C, 3), radii r (C,)."""
     from planners.kernels.distance import segment_segment_many
@@ -252,12 +261,7 @@ def test_pair_and_floor_levers_bound_those_distances():
     floor_lever's (what the dense checks' unposed samples rest on), and both are tighter than
     the capsules' own levers: the joints that move a pair rigidly, and the vertical first axis
     for the floor, count for nothing."""
-    rng = np.random.default_rng(4)
-    for name in ("puma560", "vx300", "panda", "ur5e"):
-        robot = get_robot(name)
-        model = CollisionModel.make(robot, [])
-        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (500, robot.n))
-        b = a + rng.normal(0.0, 0.3, a.shape)
+    for name, model, a, b in _motions(np.random.default_rng(4), 500, 0.3):
         pairs, floor = model.kernel_world.pairs, model.floor_caps
         assert len(pairs) and len(floor), name
         pa0, pa1, r = model.capsule_segments(a)
@@ -278,12 +282,7 @@ def test_pair_and_floor_levers_bound_those_distances():
 def test_tool_lever_bounds_the_tool_s_motion():
     """No motion moves the tool point farther than sum_i tool_lever[i] |dq_i|, and the bound is
     not loose by orders (what a free check's skipped tool placements rest on)."""
-    rng = np.random.default_rng(6)
-    for name in ("puma560", "vx300", "panda", "ur5e"):
-        robot = get_robot(name)
-        model = CollisionModel.make(robot, [])
-        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (2000, robot.n))
-        b = a + rng.normal(0.0, 0.05, a.shape)
+    for name, model, a, b in _motions(np.random.default_rng(6), 2000, 0.05):
         moved = np.linalg.norm(model.tool_positions(b) - model.tool_positions(a), axis=1)
         bound = np.abs(b - a) @ model.tool_lever
         assert np.all(moved <= bound + 1e-12), name
@@ -324,12 +323,8 @@ def test_capsule_lever_bounds_every_capsule_point():
     configurations (what the minima and the RRT's certified lines rest on); the capsules fixed
     in the base have a row of zeros, and lever is the largest over the capsules."""
     rng = np.random.default_rng(3)
-    for name in ("puma560", "vx300", "panda", "ur5e"):
-        robot = get_robot(name)
-        model = CollisionModel.make(robot, [])
+    for name, model, a, b in _motions(rng, 500, 0.3):
         lever = model.capsule_lever
-        a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (500, robot.n))
-        b = a + rng.normal(0.0, 0.3, a.shape)
         pa0, pa1, _ = model.capsule_segments(a)
         pb0, pb1, _ = model.capsule_segments(b)
         u = rng.random((1, 1, 1))
