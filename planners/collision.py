@@ -370,8 +370,7 @@ class CollisionModel:
         joint i's axis (the capsule rule) and does not move; a capsule fixed in X_0 has a row
         of zeros."""
         c, robot = self.robot.chain, self.robot
-        t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
-        t = t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
+        t = self._link_reach
         frames = self.kernel_world.cap_frame  # (C, 2)
         radius = np.linalg.norm(self.kernel_world.cap_point, axis=2)  # (C, 2)
         lever = np.zeros((len(frames), robot.n))
@@ -384,13 +383,20 @@ class CollisionModel:
         return lever
 
     @cached_property
+    def _link_reach(self) -> np.ndarray:
+        """(n,) [m] |t_j|, the translation of each fixed transform F_j, with a prismatic joint's
+        largest extension added: what the levers sum from a joint's axis out to a point."""
+        c, robot = self.robot.chain, self.robot
+        t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
+        return t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
+
+    @cached_property
     def tool_lever(self) -> np.ndarray:
         """(n,) [m/rad, or m/m for a prismatic joint] a bound of how far the tool point moves
         per unit of joint i's motion, by :attr:`capsule_lever`'s rule for a point fixed in X_n
         (the tool's translation from it)."""
         c, robot = self.robot.chain, self.robot
-        t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
-        t = t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
+        t = self._link_reach
         tip = float(np.linalg.norm(np.asarray(c.tool)[:3, 3]))
         reach = np.array([t[i:].sum() + tip for i in range(robot.n)])
         return np.where(c.prismatic, 1.0, reach)

@@ -225,10 +225,11 @@ class Validity:
             q_new = traj.at(t_new)[0]
             t_all = np.empty(new.size)
             q_all = np.empty((new.size, q.shape[1]))
-            ee_all = np.empty((new.size, 3))
             t_all[kept], q_all[kept] = t, q
             t_all[new], q_all[new] = t_new, q_new
             if tool:
+                ee_all = np.empty((new.size, 3))
                 ee_all[kept], ee_all[new] = ee, self.world.tool_positions(q_new)
-            t, q, ee = t_all, q_all, ee_all if tool else None
+                ee = ee_all
+            t, q = t_all, q_all
         return t, q, ee
