@@ -5,18 +5,18 @@ Certified motion. Along a straight joint line, any point of the arm moves by at 
 ``sum_i lever_i |dq_i|`` (``lever``: for a revolute joint, the sum of the translations of the
 fixed transforms from it to the end of the chain, which bounds the distance of every capsule
 point from its axis; 1 for a prismatic joint), and each capsule by at most its own sum
-(``CollisionModel.capsule_lever``). A capsule's distance to an obstacle
-changes by at most its own bound; its floor distance and a pair of the arm's capsules' distance
-by at most theirs (``floor_lever``, ``pair_lever``: without the joints that cannot change
-them; the three together: :class:`planners.kernels.world.Parts`). So where each of a
-configuration's capsules, floor capsules and pairs keeps a slack
-(its distance less the margin) of s_x > 0, the line is free for a fraction min_x s_x / B_x of
-it on both sides (B_x: x's bound over the whole line): its reach. The check splits the line
-until the reaches of its points cover it (:func:`certified`). This certifies the whole line,
-not samples of it, down to intervals of MIN_STEP; a slack below MIN_SLACK [m] counts as
-blocked. Measured on configurations of seed 5151's clutter and shelf plans: each capsule's own
-bound gives a reach 2.3-3.0x (median) the one bound for all of them (the smallest slack over
-the largest lever, halved for the arm's own pairs).
+(``CollisionModel.capsule_lever``). A capsule's distance to an obstacle changes by at most its
+own bound; its floor distance and a pair of the arm's capsules' distance by at most theirs
+(``floor_lever``, ``pair_lever``: without the joints that cannot change them; the three
+together: :class:`planners.kernels.world.Parts`). So where each of a configuration's capsules,
+floor capsules and pairs keeps a slack (its distance less the margin) of s_x > 0, the line is
+free for a fraction min_x s_x / B_x of it on both sides (B_x: x's bound over the whole line):
+its reach. The check splits the line until the reaches of its points cover it
+(:func:`certified`). This certifies the whole line, not samples of it, down to intervals of
+MIN_STEP; a slack below MIN_SLACK [m] counts as blocked. Measured on configurations of seed
+5151's clutter and shelf plans: each part's own bound gives a reach 2.3-3.0x (median) the one
+bound for all of them (the smallest slack over the largest lever, halved for the arm's own
+pairs), and the RRT-Connect took a third less time.
 
 RRT-Connect (Kuffner and LaValle 2000): two trees from the ends; each round a random
 configuration in the box (drawn in the box widened by FACE of each joint's range on both sides,

@@ -309,7 +309,8 @@ def motion_bound(lever, a, b):
 
 @kernel(refcounts=False)
 def reach(obstacle, floor, self_d, margins, ceiling):
-    """How far [m of motion bound] a configuration certifies a joint line on either side,
+    """How far [m of motion bound] a configuration certifies a joint line on either side (the
+    search's penalty, :func:`path_violations`; the RRT-Connect bounds each part on its own),
     from its :func:`configuration_query` (slack only, under ``ceiling`` [m]; +inf for none):
     the smallest over the kinds of a lower bound of the kind's slack over the rate at which it
     can shrink with the motion bound (1 for an obstacle or the floor, 2 for a pair of the arm's
