@@ -69,6 +69,11 @@ def check_reach(scenario: Scenario) -> None:
             )
 
 
+def _spins(robot) -> np.ndarray:
+    """(n,) bool: the joints whose range holds two turns or more (1.9 turns: see below)."""
+    return (np.ptp(robot.qlim, axis=1) >= 3.8 * np.pi) & ~np.asarray(robot.prismatic, bool)
+
+
 def nearest_turn(robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """``q`` (..., n) with each joint whose range holds two turns or more moved by whole turns
     (2 pi: the same pose, so the same collision geometry) to the value nearest ``q_ref`` (n,)
@@ -83,7 +88,7 @@ def nearest_turn(robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     # wrist), the nearer value can sit by a range end and leave the via search no room
     # (measured: one of 10 Puma shelf scenes found no path with it, all 10 without).
     # (1.9 turns: the planner's arm is narrowed by its joint margin, 2 x 0.01 rad off 4 pi.)
-    spins = (np.ptp(robot.qlim, axis=1) >= 3.8 * np.pi) & ~np.asarray(robot.prismatic, bool)
+    spins = _spins(robot)
     ok = (cand >= lo) & (cand <= hi) & ((k == 0) | spins[:, None])
     ok |= k == 0  # q itself always stays a candidate
     dist = np.where(ok, np.abs(cand - np.asarray(q_ref, float)[:, None]), np.inf)
@@ -91,6 +96,8 @@ def nearest_turn(robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
 
 
 def _turned(robot, res: IKResult, q_prev: np.ndarray) -> IKResult:
+    if not _spins(robot).any():  # no joint turns twice: nothing to move (the Puma, the ViperX)
+        return res
     q = nearest_turn(robot, res.q, q_prev)
     return res if np.array_equal(q, res.q) else replace(res, q=q)
 

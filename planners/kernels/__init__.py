@@ -346,8 +346,10 @@ def map_blocks(fn, B: int, minimum: int = 64):
     """``fn(first, last)`` over contiguous blocks of range(B), in threads when B >= ``minimum``
     and more than one thread is allowed; returns the blocks' results in order. The pool lives
     only for the call (no thread survives it, so a later fork inherits none)."""
+    if B < minimum:
+        return [fn(0, B)]
     threads = min(get_threads(), B // max(1, minimum // 2))
-    if threads <= 1 or B < minimum:
+    if threads <= 1:
         return [fn(0, B)]
     edges = np.linspace(0, B, threads + 1).astype(int)
     with ThreadPoolExecutor(threads) as pool:
