@@ -379,3 +379,22 @@ def test_box_and_cylinder_lower_bounds_stay_below_the_distance():
             assert sphere - 1e-12 <= lower <= exact + 1e-12
             tighter += lower > sphere + 0.05
     assert tighter > 500  # by centimetres, mostly (the plate and the long cylinder)
+
+
+def test_range_violation_is_the_worst_joint_s_excess_bit_for_bit():
+    """validity.range_violation (joint by joint) equals the plain NumPy rule max(max(excess, 0))
+    over the last axis to the bit: NaN carried, no -0.0 from a limit written -0, any leading
+    shape."""
+    from planners.validity import range_excess, range_violation
+
+    rng = np.random.default_rng(9)
+    qlim = np.stack([-rng.random(6) - 1.0, rng.random(6) + 1.0], axis=1)
+    qlim[0, 0] = -0.0
+    q = rng.normal(0.0, 1.2, (500, 6))
+    q[5, 2], q[7] = np.nan, 0.0  # row 7 inside, at the -0 limit
+    for x in (q, q[0], q.reshape(50, 10, 6)):
+        want = np.maximum(range_excess(x, qlim), 0.0).max(axis=-1)
+        got = range_violation(x, qlim)
+        assert got.shape == want.shape
+        assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert np.isnan(range_violation(q, qlim)[5]) and range_violation(q, qlim)[7] == 0.0
