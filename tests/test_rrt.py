@@ -43,13 +43,12 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         fine = model.slack(a + t[:, None] * (b - a), margins).min()
         queue = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)), 4))
         ok = krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                            float(margins.obstacle), np.empty((2, n)), line, work, queue,
-                            _parts(model))  # fmt: skip
+                            float(margins.obstacle), line, work, queue, _parts(model))  # fmt: skip
         if ok:  # a queue too short for the line: not certified, whatever the line
             short = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)) - 1, 4))
             assert not krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
-                                      float(margins.obstacle), np.empty((2, n)), line, work,
-                                      short, _parts(model))  # fmt: skip
+                                      float(margins.obstacle), line, work, short,
+                                      _parts(model))  # fmt: skip
         if ok:
             assert fine >= -krrt.MIN_STEP
             kinds["certified"] += 1
@@ -96,7 +95,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
             parts = [(obstacle - m[0], model.capsule_lever @ d), (floor - m[1], model.floor_lever @ d),
                      (own - m[2], model.pair_lever @ d)]  # fmt: skip
             for cutoff in (np.inf, m[0]):  # exact obstacle distances, or above the clearance bounds
-                kworld.part_bounds(pt, np.stack([q[k], b]), 0, 1)
+                kworld.part_bounds(pt, q[k], b)
                 s, reach = krrt._clearance(robot.chain, kw, q, k, m, cutoff, work, pt)
                 if cutoff == np.inf:
                     assert s == slack[k]

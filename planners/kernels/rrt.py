@@ -103,9 +103,9 @@ def queue_rows(bound):
 
 
 @kernel(refcounts=False)
-def certified(chain, world, a, b, lever, margins, cutoff, ends, line, work, queue, pt):
+def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, pt):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
-    ends (2, n), line (1, n), work (a world Scratch), queue (rows, 4) and pt (the arm's
+    line (1, n), work (a world Scratch), queue (rows, 4) and pt (the arm's
     :class:`~planners.kernels.world.Parts`) are scratch.
 
     A point certifies the line within its reach (:func:`_clearance`) [fraction of the line]
@@ -115,10 +115,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, ends, line, work, queu
     reach. An interval shorter than MIN_STEP [m of motion bound, ``lever`` (n,)] whose ends
     are free counts as free."""
     bound = motion_bound(lever, a, b)  # of the whole line [m]
-    for i in range(a.shape[0]):
-        ends[0, i], ends[1, i] = a[i], b[i]
-    first = a.shape[0] - a.shape[0]  # 0 and 1 as variables (literals compile part_bounds again)
-    part_bounds(pt, ends, first, first + 1)
+    part_bounds(pt, a, b)
     s0, r0 = _clearance_at(chain, world, a, b, 0.0, margins, cutoff, line, work, pt)
     if s0 < MIN_SLACK:
         return False
@@ -152,7 +149,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, ends, line, work, queu
 
 @kernel(refcounts=False)
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
-            line, work, queue, start, ends, pt):  # fmt: skip
+            line, work, queue, start, pt):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
     target by at most ``step``; returns TRAPPED, ADVANCED or REACHED (target added).
 
@@ -179,8 +176,8 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     f = 1.0 if reached else step / best
     for i in range(n):
         q_new[i] = nodes[near, i] + f * (target[i] - nodes[near, i])
-    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, ends, line, work,
-                     queue, pt):  # fmt: skip
+    if not certified(chain, world, nodes[near], q_new, lever, margins, cutoff, line, work, queue,
+                     pt):  # fmt: skip
         return TRAPPED
     k = count[0]
     for i in range(n):
@@ -214,7 +211,6 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins
     (``part_lever`` (X, n), :class:`planners.kernels.world.Parts`)."""
     n = q_a.shape[0]
     pt = parts(part_lever)
-    ends = np.empty((2, n))
     work = scratch(world, n)
     line = np.empty((1, n))
     q_new = np.empty(n)
@@ -233,7 +229,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins
     length = 0
     rounds = 0
     side = 0
-    if certified(chain, world, q_a, q_b, lever, margins, cutoff, ends, line, work, queue, pt):
+    if certified(chain, world, q_a, q_b, lever, margins, cutoff, line, work, queue, pt):
         for i in range(n):  # (element by element: a row assignment compiles numba's shape
             path[0, i] = q_a[i]  # check and its error message, ~2.5 s of a first run's compile)
             path[1, i] = q_b[i]
@@ -245,15 +241,15 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins
             q_rand[i] = min(max(x, lower[i]), upper[i])
         A, B = side, 1 - side
         status = _extend(chain, world, trees[A], parents[A], counts[A], q_rand, step, lever,
-                         margins, cutoff, q_new, line, work, queue, search, ends, pt)  # fmt: skip
+                         margins, cutoff, q_new, line, work, queue, search, pt)  # fmt: skip
         if status != TRAPPED:
             target = trees[A, counts[A][0] - 1].copy()  # (the tree grows into its own array)
             status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
-                             lever, margins, cutoff, q_new, line, work, queue, search, ends, pt)  # fmt: skip
+                             lever, margins, cutoff, q_new, line, work, queue, search, pt)  # fmt: skip
             while status == ADVANCED:
                 status = _extend(chain, world, trees[B], parents[B], counts[B], target, step,
                                  lever, margins, cutoff, q_new, line, work, queue,
-                                 counts[B][0] - 1, ends, pt)  # fmt: skip
+                                 counts[B][0] - 1, pt)  # fmt: skip
             if status == REACHED:
                 # The branch in A reversed (q_a first), then the branch in B.
                 # The trees met at their last nodes (the node A added, and B's that reached it).
@@ -279,11 +275,11 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins
     if length == 0:
         return np.empty((0, n)), rounds
     return _shortcut(chain, world, path[:length].copy(), lever, margins, cutoff, shortcuts,
-                     state, ends, line, work, queue, pt), rounds  # fmt: skip
+                     state, line, work, queue, pt), rounds  # fmt: skip
 
 
 @kernel
-def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, ends, line, work, queue, pt):
+def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work, queue, pt):
     """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
     line between them is certified, then every node removed whose neighbours connect."""
     n = path.shape[1]
@@ -305,7 +301,7 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, ends,
         for d in range(n):
             a[d] = pts[i, d] + u * (pts[i + 1, d] - pts[i, d])
             b[d] = pts[j, d] + v * (pts[j + 1, d] - pts[j, d])
-        if not certified(chain, world, a, b, lever, margins, cutoff, ends, line, work, queue, pt):
+        if not certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, pt):
             continue
         # pts[: i + 1], a, b, pts[j + 1:]
         out = np.empty((i + 1 + 2 + m - j - 1, n))
@@ -326,8 +322,8 @@ def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, ends,
     last = 0
     k = 1
     while k < m - 1:
-        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, ends, line,
-                     work, queue, pt):  # fmt: skip
+        if certified(chain, world, pts[last], pts[k + 1], lever, margins, cutoff, line, work,
+                     queue, pt):  # fmt: skip
             keep[k] = False
         else:
             last = k

@@ -227,13 +227,13 @@ def parts(lever):
 
 
 @kernel(refcounts=False)
-def part_bounds(pt, q, a, b):
-    """Each part's motion bound [m] from q[a] to q[b] (q (m, n)) into pt.moved:
-    sum_i lever[x, i] |q[b, i] - q[a, i]|."""
+def part_bounds(pt, a, b):
+    """Each part's motion bound [m] along the joint line from a to b (n,) into pt.moved:
+    sum_i lever[x, i] |b_i - a_i| (:func:`motion_bound`, per part)."""
     for x in range(pt.lever.shape[0]):
         d = 0.0
-        for i in range(q.shape[1]):
-            d += pt.lever[x, i] * abs(q[b, i] - q[a, i])
+        for i in range(a.shape[0]):
+            d += pt.lever[x, i] * abs(a[i] - b[i])
         pt.moved[x] = d
 
 
