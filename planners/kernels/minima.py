@@ -127,9 +127,8 @@ def trajectory_minima(chain, world, q, segment, K, lever, floor_lever, pair_leve
     if m == 0:
         return best, at, 0, 0
     # The last posed sample's floor distance per floor capsule and distance (or lower bound)
-    # per pair of the arm's own capsules.
-    floor_at = np.empty(world.floor_caps.shape[0])
-    self_at = np.empty(world.pairs.shape[0])
+    # per pair of the arm's own capsules: the scratch's (the walk queries nothing else).
+    floor_at, self_at = work.floor_at, work.self_at
     # The capsules no joint moves (fixed in the base, a row of zero levers): the same
     # endpoints, so the same distances, everywhere.
     moving = np.zeros(C, dtype=np.bool_)
