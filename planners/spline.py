@@ -9,8 +9,8 @@ Every Cartesian line is tracked by IK on a grid and followed by a spline through
 workers on every run. This module computes what SciPy computes, in its order: the slopes at the
 knots from the same tridiagonal system, solved as LAPACK's ``dgtsv`` (SciPy's
 ``solve_banded((1, 1), ...)`` calls it; :mod:`planners.kernels.spline`), the same Hermite
-coefficients, and ``PPoly``'s evaluation (the interval by bisection, the local power sum with
-its derivative factors). The test holds the results equal to SciPy's to the bit, values and
+coefficients, and ``PPoly``'s evaluation (each point's interval, the local power sum with its
+derivative factors, in its order of operations). The test holds the results equal to SciPy's to the bit, values and
 derivatives, inside and outside the knots.
 """
 

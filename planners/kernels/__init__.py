@@ -22,7 +22,7 @@ module             concept
 ``swarm``          the swarm's update (PSO steps 4-6)
 ``polyline``       the via-point search's fitness of joint polylines, NumPy's sums to the bit
 ``topp``           the time-optimal law's reachability analysis (TOPP-RA)
-``spline``         the cubic spline's tridiagonal system, as LAPACK's ``dgtsv``
+``spline``         the cubic spline's tridiagonal system (as LAPACK's ``dgtsv``) and evaluation
 =================  ===========================================================================
 
 Arrays travel into compiled code as small NamedTuples (``Chain``, ``World``) instead of long

@@ -1,6 +1,7 @@
 """The cubic spline's tridiagonal system, solved as LAPACK's ``dgtsv`` solves it (Gaussian
 elimination with partial pivoting, the reference algorithm's order of operations): the same
-bits as SciPy's ``solve_banded((1, 1), ...)``, which calls it (:mod:`planners.spline`)."""
+bits as SciPy's ``solve_banded((1, 1), ...)``, which calls it; and its evaluation, the same bits
+as SciPy's ``PPoly`` (:mod:`planners.spline`)."""
 
 from __future__ import annotations
 
