@@ -35,6 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
+from planners import levers
 from planners.geometry import (
     FLOOR_HEIGHT,
     Obstacle,
@@ -363,56 +364,46 @@ class CollisionModel:
     def capsule_lever(self) -> np.ndarray:
         """(C, n) [m/rad, or m/m for a prismatic joint] per capsule, a bound of how far any of
         its points moves per unit of joint i's motion (certified motion, planners.kernels.rrt):
-        joint i turns frames X_{i+1} ... X_n about the z axis of X_i, so a capsule endpoint p
-        fixed in X_f (f > i) lies within sum_{j=i}^{f-1} |t_j| + |p| of that axis (t_j the
-        translation of the fixed transform F_j; for a prismatic joint the largest extension is
-        added, and a point moves by the extension itself: 1). An endpoint in X_i itself is on
-        joint i's axis (the capsule rule) and does not move; a capsule fixed in X_0 has a row
-        of zeros."""
-        c, robot = self.robot.chain, self.robot
-        t = self._link_reach
-        frames = self.kernel_world.cap_frame  # (C, 2)
-        radius = np.linalg.norm(self.kernel_world.cap_point, axis=2)  # (C, 2)
-        lever = np.zeros((len(frames), robot.n))
-        for i in range(robot.n):
-            for k, f in enumerate(frames):
-                moved = f > i
-                if moved.any():
-                    reach = max(t[i:e].sum() + r for e, r in zip(f[moved], radius[k][moved], strict=True))
-                    lever[k, i] = 1.0 if c.prismatic[i] else reach
+        the largest :func:`planners.levers.moving` of its two endpoints (a point between them
+        moves by no more than the farther end). A capsule fixed in X_0 has a row of zeros."""
+        w = self.kernel_world
+        lever = np.zeros((len(w.cap_frame), self.robot.n))
+        for c, (frames, points) in enumerate(zip(w.cap_frame, w.cap_point, strict=True)):
+            for f, p in zip(frames, points, strict=True):
+                lever[c] = np.maximum(lever[c], levers.moving(self.robot.chain, self.robot.qlim, int(f), p))
         return lever
 
     @cached_property
-    def _link_reach(self) -> np.ndarray:
-        """(n,) [m] |t_j|, the translation of each fixed transform F_j, with a prismatic joint's
-        largest extension added: what the levers sum from a joint's axis out to a point."""
-        c, robot = self.robot.chain, self.robot
-        t = np.linalg.norm(c.fixed[:, :3, 3], axis=1)
-        return t + np.where(c.prismatic, np.abs(robot.qlim).max(axis=1) + np.abs(c.offset), 0.0)
+    def _still_lever(self) -> np.ndarray:
+        """(C, n) per capsule, the largest :func:`planners.levers.still` of its endpoints: how
+        fast the endpoints joint i does not move would move if they turned about its axis."""
+        w = self.kernel_world
+        lever = np.zeros((len(w.cap_frame), self.robot.n))
+        for c, (frames, points) in enumerate(zip(w.cap_frame, w.cap_point, strict=True)):
+            for f, p in zip(frames, points, strict=True):
+                lever[c] = np.maximum(lever[c], levers.still(self.robot.chain, self.robot.qlim, int(f), p))
+        return lever
 
     @cached_property
     def tool_lever(self) -> np.ndarray:
         """(n,) [m/rad, or m/m for a prismatic joint] a bound of how far the tool point moves
-        per unit of joint i's motion, by :attr:`capsule_lever`'s rule for a point fixed in X_n
-        (the tool's translation from it)."""
-        c, robot = self.robot.chain, self.robot
-        t = self._link_reach
-        tip = float(np.linalg.norm(np.asarray(c.tool)[:3, 3]))
-        reach = np.array([t[i:].sum() + tip for i in range(robot.n)])
-        return np.where(c.prismatic, 1.0, reach)
+        per unit of joint i's motion: :func:`planners.levers.moving` of the tool's origin, fixed
+        in X_n."""
+        c = self.robot.chain
+        return levers.moving(c, self.robot.qlim, self.robot.n, np.asarray(c.tool)[:3, 3])
 
     @cached_property
     def pair_lever(self) -> np.ndarray:
         """(P, n) per pair of the arm's own capsules that collide (``kernel_world.pairs``), a
-        bound of how fast their distance changes with joint i's motion: the sum of both
-        capsules' :attr:`capsule_lever`, except for a joint that moves every endpoint of both
-        (it moves the pair rigidly, so their distance not at all): 0."""
-        w = self.kernel_world
-        pairs = w.pairs.reshape(-1, 2)
-        joint = np.arange(self.robot.n)
-        rigid = np.minimum(w.cap_frame[pairs[:, 0]].min(axis=1), w.cap_frame[pairs[:, 1]].min(axis=1))
-        lever = self.capsule_lever[pairs[:, 0]] + self.capsule_lever[pairs[:, 1]]
-        return np.where(rigid[:, None] > joint[None, :], 0.0, lever).reshape(len(pairs), self.robot.n)
+        bound of how fast their distance changes with joint i's motion: the smaller of the sum
+        of both capsules' :attr:`capsule_lever` (what joint i moves) and the sum of their still
+        levers (what it does not move, turned back: :mod:`planners.levers`). A joint that moves
+        every endpoint of both moves the pair rigidly: 0; so does one that leaves still only
+        points on its axis."""
+        pairs = self.kernel_world.pairs.reshape(-1, 2)
+        moved = self.capsule_lever[pairs[:, 0]] + self.capsule_lever[pairs[:, 1]]
+        kept = self._still_lever[pairs[:, 0]] + self._still_lever[pairs[:, 1]]
+        return np.minimum(moved, kept).reshape(len(pairs), self.robot.n)
 
     @cached_property
     def floor_lever(self) -> np.ndarray:
