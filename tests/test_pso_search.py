@@ -87,3 +87,18 @@ def test_the_swarm_method_finds_a_free_detour_without_the_rrt(monkeypatch):
     traj, vias = METHODS["swarm"].search(problem)
     assert vias.shape[1] == problem.robot.n and problem.validity.free(traj).free
 
+
+
+def test_the_polish_takes_any_swarm_size_the_scenario_allows():
+    """The polish starts at most its own particles near the RRT's path, whatever
+    ``planner.particles`` is (a quarter of it, up to the polish's 12): 80 particles used to ask
+    for 20 starts and fail with a PSOError."""
+    from dataclasses import replace
+
+    problem = _blocked_problem()
+    nodes = spso.narrow_nodes(problem)
+    assert nodes is not None and len(nodes) > 2
+    for particles in (2, 40, 80, 10_000):
+        scenario = replace(problem.scenario, planner=replace(problem.scenario.planner, particles=particles))
+        found = spso.seeded(replace(problem, scenario=scenario), nodes)
+        assert found is not None and problem.validity.free(found[0]).free, particles

@@ -179,12 +179,12 @@ def seeded(problem: SegmentSearch, nodes: np.ndarray):
     x0 = seed.reshape(-1)
     lower = np.maximum(np.tile(robot.qlim[:, 0], V), x0 - POLISH_BOX)
     upper = np.minimum(np.tile(robot.qlim[:, 1], V), x0 + POLISH_BOX)
-    init = np.clip(x0 + rng.normal(0.0, POLISH_JITTER, (max(2, pl.particles // 4), x0.size)),
-                   lower, upper)  # fmt: skip
+    swarm = replace(POLISH, max_iterations=min(POLISH.max_iterations, pl.iterations))
+    rows = min(swarm.particles, max(2, pl.particles // 4))
+    init = np.clip(x0 + rng.normal(0.0, POLISH_JITTER, (rows, x0.size)), lower, upper)
     init[0] = x0
     fit = polyline_fitness(robot, problem.coarse.widened(SEARCH_MARGIN), q_a, q_b, V,
                            POLISH_SAMPLES)  # fmt: skip
-    swarm = replace(POLISH, max_iterations=min(POLISH.max_iterations, pl.iterations))
     res = pso(fit, lower, upper, swarm, seed=rng, init=init, bounded=True)
     for vias in (res.position.reshape(V, robot.n), seed, rrt_vias):
         found = problem.timed(np.vstack([q_a, vias, q_b]))
