@@ -203,6 +203,7 @@ class CollisionModel:
             position=np.array([o.position for o in self.obstacles], dtype=float).reshape(O, 3),
             rotation=np.array([o.rotation for o in self.obstacles], dtype=float).reshape(O, 3, 3),
             size=size,
+            extent=np.array([o.extent for o in self.obstacles], dtype=float),
             iterations=int(self.iterations),
             floor_caps=np.array(floor_caps, dtype=np.int64),
             floor_height=float(FLOOR_HEIGHT),

@@ -16,6 +16,7 @@ a link with a = d = 0 (a pure wrist joint) carries no capsule. Radii are ``Robot
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,6 +147,15 @@ class Obstacle:
     rotation: np.ndarray
     name: str = "obstacle"
     euler: np.ndarray | None = None  # as given [rad] (None: not turned); rotation is its matrix
+
+    @property
+    def extent(self) -> float:
+        """[m] the radius of a sphere about ``position`` that holds the whole obstacle (its
+        corners, a capsule's caps, a cylinder's rims), a hair large for the rounding."""
+        s = self.size
+        r = {"sphere": s[0], "capsule": s[0] + s[-1], "box": np.linalg.norm(s),
+             "cylinder": math.hypot(s[0], s[-1])}[self.shape]  # fmt: skip
+        return float(r) * (1.0 + 1e-12)
 
     @staticmethod
     def make(shape: str, position, size, euler=None, name: str = "obstacle") -> Obstacle:

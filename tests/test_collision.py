@@ -398,3 +398,41 @@ def test_range_violation_is_the_worst_joint_s_excess_bit_for_bit():
         assert got.shape == want.shape
         assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got), np.signbit(want))
     assert np.isnan(range_violation(q, qlim)[5]) and range_violation(q, qlim)[7] == 0.0
+
+
+def test_pairs_left_at_their_bounding_spheres_gap_hold_lower_bounds_and_the_same_minimum():
+    """The obstacle query passes over a (capsule, obstacle) pair whose bounding spheres lie
+    farther apart than the smallest distance so far, leaving the spheres' gap as its value:
+    every value it leaves is at most that pair's exact distance, the minimum is the exact
+    minimum over every pair to the bit (the same pair), and in clutter most pairs are passed
+    over (what it is for: a sphere's or capsule's distance was always exact before)."""
+    from planners.kernels import world as kworld
+    from planners.kernels.distance import capsule_obstacle
+
+    rng = np.random.default_rng(21)
+    kinds = [("sphere", [0.05]), ("box", [0.04, 0.2, 0.1]), ("cylinder", [0.05, 0.15]),
+             ("capsule", [0.03, 0.1]), ("box", [0.3, 0.02, 0.2]), ("sphere", [0.1])]
+    obstacles = [Obstacle.make(shape, rng.uniform([-0.6, -0.6, 0.0], [0.6, 0.6, 0.9]), size,
+                               euler=None if shape == "sphere" else rng.uniform(-1, 1, 3))
+                 for shape, size in kinds]  # fmt: skip
+    passed = total = 0
+    for name in ("puma560", "vx300", "panda"):
+        robot = get_robot(name)
+        model = CollisionModel.make(robot, obstacles)
+        kw = model.kernel_world
+        q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (400, robot.n))
+        p0, p1, r = model.capsule_segments(q)
+        for k in range(len(q)):
+            exact = np.array([[capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position, kw.rotation,
+                                                kw.size, o, kw.iterations, np.inf) for o in range(len(obstacles))]
+                              for c in range(len(r))])  # fmt: skip
+            pair = np.empty_like(exact)
+            hint = np.array([-1, -1], dtype=np.int64)
+            v, o, c = kworld.obstacle_distance(kw, np.ascontiguousarray(p0[k]), np.ascontiguousarray(p1[k]),
+                                               np.inf, np.inf, hint, pair)  # fmt: skip
+            assert v == exact.min() and (c, o) == np.unravel_index(np.argmin(exact), exact.shape)
+            assert np.all(pair <= exact + 1e-12), name
+            round_ones = np.isin(kw.shape, [0, 1])  # spheres and capsules: no bound of their own
+            passed += int(np.sum((pair < exact - 1e-9)[:, round_ones]))
+            total += int(exact[:, round_ones].size)
+    assert passed > 0.3 * total, (passed, total)
