@@ -436,3 +436,27 @@ def test_pairs_left_at_their_bounding_spheres_gap_hold_lower_bounds_and_the_same
             passed += int(np.sum((pair < exact - 1e-9)[:, round_ones]))
             total += int(exact[:, round_ones].size)
     assert passed > 0.3 * total, (passed, total)
+
+
+def test_the_golden_section_search_stops_at_a_bound_above_its_cutoff_and_only_there():
+    """min_sdf_along_segment with a cutoff: the same bits as without one wherever the minimum
+    lies below the cutoff; above it, a lower bound of the minimum that exceeds the cutoff, found
+    in fewer steps (the value differs from the search's own answer for most far segments)."""
+    from planners.kernels.distance import BOX, CYLINDER, min_sdf_along_segment
+
+    rng = np.random.default_rng(22)
+    stopped = 0
+    for _ in range(3000):
+        shape = BOX if rng.random() < 0.5 else CYLINDER
+        s0, s1, s2 = rng.uniform(0.02, 0.3, 3)
+        a, b = rng.uniform(-0.6, 0.6, (2, 3))
+        cutoff = rng.uniform(0.0, 0.1)
+        exact = min_sdf_along_segment(shape, *a, *b, s0, s1, s2, 60, np.inf)
+        cut = min_sdf_along_segment(shape, *a, *b, s0, s1, s2, 60, cutoff)
+        if exact <= cutoff:
+            assert cut == exact
+        else:
+            # the search's answer is within its bracket of the true minimum (GOLDEN^60 of 2 m)
+            assert cut <= exact + 1e-12 and (cut > cutoff or cut == exact)
+            stopped += cut < exact
+    assert stopped > 1000, stopped

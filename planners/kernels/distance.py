@@ -107,16 +107,24 @@ def sdf(shape, x, y, z, s0, s1, s2):
 
 
 @kernel(refcounts=False)
-def min_sdf_along_segment(shape, ax, ay, az, bx, by, bz, s0, s1, s2, iterations):
+def min_sdf_along_segment(shape, ax, ay, az, bx, by, bz, s0, s1, s2, iterations, cutoff):
     """min over t in [0, 1] of the convex SDF(a + t (b - a)) of a box or cylinder (points in
-    its frame), by golden-section search (bracket GOLDEN^iterations of the segment)."""
+    its frame), by golden-section search (bracket GOLDEN^iterations of the segment); or, once
+    a lower bound of it exceeds ``cutoff``, that bound (the caller needs no more).
+
+    The bound: the minimum lies in the bracket [lo, hi] (f is convex), and the SDF is
+    1-Lipschitz in space, so f(t) >= f(x) - |t - x| |b - a| for each probe x in it."""
     dx, dy, dz = bx - ax, by - ay, bz - az
+    length = math.sqrt(dx * dx + dy * dy + dz * dz) * (1.0 + 1e-12)  # rounding, on the safe side
     lo, hi = 0.0, 1.0
     x1 = hi - GOLDEN * (hi - lo)
     x2 = lo + GOLDEN * (hi - lo)
     f1 = sdf(shape, ax + x1 * dx, ay + x1 * dy, az + x1 * dz, s0, s1, s2)
     f2 = sdf(shape, ax + x2 * dx, ay + x2 * dy, az + x2 * dz, s0, s1, s2)
     for _ in range(iterations):
+        bound = max(f1 - length * max(x1 - lo, hi - x1), f2 - length * max(x2 - lo, hi - x2))
+        if bound > cutoff:
+            return bound
         if f1 < f2:  # the minimum lies in [lo, x2]
             hi = x2
             x2 = x1
@@ -165,7 +173,8 @@ def capsule_obstacle(ax, ay, az, bx, by, bz, radius, shape, position, rotation, 
     lower = sdf(kind, mx, my, mz, s0, s1, s2) - half_len - radius
     if lower > cutoff:
         return lower
-    return min_sdf_along_segment(kind, lax, lay, laz, lbx, lby, lbz, s0, s1, s2, iterations) - radius
+    return min_sdf_along_segment(kind, lax, lay, laz, lbx, lby, lbz, s0, s1, s2, iterations,
+                                 cutoff + radius) - radius
 
 
 @kernel
