@@ -20,6 +20,8 @@ import numpy as np
 
 from planners import _toppra
 from planners.errors import TrajectoryError
+from planners.kernels import as_input
+from planners.kernels import ratio as kratio
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,6 +192,18 @@ class Limits:
             t = np.where(room > 0, moving / room, np.where(moving > 0, np.inf, 0.0))
         t = np.where((room <= 0) & (moving == 0), np.inf, t)
         return np.maximum(k, np.sqrt(t.max(axis=-1)).reshape(shape))
+
+    def chain_ratio(self, d1: np.ndarray, d2: np.ndarray, s1: np.ndarray, s2: np.ndarray,
+                    q: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """:meth:`ratio` of a path's samples under a time law: qd = Q'(s) s_dot and qdd =
+        Q''(s) s_dot^2 + Q'(s) s_ddot from d1, d2 (N, n) and s1, s2 (N,) -> (N,). Without a
+        torque limit in one compiled pass (:func:`planners.kernels.ratio.chain_ratio`, the
+        same bits: a law's check has 10-30 thousand samples, and the products' temporaries
+        were 40 % of a Cartesian line's quintic in optimal time)."""
+        if self.torque is not None or np.shape(d1)[-1] == 0:
+            return self.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None], q)
+        return kratio.chain_ratio(as_input(d1), as_input(d2), as_input(s1), as_input(s2),
+                                  as_input(self.velocity), as_input(self.acceleration))  # fmt: skip
 
     def torques(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques (..., n) [N m] of samples (the torque limit's inverse dynamics)."""

@@ -174,7 +174,7 @@ def law_ratio(law, path, limits: Limits, tau: np.ndarray) -> tuple[np.ndarray, n
     s, s1, s2 = law(tau)
     d1, d2 = path(s, 1), path(s, 2)
     q = path(s, 0) if limits.torque is not None else None
-    return s, limits.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None], q)
+    return s, limits.chain_ratio(d1, d2, s1, s2, q)
 
 
 def _check_times(law: OptimalTimeLaw, per_interval: int = 8) -> np.ndarray:
@@ -269,7 +269,7 @@ def path_duration(path, reparam, limits: Limits, samples: int = 8001) -> float:
     u = np.union1d(u, np.interp(at, s_u, u))
     s, ds, dds = path_scaling(reparam, u, 1.0)
     dQ, ddQ = path(s, 1), path(s, 2)
-    ratio = limits.ratio(dQ * ds[:, None], ddQ * (ds * ds)[:, None] + dQ * dds[:, None])
+    ratio = limits.chain_ratio(dQ, ddQ, ds, dds)
     return float(max(ratio.max(), 1e-3))
 
 

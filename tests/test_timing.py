@@ -274,3 +274,27 @@ def test_limit_ratio_is_the_largest_scaled_demand_per_sample():
         got = limits.ratio(qd, qdd)
         assert np.shape(got) == shape[:-1]
         assert np.array_equal(got, expected)
+
+
+def test_the_compiled_chain_rule_ratio_is_the_numpy_one_to_the_bit():
+    """Limits.chain_ratio (one compiled pass) equals Limits.ratio of the chain rule's products,
+    bit for bit, on random samples with zeros, NaN and infinities among them, one joint or
+    six, one sample or thousands."""
+    rng = np.random.default_rng(31)
+    for name in ("puma560", "vx300"):
+        limits = get_robot(name).limits
+        for N in (1, 2, 5000):
+            n = limits.velocity.size
+            d1, d2 = rng.normal(0.0, 2.0, (N, n)), rng.normal(0.0, 50.0, (N, n))
+            s1, s2 = rng.normal(0.0, 1.0, N), rng.normal(0.0, 3.0, N)
+            d1[rng.random((N, n)) < 0.05] = 0.0
+            if N > 2:
+                d1[3, 1], d2[7, 0], s1[11], s2[13] = np.nan, np.inf, -np.inf, np.nan
+            numpy = limits.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None])
+            compiled = limits.chain_ratio(d1, d2, s1, s2)
+            assert np.array_equal(numpy.view(np.int64), compiled.view(np.int64)), (name, N)
+    one = replace(limits, velocity=limits.velocity[:1], acceleration=limits.acceleration[:1])
+    d1, d2 = rng.normal(size=(9, 1)), rng.normal(size=(9, 1))
+    s1, s2 = rng.normal(size=9), rng.normal(size=9)
+    assert np.array_equal(one.chain_ratio(d1, d2, s1, s2),
+                          one.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None]))
