@@ -362,36 +362,30 @@ class CollisionModel:
         return p0, p1, self.kernel_world.radius.copy()
 
     @cached_property
+    def _levers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w = self.kernel_world
+        return levers.chain_levers(self.robot.chain, self.robot.qlim, w.cap_frame, w.cap_point)
+
+    @cached_property
     def capsule_lever(self) -> np.ndarray:
         """(C, n) [m/rad, or m/m for a prismatic joint] per capsule, a bound of how far any of
         its points moves per unit of joint i's motion (certified motion, planners.kernels.rrt):
         the largest :func:`planners.levers.moving` of its two endpoints (a point between them
         moves by no more than the farther end). A capsule fixed in X_0 has a row of zeros."""
-        w = self.kernel_world
-        lever = np.zeros((len(w.cap_frame), self.robot.n))
-        for c, (frames, points) in enumerate(zip(w.cap_frame, w.cap_point, strict=True)):
-            for f, p in zip(frames, points, strict=True):
-                lever[c] = np.maximum(lever[c], levers.moving(self.robot.chain, self.robot.qlim, int(f), p))
-        return lever
+        return self._levers[0]
 
     @cached_property
     def _still_lever(self) -> np.ndarray:
         """(C, n) per capsule, the largest :func:`planners.levers.still` of its endpoints: how
         fast the endpoints joint i does not move would move if they turned about its axis."""
-        w = self.kernel_world
-        lever = np.zeros((len(w.cap_frame), self.robot.n))
-        for c, (frames, points) in enumerate(zip(w.cap_frame, w.cap_point, strict=True)):
-            for f, p in zip(frames, points, strict=True):
-                lever[c] = np.maximum(lever[c], levers.still(self.robot.chain, self.robot.qlim, int(f), p))
-        return lever
+        return self._levers[1]
 
     @cached_property
     def tool_lever(self) -> np.ndarray:
         """(n,) [m/rad, or m/m for a prismatic joint] a bound of how far the tool point moves
         per unit of joint i's motion: :func:`planners.levers.moving` of the tool's origin, fixed
         in X_n."""
-        c = self.robot.chain
-        return levers.moving(c, self.robot.qlim, self.robot.n, np.asarray(c.tool)[:3, 3])
+        return self._levers[2]
 
     @cached_property
     def pair_lever(self) -> np.ndarray:

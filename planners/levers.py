@@ -115,3 +115,28 @@ def still(chain, qlim: np.ndarray, frame: int, p: np.ndarray) -> np.ndarray:
         else:
             out[i] = t[frame:i].sum() + float(np.linalg.norm(p))
     return out
+
+
+_CACHE: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def chain_levers(chain, qlim: np.ndarray, cap_frame: np.ndarray, cap_point: np.ndarray):
+    """Per capsule (C, 2 endpoints fixed in the frames ``cap_frame`` at ``cap_point`` (C, 2,
+    3)), the larger of its endpoints' :func:`moving` and :func:`still` levers, each (C, n), and
+    the tool origin's :func:`moving` (n,): copies of values cached by the arm's geometry and
+    range (a plan builds several worlds of one arm, the dense and the coarse query and again for
+    every scenario: 1.4-2.5 ms each to compute)."""
+    parts = (chain.fixed, chain.offset, chain.prismatic, chain.tool, qlim, cap_frame, cap_point)
+    key = b"".join(np.ascontiguousarray(a).tobytes() + str(np.shape(a)).encode() for a in parts)
+    if key not in _CACHE:
+        C, n = len(cap_frame), len(chain.prismatic)
+        go, stay = np.zeros((C, n)), np.zeros((C, n))
+        for c in range(C):
+            for f, p in zip(cap_frame[c], cap_point[c], strict=True):
+                go[c] = np.maximum(go[c], moving(chain, qlim, int(f), p))
+                stay[c] = np.maximum(stay[c], still(chain, qlim, int(f), p))
+        tool = moving(chain, qlim, n, np.asarray(chain.tool)[:3, 3])
+        if len(_CACHE) > 256:  # arms come and go in a long sweep: keep the cache small
+            _CACHE.clear()
+        _CACHE[key] = (go, stay, tool)
+    return tuple(a.copy() for a in _CACHE[key])
