@@ -90,6 +90,9 @@ def _line() -> None:
     ctraj(start, end, np.linspace(0.0, 1.0, 3))
     for weights in (default_weights(robot), POSITION_ONLY):
         track_cartesian_line(robot, q, end, weights=weights)
+    # The line's time laws check their limit ratio in one compiled pass (planners.timing).
+    d, s = np.zeros((2, robot.n)), np.zeros(2)
+    robot.limits.chain_ratio(d, d, s, s)
 
 
 def _nodes():
