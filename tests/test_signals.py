@@ -120,3 +120,39 @@ def test_a_signal_swallowed_by_a_callback_is_silent_and_still_ends_the_command(c
     finally:
         stop._received = None
         restore()
+
+
+def test_after_a_signal_a_destructor_s_error_is_silent_and_any_note_is_one_line(capsys):
+    """A destructor that fails while the command stops for a signal (MuJoCo's Renderer.__del__
+    raising EGLError on a context torn down half-way, seen once in fifty signals) adds nothing
+    to the command's one line; before any signal, an error whose message spans lines is still
+    one note line."""
+    import gc
+    import weakref
+
+    from sim.app import stop
+
+    class Thing:
+        pass
+
+    def drop(exc):
+        thing = Thing()
+
+        def callback(_ref, exc=exc):
+            raise exc
+
+        ref = weakref.ref(thing, callback)  # noqa: F841
+        del thing
+        gc.collect()
+
+    restore = stop.install()
+    try:
+        drop(RuntimeError("EGLError(\n\terr = EGL_BAD_CONTEXT,\n\tbaseOperation = eglDestroyContext\n)"))
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "RuntimeError: EGLError( err =" in err and "\t" not in err, err
+        stop._received = signal.SIGTERM  # as the handler records it
+        drop(RuntimeError("EGLError(\n\terr = EGL_BAD_CONTEXT\n)"))
+        assert capsys.readouterr().err == ""
+    finally:
+        stop._received = None
+        restore()

@@ -98,14 +98,14 @@ def _render(model, sims, folder: Path, options: JobOptions, name: str) -> None:
     renderer = FrameRenderer(model, ro)
     progress = None
     bar = None
-    if not options.quiet:
-        from tqdm import tqdm
+    try:  # from here on the renderer is closed whatever comes (a signal too)
+        if not options.quiet:
+            from tqdm import tqdm
 
-        total = sum(len(frame_steps(s, ro.fps)) for s in sims.values())
-        # disable=None: silent when stderr is not a terminal
-        bar = tqdm(total=total, desc=f"render {name}", unit="frame", leave=False, disable=None)
-        progress = bar.update
-    try:
+            total = sum(len(frame_steps(s, ro.fps)) for s in sims.values())
+            # disable=None: silent when stderr is not a terminal
+            bar = tqdm(total=total, desc=f"render {name}", unit="frame", leave=False, disable=None)
+            progress = bar.update
         titles = {"shortest": "shortest path", "avoiding": "obstacle-avoiding path"}
         write_run_videos(renderer, {p: sims[p] for p in PATH_NAMES}, titles, folder, progress)
     finally:

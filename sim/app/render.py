@@ -70,9 +70,11 @@ def check_backend() -> None:
     )
     try:
         renderer = mujoco.Renderer(model, 16, 16)
-        renderer.update_scene(mujoco.MjData(model))
-        renderer.render()
-        renderer.close()
+        try:
+            renderer.update_scene(mujoco.MjData(model))
+            renderer.render()
+        finally:  # a signal here too: its context is freed now, not by __del__ at exit
+            renderer.close()
     except Exception as exc:
         raise RenderError(
             f"cannot start off-screen rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
@@ -128,6 +130,13 @@ class FrameRenderer:
                 f"cannot start off-screen rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
                 f"{exc}. Install an EGL driver (e.g. Mesa's libegl1) or rerun with --no-render"
             ) from None
+        try:
+            self._setup(model, options, layered)
+        except BaseException:  # a signal, say: the context is freed now, not by __del__ at exit
+            self.renderer.close()
+            raise
+
+    def _setup(self, model, options: RenderOptions, layered: bool) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
         self.options = options

@@ -59,13 +59,16 @@ def _unraisable(info) -> None:
     """``sys.unraisablehook``: Python cannot raise an exception out of a weakref callback, a
     ``__del__`` or a ctypes callback, and prints "Exception ignored in ..." with a traceback.
     Our own Stopped landing there is silent (the signal is recorded: :func:`check` raises it
-    again); anything else is one note."""
-    if isinstance(info.exc_value, (Stopped, KeyboardInterrupt)):
+    again), and so is whatever a destructor raises once a signal has come (a GL context torn
+    down half-way, say: the command's one line says what happened); anything else is one note,
+    on one line."""
+    if isinstance(info.exc_value, (Stopped, KeyboardInterrupt)) or _received is not None:
         return
     import sys
 
     what = f"{type(info.exc_value).__name__}: {info.exc_value}"
-    print(f"armsim: note: ignored in {info.object!r}: {what}"[:200], file=sys.stderr)
+    note = " ".join(f"armsim: note: ignored in {info.object!r}: {what}".split())
+    print(note[:200], file=sys.stderr)
 
 
 def install():
