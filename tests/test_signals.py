@@ -86,31 +86,37 @@ def test_signals_at_fifty_moments_are_clean(tmp_path):
     assert not problems, "\n".join(problems)
 
 
-def test_a_signal_swallowed_by_a_callback_is_silent_and_still_ends_the_command(capsys):
-    """A signal landing in a weakref callback (or a __del__, a ctypes callback) cannot be
-    raised there: Python printed 'Exception ignored in ...' with a traceback. Ours is silent,
-    and stop.check() raises it again; another exception there is one note line."""
+def _raise_in_a_callback(exc: BaseException) -> None:
+    """Raise ``exc`` where Python cannot raise it: in a weakref callback, as the object dies
+    (what reaches sys.unraisablehook, as a __del__'s exception does)."""
     import gc
     import weakref
-
-    import pytest
-
-    from sim.app import stop
 
     class Thing:
         pass
 
+    thing = Thing()
+
+    def callback(_ref):
+        raise exc
+
+    ref = weakref.ref(thing, callback)  # noqa: F841
+    del thing
+    gc.collect()
+
+
+def test_a_signal_swallowed_by_a_callback_is_silent_and_still_ends_the_command(capsys):
+    """A signal landing in a weakref callback (or a __del__, a ctypes callback) cannot be
+    raised there: Python printed 'Exception ignored in ...' with a traceback. Ours is silent,
+    and stop.check() raises it again; another exception there is one note line."""
+    import pytest
+
+    from sim.app import stop
+
     restore = stop.install()
     try:
         for exc in (stop.Stopped(signal.SIGTERM), ValueError("a library's own bug")):
-            thing = Thing()
-
-            def callback(_ref, exc=exc):
-                raise exc
-
-            ref = weakref.ref(thing, callback)  # noqa: F841
-            del thing
-            gc.collect()
+            _raise_in_a_callback(exc)
         err = capsys.readouterr().err
         assert err.startswith("armsim: note: ignored in ") and err.count("\n") == 1, err
         assert "ValueError: a library's own bug" in err and "Traceback" not in err
@@ -127,31 +133,16 @@ def test_after_a_signal_a_destructor_s_error_is_silent_and_any_note_is_one_line(
     raising EGLError on a context torn down half-way, seen once in fifty signals) adds nothing
     to the command's one line; before any signal, an error whose message spans lines is still
     one note line."""
-    import gc
-    import weakref
-
     from sim.app import stop
-
-    class Thing:
-        pass
-
-    def drop(exc):
-        thing = Thing()
-
-        def callback(_ref, exc=exc):
-            raise exc
-
-        ref = weakref.ref(thing, callback)  # noqa: F841
-        del thing
-        gc.collect()
 
     restore = stop.install()
     try:
-        drop(RuntimeError("EGLError(\n\terr = EGL_BAD_CONTEXT,\n\tbaseOperation = eglDestroyContext\n)"))
+        egl = "EGLError(\n\terr = EGL_BAD_CONTEXT,\n\tbaseOperation = eglDestroyContext\n)"
+        _raise_in_a_callback(RuntimeError(egl))
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "RuntimeError: EGLError( err =" in err and "\t" not in err, err
         stop._received = signal.SIGTERM  # as the handler records it
-        drop(RuntimeError("EGLError(\n\terr = EGL_BAD_CONTEXT\n)"))
+        _raise_in_a_callback(RuntimeError("EGLError(\n\terr = EGL_BAD_CONTEXT\n)"))
         assert capsys.readouterr().err == ""
     finally:
         stop._received = None
