@@ -203,8 +203,8 @@ def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
                 # pairs in clutter), without its exact distance.
                 dx, dy, dz = mx - world.position[o, 0], my - world.position[o, 1], mz - world.position[o, 2]
                 d2 = dx * dx + dy * dy + dz * dz
-                reach = below + ball + world.extent[o]
-                if reach < 0.0 or d2 > reach * reach * (1.0 + 1e-12):
+                apart = below + ball + world.extent[o]  # the spheres must lie farther apart than this
+                if apart < 0.0 or d2 > apart * apart * (1.0 + 1e-12):
                     v = math.sqrt(d2) - ball - world.extent[o]
                 else:
                     v = capsule_obstacle(
