@@ -72,7 +72,9 @@ def rotation_mode(weights: np.ndarray) -> int:
     )
 
 
-def _check_weights(weights, robot: Robot) -> np.ndarray:
+def check_weights(weights, robot: Robot) -> np.ndarray:
+    """The IK gains (6,) (x, y, z, rx, ry, rz) of ``weights`` (None: :func:`default_weights`),
+    or IKError naming what is wrong with them."""
     w = default_weights(robot) if weights is None else np.asarray(weights, dtype=float)
     if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w < 0) or not np.any(w[:3] > 0):
         raise IKError(
@@ -103,7 +105,7 @@ class IKProblem:
         targets = np.asarray(targets, dtype=float)
         if targets.ndim != 3 or targets.shape[1:] != (4, 4) or not np.all(np.isfinite(targets)):
             raise IKError(f"targets: expected finite (B, 4, 4) poses, got shape {targets.shape}")
-        w = _check_weights(weights, robot)
+        w = check_weights(weights, robot)
         target_inv = np.ascontiguousarray(invert_transform(targets))
         return IKProblem(robot, target_inv, w, rotation_mode(w))
 
@@ -439,6 +441,6 @@ def track_ik(
     B = problem.target_inv.shape[0]
     q = np.clip(np.asarray(q_start, dtype=float).reshape(B, 1, robot.n), lower, upper)
     rows = np.arange(B)
-    q, *_ = problem.refine(q, rows, tol_position, tol_orientation, iterations)
-    e = problem.errors(q, rows)[:, 0]
+    q, *_, e = problem.refine(q, rows, tol_position, tol_orientation, iterations)
+    e = e[:, 0]  # the refine's own errors of q: the bits problem.errors(q) would give
     return q[:, 0], np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)

@@ -21,7 +21,8 @@ from typing import Protocol
 import numpy as np
 
 from planners.errors import TrajectoryError
-from planners.ik import LM_MARGIN, IKProblem, track_ik
+from planners.ik import LM_MARGIN, PARALLEL_TARGETS, IKProblem, check_weights, rotation_mode
+from planners.kernels import as_input, map_blocks
 from planners.kernels import line as kline
 from planners.kinematics import fkine
 from planners.robots import Robot
@@ -120,10 +121,7 @@ class CartesianPath:
         """IK on the line at path fractions s (N,), from guesses (N, n) -> q (N, n) [rad].
 
         Raises TrajectoryError if a point cannot be solved to 1e-6 m / 1e-6 rad."""
-        poses = ctraj(self.start, self.end, s)
-        if not np.any(self.weights[3:]):
-            poses[:, :3, :3] = fkine(self.robot, q_guess)[:, :3, :3]
-        q, pe, oe = track_ik(self.robot, poses, q_guess, weights=self.weights, iterations=10)
+        q, pe, oe = line_ik(self.robot, self.start, self.end, s, q_guess, self.weights)
         bad = (pe > 1e-6) | (oe > 1e-6)
         if np.any(bad):
             k = int(np.argmax(pe + oe))
@@ -132,6 +130,33 @@ class CartesianPath:
                 f"{oe[k]:.2e} rad)"
             )
         return q
+
+
+def line_ik(robot: Robot, T0: np.ndarray, T1: np.ndarray, s: np.ndarray, q_guess: np.ndarray,
+            weights: np.ndarray, iterations: int = 10, tol: float = 1e-6):
+    """IK on the straight line from T0 to T1 (4, 4) at fractions s (N,) from guesses (N, n):
+    :func:`planners.ik.track_ik` (``iterations`` Levenberg-Marquardt steps at most, to ``tol``
+    m and rad) of the line's poses (:func:`ctraj`; where ``weights`` leave the rotation free,
+    with each guess's own tool rotation), in one compiled pass per block of points
+    (:func:`planners.kernels.line.line_ik`, the same bits), in threads for many.
+
+    Returns q (N, n) [rad], position error (N,) [m], orientation error (N,) [rad]."""
+    s = as_input(np.atleast_1d(np.asarray(s, float)))
+    q_guess = as_input(q_guess)
+    w = check_weights(weights, robot)
+    T0, T1 = np.asarray(T0, float), np.asarray(T1, float)
+    qa, qb = line_quaternions(T0, T1)
+    tol2 = (LM_MARGIN * tol) ** 2
+    free = not np.any(w[3:])
+
+    def block(a, b):
+        return kline.line_ik(robot.chain, T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s[a:b],
+                             free, q_guess[a:b], rotation_mode(w), w, robot.lower, robot.upper,
+                             tol2, tol2, int(iterations))  # fmt: skip
+
+    parts = map_blocks(block, len(s), minimum=PARALLEL_TARGETS)
+    q, e = parts[0] if len(parts) == 1 else (np.concatenate(p) for p in zip(*parts, strict=True))
+    return q, np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)
 
 
 def track_cartesian_line(

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from planners import TrajectoryError, fkine, get_robot
-from planners.path import ctraj, track_cartesian_line
+from planners.ik import track_ik
+from planners.path import ctraj, line_ik, track_cartesian_line
 from planners.transforms import pose
 
 
@@ -27,6 +28,34 @@ def test_the_path_at_any_fraction_is_on_the_exact_line(name, weights):
     fd = (path.at(s + h)[0] - path.at(s - h)[0]) / (2 * h)
     np.testing.assert_allclose(dQ, fd, rtol=1e-3, atol=1e-3)
     assert path.s_grid[0] == 0.0 and path.s_grid[-1] == 1.0 and np.all(np.diff(path.s_grid) > 0)
+
+
+@pytest.mark.parametrize("name, weights", [("puma560", np.ones(6)), ("vx300", [1, 1, 1, 0, 0, 0]),
+                                           ("puma560", [1, 1, 1, 0.5, 0.5, 0])])  # fmt: skip
+def test_the_compiled_line_ik_is_track_ik_of_the_line_poses(name, weights):
+    """line_ik (one compiled pass: poses, inverses and the polish) gives the bits of track_ik on
+    ctraj's poses (with each guess's own tool rotation where the gains leave it free), from
+    guesses near the line, far from it (LM runs out of iterations) and outside the joint range
+    (clipped), in blocks large enough for threads."""
+    robot = get_robot(name)
+    w = np.asarray(weights, float)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q0 = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1]) * 0.5
+        q1 = q0 + rng.normal(0.0, 0.3, robot.n)
+        T0, T1 = fkine(robot, q0), fkine(robot, q1)
+        s = np.sort(rng.uniform(0.0, 1.0, 700))
+        guess = q0 + s[:, None] * (q1 - q0) + rng.normal(0.0, 0.02, (700, robot.n))
+        guess[::7] += rng.normal(0.0, 1.0, (100, robot.n))  # far: LM may not get there
+        guess[::11, 0] = robot.qlim[0, 1] + 0.5  # outside the range
+        poses = ctraj(T0, T1, s)
+        if not np.any(w[3:]):
+            poses[:, :3, :3] = fkine(robot, guess)[:, :3, :3]
+        expected = track_ik(robot, poses, guess, weights=w, iterations=10)
+        got = line_ik(robot, T0, T1, s, guess, w)
+        for a, b in zip(got, expected, strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert (expected[1] > 1e-6).any() and (expected[1] <= 1e-6).any()  # both kinds met
 
 
 def test_a_line_out_of_reach_names_the_segment():

@@ -110,14 +110,6 @@ def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
 
 
 @kernel(refcounts=False)
-def residual(chain, q, k, Tinv, mode, sw, frames, T, E, e, J):
-    """e and J of configuration q[k], weighted by sqrt(weights); returns the cost sum w e^2."""
-    c = cost(chain, q, k, Tinv, mode, sw, frames, T, E, e)
-    error_jacobian(chain, frames, T, Tinv, E, mode, J)
-    return c
-
-
-@kernel(refcounts=False)
 def solve_spd(A, g, x):
     """x = A^-1 g for a symmetric positive definite A (n, n), by Cholesky (A is overwritten)."""
     n = A.shape[0]
@@ -197,9 +189,13 @@ def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterat
         blocked[i] = False
     total = 0
     count = 0
+    # Every start's cost first (a start not tried keeps it); its Jacobian only once it is to
+    # take a step (most of a dense line's starts, from its spline, are already within the
+    # tolerances): from the frames still held where they are its own, else from them again.
     for k in range(K):
-        cost_k[k] = residual(chain, q, k, Tinv, mode, sw, frames, T, E, e[k], J[k])
+        cost_k[k] = cost(chain, q, k, Tinv, mode, sw, frames, T, E, e[k])
         lam[k] = 1e-3
+    held = K - 1  # whose configuration frames, T and E hold (-1: a trial step's)
     for k in range(K):
         count = 0
         done = False
@@ -223,6 +219,10 @@ def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterat
             # rejected one changes only the damping). Each term is ((sw J_ri) sw) times J_rj or
             # e_r, the left factor computed once: the same bits as multiplying out every term.
             if fresh:
+                if it == 0:  # this start's first step: its Jacobian
+                    if held != k:
+                        cost(chain, q, k, Tinv, mode, sw, frames, T, E, e_new)
+                    error_jacobian(chain, frames, T, Tinv, E, mode, J[k])
                 for i in range(n):
                     for r in range(6):
                         P[r, i] = sw[r] * J[k, r, i] * sw[r]
@@ -278,6 +278,7 @@ def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterat
                     q_new[new, i] = min(max(q[k, i] + step[i], lower[i]), upper[i])
             # The Jacobian only for a step taken (a rejected one needs its cost alone).
             c_new = cost(chain, q_new, new, Tinv, mode, sw, frames, T, E, e_new)
+            held = -1
             if c_new < cost_k[k]:
                 error_jacobian(chain, frames, T, Tinv, E, mode, J[k])
                 for i in range(n):

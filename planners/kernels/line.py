@@ -9,7 +9,7 @@ import numpy as np
 
 from planners.kernels import kernel
 from planners.kernels.chain import frames_of, tool_frame
-from planners.kernels.ik import lm_scratch, lm_target, pose_error, residual, solve_spd
+from planners.kernels.ik import cost, error_jacobian, lm_scratch, lm_target, pose_error, solve_spd
 from planners.kernels.rotation import invert_rigid, slerp_matrix
 
 
@@ -54,9 +54,10 @@ def dls_step_to(chain, q, k, Tinv, mode, sw, lower, upper, tp2, tr2, iterations,
     rhs = np.empty(6)
     y = np.empty(6)
     for _ in range(iterations + 1):
-        residual(chain, q, k, Tinv, mode, sw, frames, T, E, e, J)
+        cost(chain, q, k, Tinv, mode, sw, frames, T, E, e)
         if e[0] ** 2 + e[1] ** 2 + e[2] ** 2 <= tp2 and e[3] ** 2 + e[4] ** 2 + e[5] ** 2 <= tr2:
             return True
+        error_jacobian(chain, frames, T, Tinv, E, mode, J)  # (not needed at the solution)
         for r in range(6):
             rhs[r] = sw[r] * e[r]
             for c in range(r, 6):
@@ -109,7 +110,7 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
     E = np.empty((4, 4))
     tp2, tr2 = (lm_margin * tol_p) ** 2, (lm_margin * tol_r) ** 2
     sw = np.sqrt(weights)
-    cost = np.empty(1)
+    start_cost = np.empty(1)
     trace = np.empty((101, 6))
     row = n - n  # row 0 of q_min and guess[0] (a variable: a literal 0 compiles callees again)
     lm_work = lm_scratch(n, row + 1, row + 100)  # (variables, as row: lm_scratch's one signature)
@@ -140,7 +141,7 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
                 for i in range(n):
                     guess[0, 0, i] = min(max(prev[i], lower[i]), upper[i])
             its = 30 if attempt == 0 else 100
-            lm_target(chain, guess[0], Tinv[0], mode, sw, lower, upper, tp2, tr2, its, cost,
+            lm_target(chain, guess[0], Tinv[0], mode, sw, lower, upper, tp2, tr2, its, start_cost,
                       trace[: its + 1], e_lm, stall_from, stall_window, stall_ratio,
                       lm_work)  # fmt: skip
             frames_of(chain, guess[0], row, frames)
@@ -179,3 +180,46 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
         M += 1
         s_now, ds = s_next, min(ds0, 2.0 * ds)
     return s_out[:M], q_out[:M], 0, s_now, 1.0, 0.0, 0.0, prev.copy()
+
+
+@kernel(nogil=True)
+def line_ik(chain, p0, p1, qa, qb, s, rotation_free, q_guess, mode, weights, lower, upper,
+            tp2, tr2, iterations):  # fmt: skip
+    """IK on the straight line at fractions s (N,), each point polished by Levenberg-Marquardt
+    from its guess (q_guess (N, n), clipped to [lower, upper]) until |e_xyz|^2 <= tp2 and
+    |e_r|^2 <= tr2, up to ``iterations`` (planners.path.CartesianPath.on_line): the bits of
+    ctraj's poses (with the guess's own tool rotation where the line leaves it free),
+    :func:`planners.ik.track_ik` and its errors, without the (N, 4, 4) poses and their inverses
+    in between.
+
+    Returns q (N, n) and the error e (N, 6) of each (as ik_errors gives it)."""
+    N, n = q_guess.shape
+    q = np.empty((N, n))
+    e = np.empty((N, 6))
+    row = n - n  # (a variable, as in track_line: the callees' one signature)
+    start = np.empty((1, 1, n))
+    Tinv = np.empty((1, 4, 4))
+    Tline = np.empty((4, 4))
+    frames = np.empty((n + 1, 4, 4))
+    T = np.empty((4, 4))
+    sw = np.sqrt(weights)
+    start_cost = np.empty(1)
+    trace = np.empty((iterations + 1, 6))
+    e_lm = np.empty((1, 6))
+    lm_work = lm_scratch(n, row + 1, iterations + row)
+    no_stall = 1.0 + row  # stall window 0 (row): none
+    for k in range(N):
+        if rotation_free:  # the target turns with the tool: its rotation is the guess's own
+            frames_of(chain, q_guess, k, frames)
+            tool_frame(chain, frames, T)
+        line_pose(p0, p1, qa, qb, s[k], rotation_free, T, Tline)  # (T[:3, :3] read if free)
+        invert_rigid(Tline, Tinv[0])
+        for i in range(n):
+            start[0, 0, i] = min(max(q_guess[k, i], lower[i]), upper[i])
+        lm_target(chain, start[0], Tinv[0], mode, sw, lower, upper, tp2, tr2, iterations, start_cost,
+                  trace[: iterations + 1], e_lm, row, row, no_stall, lm_work)  # fmt: skip
+        for i in range(n):
+            q[k, i] = start[0, 0, i]
+        for j in range(6):
+            e[k, j] = e_lm[0, j]
+    return q, e
