@@ -70,10 +70,12 @@ def polyval(b: np.ndarray, T: float, tau: np.ndarray) -> tuple[np.ndarray, ...]:
 def quintic_scaling(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The unit s-curve s(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1] (the rest-to-rest quintic
     from 0 to 1 over T = 1) and its first two derivatives in u, in factored form (a test holds
-    it to :func:`polyval` of ``quintic_normalised(0, 1, 1)``)."""
+    it to :func:`polyval` of ``quintic_normalised(0, 1, 1)``). Products only, no ``u**3``:
+    NumPy's power is SVML's on AVX-512 CPUs and libm's elsewhere, which round differently, and
+    the compiled time laws (:mod:`planners.kernels.laws`) compute these same bits."""
     u = np.asarray(u, float)
-    s = u**3 * (10 - 15 * u + 6 * u * u)
-    ds = 30 * u**2 * (1 - u) ** 2
+    s = u * u * u * (10 - 15 * u + 6 * u * u)
+    ds = 30 * (u * u) * ((1 - u) * (1 - u))
     dds = 60 * u * (1 - u) * (1 - 2 * u)
     return s, ds, dds
 
