@@ -50,6 +50,11 @@ class CubicSpline:
         self._c = as_input(self.c.reshape(4, len(x) - 1, -1))  # (4, m - 1, k) for the kernel
         self._shape = y.shape[1:]
 
+    @property
+    def pieces(self) -> np.ndarray:
+        """The coefficients as the kernels take them: (4, m - 1, k), k the values per knot."""
+        return self._c
+
     def __call__(self, x, nu: int = 0) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         if nu not in (0, 1, 2, 3):

@@ -37,10 +37,21 @@ import numpy as np
 from planners._toppra import toppra as _toppra
 from planners.errors import TrajectoryError
 from planners.kernels import as_input
+from planners.kernels import laws as klaws
 from planners.kernels import topp as ktopp
 from planners.limits import Limits, scaled_max
 from planners.quintic import quintic_scaling, round_up
 from planners.spline import CubicSpline
+
+
+def _per_sample(law, tau, *args):
+    """A compiled law (:mod:`planners.kernels.laws`, times first) at times tau of any shape
+    -> s, s_dot, s_ddot of that shape."""
+    tau = np.asarray(tau, float)
+    return tuple(x.reshape(tau.shape) for x in law(as_input(tau.ravel()), *args))
+
+
+_NO_KNOTS = (np.empty((4, 0, 1)), np.empty(0))  # path_scaling without a reparametrisation
 
 
 class TimeLaw(Protocol):
@@ -80,15 +91,12 @@ class OptimalTimeLaw:
         return float(self.t[-1] * self.stretch)
 
     def __call__(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """s, s_dot, s_ddot at local times tau (N,) [s]."""
-        k = self.stretch
-        tt = np.clip(np.asarray(tau, float) / k, 0.0, self.t[-1])
-        i = np.clip(np.searchsorted(self.t, tt, side="right") - 1, 0, len(self.t) - 2)
-        ds = self.s[i + 1] - self.s[i]
-        sdd = (self.sd[i + 1] ** 2 - self.sd[i] ** 2) / (2.0 * ds)
-        h = tt - self.t[i]
-        s = self.s[i] + self.sd[i] * h + 0.5 * sdd * h * h
-        return np.clip(s, 0.0, 1.0), (self.sd[i] + sdd * h) / k, sdd / (k * k)
+        """s, s_dot, s_ddot at local times tau (N,) [s]: in the piece of tau / stretch (clipped
+        to the law's time), s = s_i + sd_i h + sdd h^2 / 2 with h the time into it and sdd =
+        (sd_{i+1}^2 - sd_i^2) / (2 (s_{i+1} - s_i)); s_dot and s_ddot divided by stretch and
+        its square (compiled: :func:`planners.kernels.laws.optimal_law`)."""
+        return _per_sample(klaws.optimal_law, tau, as_input(self.s), as_input(self.sd),
+                           as_input(self.t), float(self.stretch))  # fmt: skip
 
 
 def time_optimal_law(path, limits: Limits, knots=None, margin: float = BETWEEN_CHECKS,
@@ -223,13 +231,11 @@ class QuinticOptimalLaw:
     duration: float
 
     def __call__(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """s, s_dot, s_ddot at local times tau (N,) [s]."""
-        u = np.clip(np.asarray(tau, float) / self.duration, 0.0, 1.0)
-        T_opt, T = self.optimal.duration, self.duration
-        q5, d5, dd5 = quintic_scaling(u)
-        s, sd, sdd = self.optimal(T_opt * q5)
-        rate = T_opt * d5 / T
-        return s, sd * rate, sdd * rate * rate + sd * T_opt * dd5 / (T * T)
+        """s, s_dot, s_ddot at local times tau (N,) [s] (compiled:
+        :func:`planners.kernels.laws.quintic_optimal_law`)."""
+        o = self.optimal
+        return _per_sample(klaws.quintic_optimal_law, tau, as_input(o.s), as_input(o.sd),
+                           as_input(o.t), float(o.stretch), float(self.duration))  # fmt: skip
 
 
 def quintic_optimal_law(optimal: OptimalTimeLaw, path, limits: Limits) -> QuinticOptimalLaw:
@@ -249,11 +255,10 @@ def quintic_optimal_law(optimal: OptimalTimeLaw, path, limits: Limits) -> Quinti
 def path_scaling(reparam, u: np.ndarray, T: float):
     """s, s_dot, s_ddot at normalised times u for a quintic in the path coordinate sigma:
     sigma(u) = 10u^3 - 15u^4 + 6u^5 and s = reparam(sigma) (s = sigma without one)."""
-    sig, dsig, ddsig = quintic_scaling(u)
-    if reparam is None:
-        return sig, dsig / T, ddsig / T**2
-    s, s1, s2 = reparam(sig), reparam(sig, 1), reparam(sig, 2)
-    return np.clip(s, 0.0, 1.0), s1 * dsig / T, (s2 * dsig * dsig + s1 * ddsig) / T**2
+    # s_dot = s'(sigma) sigma_dot / T, s_ddot = (s'' sigma_dot^2 + s' sigma_ddot) / T^2 (compiled:
+    # :func:`planners.kernels.laws.path_scaling`)
+    c, x = _NO_KNOTS if reparam is None else (reparam.pieces, reparam.x)
+    return _per_sample(klaws.path_scaling, u, float(T), c, x)
 
 
 def path_duration(path, reparam, limits: Limits, samples: int = 8001) -> float:

@@ -83,14 +83,20 @@ def _line() -> None:
     from planners.ik import POSITION_ONLY, default_weights
     from planners.kinematics import fkine
     from planners.path import ctraj, track_cartesian_line
+    from planners.timing import OptimalTimeLaw, QuinticOptimalLaw, path_time_law
 
     robot = _robot()
     q = robot.home
     start, end = fkine(robot, q), fkine(robot, q + 0.05)
     ctraj(start, end, np.linspace(0.0, 1.0, 3))
     for weights in (default_weights(robot), POSITION_ONLY):
-        track_cartesian_line(robot, q, end, weights=weights)
-    # The line's time laws check their limit ratio in one compiled pass (planners.timing).
+        path = track_cartesian_line(robot, q, end, weights=weights)
+    # The line's time laws (planners.timing): its quintics in a path coordinate and, past the
+    # quintic's gate, the quintic in optimal time (its own optimal law is the optimal group's),
+    # each checked by the limit ratio in one compiled pass.
+    path_time_law(path, robot.limits)
+    grid = np.array([0.0, 1.0])
+    QuinticOptimalLaw(OptimalTimeLaw(grid, np.ones(2), grid), 1.0)(grid)
     d, s = np.zeros((2, robot.n)), np.zeros(2)
     robot.limits.chain_ratio(d, d, s, s)
 

@@ -5,10 +5,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from planners import get_robot
+from planners import fkine, get_robot
 from planners.limits import Limits
+from planners.quintic import quintic_scaling
 from planners.scenario import demo_scenarios, load_scenario
 from planners.segments import TimedLineSegment, cartesian_segment
+from planners.timing import (
+    demand_reparametrisation,
+    path_scaling,
+    quintic_optimal_law,
+    time_optimal_law,
+)
 from planners.trajectory import joint_trajectory
 from planners.transforms import pose
 
@@ -298,3 +305,58 @@ def test_the_compiled_chain_rule_ratio_is_the_numpy_one_to_the_bit():
     s1, s2 = rng.normal(size=9), rng.normal(size=9)
     assert np.array_equal(one.chain_ratio(d1, d2, s1, s2),
                           one.ratio(d1 * s1[:, None], d2 * (s1 * s1)[:, None] + d1 * s2[:, None]))
+
+
+def _optimal_numpy(law, tau):
+    """OptimalTimeLaw.__call__ as it was written in NumPy (the compiled law's reference)."""
+    k = law.stretch
+    tt = np.clip(np.asarray(tau, float) / k, 0.0, law.t[-1])
+    i = np.clip(np.searchsorted(law.t, tt, side="right") - 1, 0, len(law.t) - 2)
+    ds = law.s[i + 1] - law.s[i]
+    sdd = (law.sd[i + 1] ** 2 - law.sd[i] ** 2) / (2.0 * ds)
+    h = tt - law.t[i]
+    s = law.s[i] + law.sd[i] * h + 0.5 * sdd * h * h
+    return np.clip(s, 0.0, 1.0), (law.sd[i] + sdd * h) / k, sdd / (k * k)
+
+
+def _quintic_optimal_numpy(law, tau):
+    u = np.clip(np.asarray(tau, float) / law.duration, 0.0, 1.0)
+    T_opt, T = law.optimal.duration, law.duration
+    q5, d5, dd5 = quintic_scaling(u)
+    s, sd, sdd = _optimal_numpy(law.optimal, T_opt * q5)
+    rate = T_opt * d5 / T
+    return s, sd * rate, sdd * rate * rate + sd * T_opt * dd5 / (T * T)
+
+
+def _path_scaling_numpy(reparam, u, T):
+    sig, dsig, ddsig = quintic_scaling(u)
+    if reparam is None:
+        return sig, dsig / T, ddsig / T**2
+    s, s1, s2 = reparam(sig), reparam(sig, 1), reparam(sig, 2)
+    return np.clip(s, 0.0, 1.0), s1 * dsig / T, (s2 * dsig * dsig + s1 * ddsig) / T**2
+
+
+def test_the_compiled_time_laws_are_their_numpy_forms_to_the_bit():
+    """The time-optimal law, the quintic in its time and the quintic in a path coordinate
+    (planners.kernels.laws) give NumPy's bits at times before, inside and after the law, in
+    order and shuffled, at the grid's own arrival times, and at NaN; any shape of times."""
+    robot = get_robot("vx300")
+    T0 = fkine(robot, robot.home)
+    path = cartesian_segment(robot, robot.home, pose(T0[:3, 3] + [0.08, -0.25, 0.05]),
+                             weights=np.r_[1.0, 1, 1, 0, 0, 0], limits=robot.limits).path  # fmt: skip
+    optimal = time_optimal_law(path, robot.limits, knots=path.knots)
+    quintic = quintic_optimal_law(optimal, path, robot.limits)
+    reparam = demand_reparametrisation(path, robot.limits)
+    rng = np.random.default_rng(5)
+    for law, reference, T in ((optimal, _optimal_numpy, optimal.duration),
+                              (quintic, _quintic_optimal_numpy, quintic.duration)):  # fmt: skip
+        tau = np.concatenate([np.linspace(-0.1 * T, 1.1 * T, 30001), optimal.t * optimal.stretch,
+                              rng.uniform(-T, 2 * T, 3000), [np.nan, 0.0, T]])  # fmt: skip
+        for times in (tau, rng.permutation(tau), tau[:12].reshape(3, 4)):
+            for got, want in zip(law(times), reference(law, times), strict=True):
+                assert got.shape == want.shape and np.array_equal(got, want, equal_nan=True)
+    u = np.concatenate([np.linspace(0.0, 1.0, 20001), rng.uniform(0.0, 1.0, 2000)])
+    for rp in (reparam, None):
+        for T in (1.0, 0.37):
+            for got, want in zip(path_scaling(rp, u, T), _path_scaling_numpy(rp, u, T), strict=True):
+                assert np.array_equal(got, want)

@@ -22,6 +22,7 @@ module             concept
 ``swarm``          the swarm's update (PSO steps 4-6)
 ``polyline``       the via-point search's fitness of joint polylines, NumPy's sums to the bit
 ``topp``           the time-optimal law's reachability analysis (TOPP-RA)
+``laws``           time laws s(t) evaluated: the optimal law, quintics in its time or a path's
 ``ratio``          the limit ratio of a path's samples under a time law (the chain rule)
 ``spline``         the cubic spline's tridiagonal system (as LAPACK's ``dgtsv``) and evaluation
 =================  ===========================================================================
