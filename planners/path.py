@@ -23,6 +23,7 @@ import numpy as np
 from planners.errors import TrajectoryError
 from planners.ik import LM_MARGIN, PARALLEL_TARGETS, IKProblem, check_weights, rotation_mode
 from planners.kernels import as_input, map_blocks
+from planners.kernels import ik as kik
 from planners.kernels import line as kline
 from planners.kinematics import fkine
 from planners.robots import Robot
@@ -137,25 +138,35 @@ def line_ik(robot: Robot, T0: np.ndarray, T1: np.ndarray, s: np.ndarray, q_guess
     """IK on the straight line from T0 to T1 (4, 4) at fractions s (N,) from guesses (N, n):
     :func:`planners.ik.track_ik` (``iterations`` Levenberg-Marquardt steps at most, to ``tol``
     m and rad) of the line's poses (:func:`ctraj`; where ``weights`` leave the rotation free,
-    with each guess's own tool rotation), in one compiled pass per block of points
-    (:func:`planners.kernels.line.line_ik`, the same bits), in threads for many.
+    with each guess's own tool rotation), the same bits, without its (N, 4, 4) poses: the
+    targets and the starts' errors in one compiled pass
+    (:func:`planners.kernels.line.line_starts`), the LM only for the starts not within
+    tolerance already (most of a line's, from its spline, are).
 
     Returns q (N, n) [rad], position error (N,) [m], orientation error (N,) [rad]."""
     s = as_input(np.atleast_1d(np.asarray(s, float)))
     q_guess = as_input(q_guess)
     w = check_weights(weights, robot)
+    mode = rotation_mode(w)
     T0, T1 = np.asarray(T0, float), np.asarray(T1, float)
     qa, qb = line_quaternions(T0, T1)
     tol2 = (LM_MARGIN * tol) ** 2
     free = not np.any(w[3:])
+    lower, upper = robot.lower, robot.upper
 
     def block(a, b):
-        return kline.line_ik(robot.chain, T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s[a:b],
-                             free, q_guess[a:b], rotation_mode(w), w, robot.lower, robot.upper,
-                             tol2, tol2, int(iterations))  # fmt: skip
+        return kline.line_starts(robot.chain, T0[:3, 3].copy(), T1[:3, 3].copy(), qa, qb, s[a:b],
+                                 free, q_guess[a:b], mode, w, lower, upper, tol2, tol2)  # fmt: skip
 
     parts = map_blocks(block, len(s), minimum=PARALLEL_TARGETS)
-    q, e = parts[0] if len(parts) == 1 else (np.concatenate(p) for p in zip(*parts, strict=True))
+    q, e, target_inv, done = (parts[0] if len(parts) == 1
+                              else (np.concatenate(p) for p in zip(*parts, strict=True)))  # fmt: skip
+    todo = np.flatnonzero(~done)
+    if todo.size:
+        q_lm, *_, e_lm = kik.lm_refine(robot.chain, as_input(q[todo][:, None, :]),
+                                       target_inv[todo], mode, w, lower, upper, tol2, tol2,
+                                       int(iterations))  # fmt: skip
+        q[todo], e[todo] = q_lm[:, 0], e_lm[:, 0]
     return q, np.linalg.norm(e[:, :3], axis=-1), np.linalg.norm(e[:, 3:], axis=-1)
 
 

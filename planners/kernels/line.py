@@ -183,43 +183,35 @@ def track_line(chain, q_start, p0, p1, qa, qb, rotation_free, R_fixed, mode, wei
 
 
 @kernel(nogil=True)
-def line_ik(chain, p0, p1, qa, qb, s, rotation_free, q_guess, mode, weights, lower, upper,
-            tp2, tr2, iterations):  # fmt: skip
-    """IK on the straight line at fractions s (N,), each point polished by Levenberg-Marquardt
-    from its guess (q_guess (N, n), clipped to [lower, upper]) until |e_xyz|^2 <= tp2 and
-    |e_r|^2 <= tr2, up to ``iterations`` (planners.path.CartesianPath.on_line): the bits of
-    ctraj's poses (with the guess's own tool rotation where the line leaves it free),
-    :func:`planners.ik.track_ik` and its errors, without the (N, 4, 4) poses and their inverses
-    in between.
+def line_starts(chain, p0, p1, qa, qb, s, rotation_free, q_guess, mode, weights, lower, upper,
+                tp2, tr2):  # fmt: skip
+    """The starts of the IK on the straight line at fractions s (N,) from guesses q_guess (N, n)
+    (planners.path.line_ik): each point's target, the line's pose (ctraj's; with the guess's own
+    tool rotation where the line leaves it free), inverted; its start, the guess clipped to
+    [lower, upper]; the start's error, and whether it is within the tolerances (|e_xyz|^2 <=
+    tp2, |e_r|^2 <= tr2) already, as :func:`planners.kernels.ik.lm_target` finds before its
+    first step (most of a line's points, from its spline, are).
 
-    Returns q (N, n) and the error e (N, 6) of each (as ik_errors gives it)."""
+    Returns q (N, n), e (N, 6), target_inv (N, 4, 4), done (N,) bool."""
     N, n = q_guess.shape
     q = np.empty((N, n))
     e = np.empty((N, 6))
-    row = n - n  # (a variable, as in track_line: the callees' one signature)
-    start = np.empty((1, 1, n))
-    Tinv = np.empty((1, 4, 4))
+    target_inv = np.empty((N, 4, 4))
+    done = np.empty(N, dtype=np.bool_)
     Tline = np.empty((4, 4))
     frames = np.empty((n + 1, 4, 4))
     T = np.empty((4, 4))
+    E = np.empty((4, 4))
     sw = np.sqrt(weights)
-    start_cost = np.empty(1)
-    trace = np.empty((iterations + 1, 6))
-    e_lm = np.empty((1, 6))
-    lm_work = lm_scratch(n, row + 1, iterations + row)
-    no_stall = 1.0 + row  # stall window 0 (row): none
     for k in range(N):
         if rotation_free:  # the target turns with the tool: its rotation is the guess's own
             frames_of(chain, q_guess, k, frames)
             tool_frame(chain, frames, T)
         line_pose(p0, p1, qa, qb, s[k], rotation_free, T, Tline)  # (T[:3, :3] read if free)
-        invert_rigid(Tline, Tinv[0])
+        invert_rigid(Tline, target_inv[k])
         for i in range(n):
-            start[0, 0, i] = min(max(q_guess[k, i], lower[i]), upper[i])
-        lm_target(chain, start[0], Tinv[0], mode, sw, lower, upper, tp2, tr2, iterations, start_cost,
-                  trace[: iterations + 1], e_lm, row, row, no_stall, lm_work)  # fmt: skip
-        for i in range(n):
-            q[k, i] = start[0, 0, i]
-        for j in range(6):
-            e[k, j] = e_lm[0, j]
-    return q, e
+            q[k, i] = min(max(q_guess[k, i], lower[i]), upper[i])
+        cost(chain, q, k, target_inv[k], mode, sw, frames, T, E, e[k])
+        done[k] = (e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2 <= tp2
+                   and e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2 <= tr2)  # fmt: skip
+    return q, e, target_inv, done
