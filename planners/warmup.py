@@ -82,23 +82,17 @@ def _minima() -> None:
 def _line() -> None:
     from planners.ik import POSITION_ONLY, default_weights
     from planners.kinematics import fkine
-    from planners.path import ctraj, track_cartesian_line
-    from planners.timing import OptimalTimeLaw, QuinticOptimalLaw, path_time_law
+    from planners.path import track_cartesian_line
+    from planners.timing import path_time_law
 
     robot = _robot()
     q = robot.home
-    start, end = fkine(robot, q), fkine(robot, q + 0.05)
-    ctraj(start, end, np.linspace(0.0, 1.0, 3))
+    end = fkine(robot, q + 0.05)
     for weights in (default_weights(robot), POSITION_ONLY):
         path = track_cartesian_line(robot, q, end, weights=weights)
-    # The line's time laws (planners.timing): its quintics in a path coordinate and, past the
-    # quintic's gate, the quintic in optimal time (its own optimal law is the optimal group's),
-    # each checked by the limit ratio in one compiled pass.
+    # The line's time laws (planners.timing): its quintics in a path coordinate, checked by the
+    # limit ratio in one compiled pass (past the quintic's gate: the optimal group's).
     path_time_law(path, robot.limits)
-    grid = np.array([0.0, 1.0])
-    QuinticOptimalLaw(OptimalTimeLaw(grid, np.ones(2), grid), 1.0)(grid)
-    d, s = np.zeros((2, robot.n)), np.zeros(2)
-    robot.limits.chain_ratio(d, d, s, s)
 
 
 def _nodes():
@@ -127,14 +121,17 @@ def _continuous() -> None:
 
 
 def _optimal() -> None:
-    """The time-optimal law's kernel (every segment under ``[timing] method =
-    "time_optimal"``, and a Cartesian line past the quintic's gate: that one is rare, and
-    compiles when it comes)."""
+    """The time-optimal law's kernels: every segment's under ``[timing] method =
+    "time_optimal"``, and under the quintic a Cartesian line's past the quintic's gate (with the
+    quintic in the optimal law's time). Not warmed for a quintic run: none of the demos' lines
+    needs it; where a line does (on 12 of 20 of seed 9797's wall scenes for the ViperX), it
+    compiles when it comes."""
     from planners.path import JointLine
-    from planners.timing import time_optimal_law
+    from planners.timing import QuinticOptimalLaw, time_optimal_law
 
     robot = _robot()
-    time_optimal_law(JointLine(robot.home, robot.home + 0.2), robot.limits)
+    law = time_optimal_law(JointLine(robot.home, robot.home + 0.2), robot.limits)
+    QuinticOptimalLaw(law, 2.0 * law.duration)(np.zeros(1))
 
 
 def _rrt() -> None:

@@ -41,9 +41,9 @@ def kernel_groups(paths: list[str], render: bool = False) -> tuple[str, ...]:
     run needs EVERY_RUN (IK, the world query, the dense checks, quintics that stop and the
     reference torque); the line tracker only a run with Cartesian lines (the default
     interpolation), the continuous quintics only ``via = "continuous"``, the time-optimal law
-    only ``[timing] method = "time_optimal"`` (a Cartesian line past the quintic's gate, rare,
-    compiles it when it comes), the RRT-Connect only a run with obstacles (the searches start
-    with it); RENDER_GROUP (the videos' anti-aliasing) where ``render``. Read with tomllib
+    only ``[timing] method = "time_optimal"`` (a Cartesian line past the quintic's gate
+    compiles it when it comes: none of the demos' lines is), the RRT-Connect only a run with
+    obstacles (the searches start with it); RENDER_GROUP (the videos' anti-aliasing) where ``render``. Read with tomllib
     alone; an unreadable file counts as needing them all (it will be reported as the user
     error it is by the parent)."""
     import tomllib
