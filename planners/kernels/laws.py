@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from planners.kernels import kernel
-from planners.kernels.spline import evaluate
+from planners.kernels.spline import evaluate, last_at_most
 
 
 @kernel(refcounts=False)
@@ -37,14 +37,7 @@ def _piece(t, v, lo):
         return lo
     if 0 <= lo + 1 < G and t[lo + 1] <= v and (lo + 2 == G or v < t[lo + 2]):
         return lo + 1
-    a, b = -1, G - 1
-    while a < b:
-        mid = (a + b + 1) // 2
-        if t[mid] <= v:
-            a = mid
-        else:
-            b = mid - 1
-    return a
+    return last_at_most(t, v, lo - lo - 1, G - 1)
 
 
 @kernel(refcounts=False)

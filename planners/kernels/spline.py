@@ -49,6 +49,19 @@ def gtsv(dl, d, du, du2, b):
     return 0
 
 
+@kernel(refcounts=False)
+def last_at_most(x, v, a, b):
+    """The last i in (a, b] with x[i] <= v for x in order, by bisection, else a (x[a] is not
+    read: a may be -1)."""
+    while a < b:
+        mid = (a + b + 1) // 2
+        if x[mid] <= v:
+            a = mid
+        else:
+            b = mid - 1
+    return a
+
+
 @kernel(nogil=True)
 def evaluate(c, x, xp, nu, out):
     """SciPy's ``PPoly`` evaluation into ``out`` (N, k): the ``nu``-th derivative (0-3) at each
@@ -71,13 +84,7 @@ def evaluate(c, x, xp, nu, out):
             if x[lo] <= v and lo + 2 < m and v < x[lo + 2]:
                 lo += 1
             else:
-                lo, hi = 0, m - 2  # bisection for the piece
-                while lo < hi:
-                    mid = (lo + hi + 1) // 2
-                    if x[mid] <= v:
-                        lo = mid
-                    else:
-                        hi = mid - 1
+                lo = last_at_most(x, v, lo - lo, m - 2)  # bisection for the piece
         h = v - x[lo]
         h2 = h * h
         if nu == 0:
