@@ -204,14 +204,19 @@ def line_starts(chain, p0, p1, qa, qb, s, rotation_free, q_guess, mode, weights,
     E = np.empty((4, 4))
     sw = np.sqrt(weights)
     for k in range(N):
+        clipped = False
+        for i in range(n):
+            q[k, i] = min(max(q_guess[k, i], lower[i]), upper[i])
+            clipped = clipped or q[k, i] != q_guess[k, i]
         if rotation_free:  # the target turns with the tool: its rotation is the guess's own
             frames_of(chain, q_guess, k, frames)
             tool_frame(chain, frames, T)
         line_pose(p0, p1, qa, qb, s[k], rotation_free, T, Tline)  # (T[:3, :3] read if free)
         invert_rigid(Tline, target_inv[k])
-        for i in range(n):
-            q[k, i] = min(max(q_guess[k, i], lower[i]), upper[i])
-        cost(chain, q, k, target_inv[k], mode, sw, frames, T, E, e[k])
+        if rotation_free and not clipped:  # T is the start's own tool pose already
+            pose_error(target_inv[k], T, mode, E, e[k])
+        else:
+            cost(chain, q, k, target_inv[k], mode, sw, frames, T, E, e[k])
         done[k] = (e[k, 0] ** 2 + e[k, 1] ** 2 + e[k, 2] ** 2 <= tp2
                    and e[k, 3] ** 2 + e[k, 4] ** 2 + e[k, 5] ** 2 <= tr2)  # fmt: skip
     return q, e, target_inv, done
