@@ -431,7 +431,12 @@ for path in demo_scenarios():
 loaded = sum(sum(d._cache_hits.values()) for _, d in test_kernels._dispatchers())
 compiled = sum(sum(d._cache_misses.values()) for _, d in test_kernels._dispatchers())
 print("refreshed", len(calls), "loaded", loaded, "compiled", compiled)
-print("new", numba.njit(lambda a: a.sum() * 2.0)(np.ones(3)))
+import sys
+from numba.core import environment, serialize
+print("numba's array module imported", "numba.np.arrayobj" in sys.modules)
+named = [e for e in list(environment.Environment._memo.values()) if list(e.globals) == ["__name__"]]
+print("by name", len(named) > 0, all(serialize.loads(serialize.dumps(e)) is e for e in named))
+print("new", numba.njit(lambda n: np.ones(n).sum() * 2.0)(3))
 print("refreshed after compiling", len(calls) > 0)
 """
 
@@ -456,7 +461,10 @@ def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_
     first) plans both demos without numba's context refresh (planners.kernels.
     _load_without_refresh: 0.21 s of a fresh process), to the bits of this process, whatever
     loaded or compiled them here; and a function compiled after the loads still compiles and
-    runs (numba's compiler refreshes the context for itself)."""
+    runs (numba's compiler refreshes the context for itself). The loads import none of numba's
+    implementation modules (planners.kernels._environments_without_imports: 90 ms): their
+    environments are rebuilt by name, pickle back to themselves, and serve a function compiled
+    later that inlines the same implementations (np.ones)."""
     from planners.plan import plan
     from planners.scenario import demo_scenarios, load_scenario
 
@@ -470,7 +478,8 @@ def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_
     assert lines[:2] == expected
     words = lines[2].split()
     assert words[1] == "0" and int(words[3]) > 0 and words[5] == "0", lines[2]
-    assert lines[3:] == ["new 6.0", "refreshed after compiling True"]
+    assert lines[3:] == ["numba's array module imported False", "by name True True", "new 6.0",
+                         "refreshed after compiling True"]
 
 
 _LAZY_BITCODE = """

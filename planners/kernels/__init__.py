@@ -284,6 +284,52 @@ def _parse_bitcode_when_linked() -> None:
 
 _parse_bitcode_when_linked()
 
+
+def _environments_without_imports() -> None:
+    """Let a cached kernel load without importing the numba modules its inlined callees came
+    from. Each function compiled into a kernel (numba's own ``np.empty``, ``max``, ... among
+    them) has an environment, pickled as its module's name and its constants; numba rebuilds
+    it on load by importing that module for its globals. For numba's array implementations
+    that import (``numba.np.arrayobj`` with its unicode and char-sequence modules) cost 90 ms
+    of a fresh process's first plan, the largest part of what it spends beyond a warm one.
+    An environment's globals are read only by object-mode code and its constants by the
+    functions that box Python objects; numba's implementations compile in nopython mode, and
+    these carry no constants. So an environment of a numba module not imported yet, with no
+    constants, is rebuilt with its module's name alone (pickled again as it came); any other
+    is numba's own. Where numba lacks what this relies on, its own rebuilding stays."""
+    import sys
+
+    from numba.core import environment
+
+    rebuild = getattr(environment, "_rebuild_env", None)
+    env_class = getattr(environment, "Environment", None)
+    memo = getattr(env_class, "_memo", None)
+    if rebuild is None or memo is None or getattr(rebuild, "_armsim", False):
+        return
+
+    def _rebuild_env(modname, consts, env_name):
+        if (
+            isinstance(modname, str)
+            and modname.startswith("numba.")
+            and modname not in sys.modules
+            and len(consts) == 0
+            and memo.get(env_name) is None
+        ):
+            env = env_class({"__name__": modname})
+            env.env_name = env_name
+            memo[env_name] = env
+            return env
+        return rebuild(modname, consts, env_name)
+
+    _rebuild_env._armsim = True
+    # pickled by reference, as numba's own: numba.core.environment._rebuild_env is this
+    _rebuild_env.__module__, _rebuild_env.__qualname__ = rebuild.__module__, rebuild.__qualname__
+    environment._rebuild_env = _rebuild_env
+
+
+_environments_without_imports()
+
+
 def kernel(fn=None, *, refcounts: bool = True, **options):
     """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
     (:func:`_compile_lock`) and loading from the cache without numba's registries
