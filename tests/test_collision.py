@@ -3,6 +3,7 @@ from functools import partial
 import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from kernel_entry import entry
 
 from planners import get_robot
 from planners.collision import (
@@ -372,8 +373,8 @@ def test_box_and_cylinder_lower_bounds_stay_below_the_distance():
         a, b = rng.uniform(-0.8, 0.8, 3), rng.uniform(-0.8, 0.8, 3)
         r = rng.uniform(0.0, 0.05)
         for o in range(2):
-            exact = kd.capsule_obstacle(*a, *b, r, shape, position, rotation, size, o, 60, np.inf)
-            lower = kd.capsule_obstacle(*a, *b, r, shape, position, rotation, size, o, 60, -np.inf)
+            exact = entry(kd.capsule_obstacle)(*a, *b, r, shape, position, rotation, size, o, 60, np.inf)
+            lower = entry(kd.capsule_obstacle)(*a, *b, r, shape, position, rotation, size, o, 60, -np.inf)
             sphere = (np.linalg.norm(0.5 * (a + b) - position[o]) - 0.5 * np.linalg.norm(b - a)
                       - circumradius[o] - r)  # fmt: skip
             assert sphere - 1e-12 <= lower <= exact + 1e-12
@@ -423,12 +424,12 @@ def test_pairs_left_at_their_bounding_spheres_gap_hold_lower_bounds_and_the_same
         q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (400, robot.n))
         p0, p1, r = model.capsule_segments(q)
         for k in range(len(q)):
-            exact = np.array([[capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position, kw.rotation,
+            exact = np.array([[entry(capsule_obstacle)(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position, kw.rotation,
                                                 kw.size, o, kw.iterations, np.inf) for o in range(len(obstacles))]
                               for c in range(len(r))])  # fmt: skip
             pair = np.empty_like(exact)
             hint = np.array([-1, -1], dtype=np.int64)
-            v, o, c = kworld.obstacle_distance(kw, np.ascontiguousarray(p0[k]), np.ascontiguousarray(p1[k]),
+            v, o, c = entry(kworld.obstacle_distance)(kw, np.ascontiguousarray(p0[k]), np.ascontiguousarray(p1[k]),
                                                np.inf, np.inf, hint, pair)  # fmt: skip
             assert v == exact.min() and (c, o) == np.unravel_index(np.argmin(exact), exact.shape)
             assert np.all(pair <= exact + 1e-12), name
@@ -451,8 +452,8 @@ def test_the_golden_section_search_stops_at_a_bound_above_its_cutoff_and_only_th
         s0, s1, s2 = rng.uniform(0.02, 0.3, 3)
         a, b = rng.uniform(-0.6, 0.6, (2, 3))
         cutoff = rng.uniform(0.0, 0.1)
-        exact = min_sdf_along_segment(shape, *a, *b, s0, s1, s2, 60, np.inf)
-        cut = min_sdf_along_segment(shape, *a, *b, s0, s1, s2, 60, cutoff)
+        exact = entry(min_sdf_along_segment)(shape, *a, *b, s0, s1, s2, 60, np.inf)
+        cut = entry(min_sdf_along_segment)(shape, *a, *b, s0, s1, s2, 60, cutoff)
         if exact <= cutoff:
             assert cut == exact
         else:

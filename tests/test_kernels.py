@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from kernel_entry import entry
 from scipy.spatial.transform import Rotation
 
 from planners import kernels
@@ -95,9 +96,9 @@ def _check_jacobian(robot, problem, q, rows, atol):
     e = np.empty(6)
     h = 1e-6
     for b in range(len(q)):
-        kik.cost(robot.chain, q, b, problem.target_inv[b], problem.mode,
+        entry(kik.cost)(robot.chain, q, b, problem.target_inv[b], problem.mode,
                  np.sqrt(problem.weights), frames, T, E, e)  # fmt: skip
-        kik.error_jacobian(robot.chain, frames, T, problem.target_inv[b], E, problem.mode, J)
+        entry(kik.error_jacobian)(robot.chain, frames, T, problem.target_inv[b], E, problem.mode, J)
         steps = q[b] + h * np.eye(robot.n)[:, None, :] * np.array([1.0, -1.0])[None, :, None]
         err = problem.errors(steps.reshape(1, -1, robot.n), np.array([b])).reshape(robot.n, 2, 6)
         fd = ((err[:, 0] - err[:, 1]) / (2 * h)).T
@@ -507,14 +508,22 @@ for name, kind, (obj, bitcode) in objects:
               if not g.is_declaration}
     same += kernels._elf_defined_symbols(obj) == theirs
 print("libraries", len(objects), "names as numba's", same)
-c = np.array([1.0, 2.0, 3.0, 0.0, 0.0, 0.0])
-before = len(states)
-quintic._horner(c, 2, 2.0)  # loaded from the cache: its bitcode not parsed
-horner = quintic._horner.overloads[quintic._horner.signatures[0]].library
-print("parsed before linking", "_armsim_bitcode" not in horner.__dict__)
-twice = numba.njit(lambda c, k, u: 2.0 * quintic._horner(c, k, u))  # links the loaded kernel
-print("linked", twice(c, 2, 2.0), "parsed after linking", "_armsim_bitcode" not in horner.__dict__,
-      "overloads", len(quintic._horner.overloads))
+b = np.zeros((6, 1))
+b[1, 0] = 17.0  # q = 17 t / T
+tau, q, qd, qdd = np.ones(1), np.empty((1, 1)), np.empty((1, 1)), np.empty((1, 1))
+quintic.evaluate(b, 1.0, tau, q, qd, qdd)  # loaded from the cache: its bitcode not parsed
+library = quintic.evaluate.overloads[quintic.evaluate.signatures[0]].library
+print("parsed before linking", "_armsim_bitcode" not in library.__dict__)
+
+
+def doubled(b, tau, q, qd, qdd):
+    quintic.evaluate(b, 1.0, tau, q, qd, qdd)
+    return 2.0 * q[0, 0]
+
+
+twice = numba.njit(doubled)  # links the loaded kernel
+print("linked", twice(b, tau, q, qd, qdd), "parsed after linking",
+      "_armsim_bitcode" not in library.__dict__, "overloads", len(quintic.evaluate.overloads))
 """
 
 
@@ -659,7 +668,7 @@ def test_numpy_sum_is_numpys_own_row_sum_to_the_bit():
     for m in [1, 2, 7, 8, 9, 15, 16, 17, 63, 64, 65, 127, 128, 129, 130, 255, 256, 257, 600, 1500]:
         for _ in range(20):
             a = rng.uniform(0.0, 1.0, m) * 10.0 ** rng.uniform(-3, 3, m)
-            assert kpolyline.numpy_sum(a, m) == np.add.reduce(a), m
+            assert entry(kpolyline.numpy_sum)(a, m) == np.add.reduce(a), m
             sequential_differs += sum(a.tolist()) != np.add.reduce(a)
     assert sequential_differs > 100
 
@@ -715,3 +724,63 @@ def test_a_kernel_that_calls_itself_compiles_under_the_compile_lock(tmp_path):
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=120, env=env, cwd=root)  # fmt: skip
     assert out.returncode == 0 and out.stdout.strip() == "3.5", out.stderr[-2000:]
+
+
+def _references_outside_kernels(path, modules: dict) -> set[tuple[str, str]]:
+    """(kernel module, name) of every kernel that Python code in ``path`` refers to, outside
+    the bodies of kernels: ``kworld.scratch`` (a module imported under any name), a name
+    imported from a kernel module, or, in a kernel module, one of its own kernels."""
+    import ast
+
+    tree = ast.parse(path.read_text())
+    own = path.stem if path.resolve().parent == Path(kernels.__file__).parent else None
+    aliases, names = {}, {}
+    if own is not None:
+        names = {n: (own, n) for n in modules.get(own, ())}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module == "planners.kernels":
+            aliases |= {a.asname or a.name: a.name for a in node.names if a.name in modules}
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("planners.kernels."):
+            m = node.module.rsplit(".", 1)[1]
+            names |= {a.asname or a.name: (m, a.name) for a in node.names if a.name in modules.get(m, ())}
+    inside = set()
+    for node in tree.body:
+        decorators = getattr(node, "decorator_list", [])
+        if any("kernel" in ast.unparse(d) for d in decorators):
+            inside |= {id(n) for n in ast.walk(node)}
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in inside:
+            continue
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases:
+            m = aliases[node.value.id]
+            if node.attr in modules[m]:
+                found.add((m, node.attr))
+        elif isinstance(node, ast.Name) and node.id in names and isinstance(node.ctx, ast.Load):
+            found.add(names[node.id])
+    return found
+
+
+def test_kernels_without_a_python_entry_are_called_only_by_kernels():
+    """A kernel compiled for other kernels only (``kernel(entry=False)``: no Python entry, 16 %
+    less compilation) raises TypeError when Python calls it, where numba would call the
+    missing entry and crash the process; a compiled caller still calls it (tests/kernel_entry.py);
+    and no code of the package or the application refers to one outside a kernel's body."""
+    from planners.kernels import world as kworld
+
+    only = {name: d for name, d in _dispatchers() if isinstance(d, kernels._KernelsOnly)}
+    assert len(only) >= 40, sorted(only)
+    assert not isinstance(kworld.query, kernels._KernelsOnly)  # what planning calls stays
+    with pytest.raises(TypeError, match="planners.kernels.world.scratch is compiled to be called by other"):
+        kworld.scratch(kworld.World(*[np.zeros(0)] * len(kworld.World._fields)), 3)
+    modules = {}
+    for name, _ in _dispatchers():
+        module, kernel_name = name.rsplit(".", 1)
+        modules.setdefault(module.rsplit(".", 1)[1], set()).add(kernel_name)
+    root = Path(kernels.__file__).parents[2]
+    called = set()
+    for path in [*root.glob("planners/**/*.py"), *root.glob("sim/**/*.py"), *root.glob("bench/*.py")]:
+        called |= _references_outside_kernels(path, modules)
+    wrong = sorted(f"planners.kernels.{m}.{n}" for m, n in called if f"planners.kernels.{m}.{n}" in only)
+    assert wrong == []
+    assert ("world", "query") in called and ("ik", "_lm_refine") in called  # the scan sees calls

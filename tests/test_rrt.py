@@ -2,6 +2,7 @@
 world query on fine samples of the same lines."""
 
 import numpy as np
+from kernel_entry import entry
 
 from planners import get_robot
 from planners.collision import CollisionModel, Margins
@@ -20,7 +21,7 @@ def _clutter():
 
 
 def _parts(model):
-    return kworld.parts(model.part_lever)
+    return entry(kworld.parts)(model.part_lever)
 
 
 def test_certified_lines_are_free_and_free_lines_are_certified():
@@ -32,7 +33,7 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
     margins = Margins(0.02, 0.01, 0.005)
     m = np.array([margins.obstacle, margins.floor, margins.self])
     n = robot.n
-    work = kworld.scratch(model.kernel_world, n)
+    work = entry(kworld.scratch)(model.kernel_world, n)
     line = np.empty((1, n))
     rng = np.random.default_rng(21)
     t = np.linspace(0.0, 1.0, 2000)
@@ -41,12 +42,12 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1])
         b = a + rng.normal(0.0, 0.4, n)
         fine = model.slack(a + t[:, None] * (b - a), margins).min()
-        queue = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)), 4))
-        ok = krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
+        queue = np.empty((entry(krrt.queue_rows)(entry(kworld.motion_bound)(model.lever, a, b)), 4))
+        ok = entry(krrt.certified)(robot.chain, model.kernel_world, a, b, model.lever, m,
                             float(margins.obstacle), line, work, queue, _parts(model))  # fmt: skip
         if ok:  # a queue too short for the line: not certified, whatever the line
-            short = np.empty((krrt.queue_rows(kworld.motion_bound(model.lever, a, b)) - 1, 4))
-            assert not krrt.certified(robot.chain, model.kernel_world, a, b, model.lever, m,
+            short = np.empty((entry(krrt.queue_rows)(entry(kworld.motion_bound)(model.lever, a, b)) - 1, 4))
+            assert not entry(krrt.certified)(robot.chain, model.kernel_world, a, b, model.lever, m,
                                       float(margins.obstacle), line, work, short,
                                       _parts(model))  # fmt: skip
         if ok:
@@ -77,7 +78,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
         robot = get_robot(name)
         model = CollisionModel.make(robot, _clutter())
         kw = model.kernel_world
-        work = kworld.scratch(kw, robot.n)
+        work = entry(kworld.scratch)(kw, robot.n)
         rng = np.random.default_rng(3)
         q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (600, robot.n))
         exact = model.world(q)
@@ -87,7 +88,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
             b = q[k] + rng.normal(0.0, 0.3, robot.n)
             pt = _parts(model)
             d = np.abs(b - q[k])
-            obstacle = np.array([min(capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position,
+            obstacle = np.array([min(entry(capsule_obstacle)(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position,
                                                       kw.rotation, kw.size, o, kw.iterations, np.inf)
                                      for o in range(len(kw.shape))) for c in range(len(r))])  # fmt: skip
             floor = np.minimum(p0[k, kw.floor_caps, 2], p1[k, kw.floor_caps, 2]) - r[kw.floor_caps]
@@ -95,8 +96,8 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
             parts = [(obstacle - m[0], model.capsule_lever @ d), (floor - m[1], model.floor_lever @ d),
                      (own - m[2], model.pair_lever @ d)]  # fmt: skip
             for cutoff in (np.inf, m[0]):  # exact obstacle distances, or above the clearance bounds
-                kworld.part_bounds(pt, q[k], b)
-                s, reach = krrt._clearance(robot.chain, kw, q, k, m, cutoff, work, pt)
+                entry(kworld.part_bounds)(pt, q[k], b)
+                s, reach = entry(krrt._clearance)(robot.chain, kw, q, k, m, cutoff, work, pt)
                 if cutoff == np.inf:
                     assert s == slack[k]
                 assert 0.0 <= s <= slack[k] + 1e-12
@@ -114,7 +115,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
 def _pair_distance(p0, p1, r, i, j) -> float:
     from planners.kernels.distance import segment_segment
 
-    return segment_segment(*p0[i], *p1[i], *p0[j], *p1[j]) - r[i] - r[j]
+    return entry(segment_segment)(*p0[i], *p1[i], *p0[j], *p1[j]) - r[i] - r[j]
 
 
 def test_an_end_short_of_the_search_margin_still_gets_extra_clearance(monkeypatch):

@@ -330,7 +330,32 @@ def _environments_without_imports() -> None:
 _environments_without_imports()
 
 
-def kernel(fn=None, *, refcounts: bool = True, **options):
+class _KernelsOnly:
+    """The Python face of a kernel compiled without a Python entry (``kernel(entry=False)``):
+    numba would call the missing entry and crash the process; this raises instead."""
+
+    def __call__(self, *args, **kwargs):
+        f = self.py_func
+        raise TypeError(
+            f"{f.__module__}.{f.__qualname__} is compiled to be called by other kernels only "
+            "(kernel(entry=False)): it has no Python entry"
+        )
+
+
+_KERNELS_ONLY: dict[type, type] = {}
+
+
+def _kernels_only(dispatcher) -> None:
+    """Give ``dispatcher`` the face of :class:`_KernelsOnly` (its class becomes a subclass of
+    its own that adds only ``__call__``): compiled code calls it as before."""
+    base = type(dispatcher)
+    cls = _KERNELS_ONLY.get(base)
+    if cls is None:
+        cls = _KERNELS_ONLY[base] = type(f"KernelsOnly{base.__name__}", (_KernelsOnly, base), {})
+    dispatcher.__class__ = cls
+
+
+def kernel(fn=None, *, refcounts: bool = True, entry: bool = True, **options):
     """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
     (:func:`_compile_lock`) and loading from the cache without numba's registries
     (:func:`_load_without_refresh`); every kernel of this package is one.
@@ -339,13 +364,26 @@ def kernel(fn=None, *, refcounts: bool = True, **options):
     then emits no reference counting in it (its ``_nrt`` option). With it, every array a call
     passes, and every array field of a tuple it reads (a chain's, a world's), cost an atomic
     increment and decrement per call: measured, the arm's pose (frames, tool, capsules) took
-    0.63 us a configuration through its callees, 0.32 us written out in the caller's loop."""
+    0.63 us a configuration through its callees, 0.32 us written out in the caller's loop.
+
+    ``entry=False`` is for a callee that only other kernels call: numba then builds no Python
+    entry for it (its ``no_cpython_wrapper`` option), the code that unboxes every argument
+    from Python objects (a chain's or a world's tuple of arrays: hundreds of instructions),
+    and calling it from Python raises TypeError. Every kernel compiled for a run built one,
+    and optimised and compiled it to machine code for nothing: measured on an empty cache,
+    every group of :mod:`planners.warmup` and the renderer's in one process took 48.9 and 55.2
+    CPU-s with them, 41.2 and 45.9 without (alternating runs). Tests reach such a callee
+    through a compiled caller of their own (``tests/kernel_entry.py``)."""
 
     if not refcounts:
         options["_nrt"] = False
+    if not entry:
+        options["no_cpython_wrapper"] = True
 
     def wrap(f):
         dispatcher = njit(cache=True, **options)(f)
+        if not entry:
+            _kernels_only(dispatcher)
         _load_without_refresh(dispatcher._cache)
         if fcntl is None:
             return dispatcher

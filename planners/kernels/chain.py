@@ -42,7 +42,7 @@ class Chain(NamedTuple):
     tool: np.ndarray
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def frames_of(chain, q, k, frames):
     """Every frame X_0 ... X_n of configuration q[k] (q (m, n)) into frames (n + 1, 4, 4).
     Entries are read and written one by one, never through slices (on planning's hottest path
@@ -81,7 +81,7 @@ def frames_of(chain, q, k, frames):
         frames[i + 1, 3, 3] = 1.0
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def tool_frame(chain, frames, T):
     """T (4, 4) = X_n @ tool from one configuration's frames (n + 1, 4, 4) (the products of
     :func:`planners.kernels.rotation.affine_product`, entry by entry)."""
@@ -134,7 +134,7 @@ def tool_positions(chain, q):
     return tip
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def jacobian_from_frames(chain, frames, px, py, pz, J):
     """Geometric Jacobian (6, n) of the point p from one configuration's frames (n + 1, 4, 4):
     joint i moves along or about z of X_{i-1} (through its origin)."""

@@ -18,7 +18,7 @@ SPHERE, CAPSULE, BOX, CYLINDER = 0, 1, 2, 3
 SHAPE_CODES = {"sphere": SPHERE, "capsule": CAPSULE, "box": BOX, "cylinder": CYLINDER}
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
     """Distance from the point p to the segment [a, b]."""
     dx, dy, dz = bx - ax, by - ay, bz - az
@@ -28,7 +28,7 @@ def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def segment_segment(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
     """Distance between segments [p1, q1] and [p2, q2] (given by their coordinates), after
     Ericson, Real-Time Collision Detection 5.1.9; handles parallel and degenerate segments."""
@@ -81,7 +81,7 @@ def segment_segment(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def box_sdf(x, y, z, hx, hy, hz):
     """Signed distance of the point (x, y, z), in the box frame, to a box of half extents h."""
     qx, qy, qz = abs(x) - hx, abs(y) - hy, abs(z) - hz
@@ -89,7 +89,7 @@ def box_sdf(x, y, z, hx, hy, hz):
     return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(max(qx, qy), qz), 0.0)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def cylinder_sdf(x, y, z, radius, half_length):
     """Signed distance of the point (x, y, z), in the cylinder frame (axis z), to the solid."""
     w0 = math.sqrt(x * x + y * y) - radius
@@ -98,7 +98,7 @@ def cylinder_sdf(x, y, z, radius, half_length):
     return math.sqrt(o0 * o0 + o1 * o1) + min(max(w0, w1), 0.0)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def sdf(shape, x, y, z, s0, s1, s2):
     """The SDF of a box (s: half extents) or a cylinder (s0 radius, s1 half length)."""
     if shape == BOX:
@@ -106,7 +106,7 @@ def sdf(shape, x, y, z, s0, s1, s2):
     return cylinder_sdf(x, y, z, s0, s1)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def min_sdf_along_segment(shape, ax, ay, az, bx, by, bz, s0, s1, s2, iterations, cutoff):
     """min over t in [0, 1] of the convex SDF(a + t (b - a)) of a box or cylinder (points in
     its frame), by golden-section search (bracket GOLDEN^iterations of the segment); or, once
@@ -141,7 +141,7 @@ def min_sdf_along_segment(shape, ax, ay, az, bx, by, bz, s0, s1, s2, iterations,
     return min(min(f1, f2), ends)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def capsule_obstacle(ax, ay, az, bx, by, bz, radius, shape, position, rotation, size, o,
                      iterations, cutoff):  # fmt: skip
     """Signed distance [m] of the capsule [a, b] (radius) to obstacle o of the packed arrays

@@ -17,7 +17,7 @@ ROT_FULL = -1
 ROT_NONE = -2
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def pose_error(Tinv, T, mode, E, e):
     """e (6,) of the tool pose T against the target (Tinv = target_T_world): E = Tinv @ T;
     e[:3] its translation, e[3:] the rotation error of ``mode`` (planners.ik's docstring)."""
@@ -47,7 +47,7 @@ def pose_error(Tinv, T, mode, E, e):
                 e[3 + (k + 1) % 3] = math.pi
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def error_jacobian(chain, frames, T, Tinv, E, mode, J):
     """J (6, n): d e / d q at the configuration of ``frames``, in the target frame (e as in
     pose_error, whose E = Tinv @ T is given). The position rows are exact; the rotation rows are
@@ -96,7 +96,7 @@ def ik_errors(chain, q, target_inv, mode):
     return out
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
     """e of configuration q[k] (q (K, n)) and its cost sum w e^2; leaves frames, T and E of it
     behind, from which error_jacobian gives its J."""
@@ -109,7 +109,7 @@ def cost(chain, q, k, Tinv, mode, sw, frames, T, E, e):
     return total
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def solve_spd(A, g, x):
     """x = A^-1 g for a symmetric positive definite A (n, n), by Cholesky (A is overwritten)."""
     n = A.shape[0]
@@ -157,7 +157,7 @@ class LMScratch(NamedTuple):
     history: np.ndarray  # (max_iterations + 1,) the cost per iteration of the start tried
 
 
-@kernel
+@kernel(entry=False)
 def lm_scratch(n, K, max_iterations):
     """An :class:`LMScratch` for n joints, K starts and up to max_iterations."""
     return LMScratch(np.empty((n + 1, 4, 4)), np.empty((4, 4)), np.empty((4, 4)),
@@ -166,7 +166,7 @@ def lm_scratch(n, K, max_iterations):
                      np.zeros(n, dtype=np.bool_), np.empty(K), np.empty(max_iterations + 1))  # fmt: skip
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def lm_target(chain, q, Tinv, mode, sw, lower, upper, tol_p2, tol_r2, max_iterations, cost_k,
               trace, e, stall_from, stall_window, stall_ratio, work):  # fmt: skip
     """Projected Levenberg-Marquardt for one target (see lm_refine), in place: q (K, n) its

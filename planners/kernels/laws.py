@@ -15,7 +15,7 @@ from planners.kernels import kernel
 from planners.kernels.spline import evaluate, last_at_most
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def unit_quintic(u):
     """(s, ds/du, d2s/du2) of the unit s-curve 10u^3 - 15u^4 + 6u^5 at u
     (:func:`planners.quintic.quintic_scaling`)."""
@@ -25,7 +25,7 @@ def unit_quintic(u):
     return s, ds, dds
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _piece(t, v, lo):
     """np.searchsorted(t, v, side="right") - 1 for t (G,) in order: the last j with t[j] <= v
     (-1 if none; G - 1 for a NaN, which NumPy sorts last), tried first at ``lo`` and the piece
@@ -40,7 +40,7 @@ def _piece(t, v, lo):
     return last_at_most(t, v, lo - lo - 1, G - 1)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _clip(x, lo, hi):
     """np.clip of a float: NaN stays NaN."""
     if x != x:
@@ -48,7 +48,7 @@ def _clip(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def optimal_at(s, sd, t, stretch, tau, lo):
     """(s, s_dot, s_ddot, piece) of the time-optimal law (:class:`planners.timing.OptimalTimeLaw`:
     grid s (G,), path velocities sd (G,), arrival times t (G,), slow-down ``stretch``) at the

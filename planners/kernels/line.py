@@ -13,7 +13,7 @@ from planners.kernels.ik import cost, error_jacobian, lm_scratch, lm_target, pos
 from planners.kernels.rotation import invert_rigid, slerp_matrix
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def line_pose(p0, p1, qa, qb, s, rotation_free, R_fixed, T):
     """world_T_target (4, 4) into T of the straight line's pose at fraction s: position linear
     from p0 to p1, orientation the slerp from qa to qb (or R_fixed where it is free)."""
@@ -38,7 +38,7 @@ def line_poses(p0, p1, qa, qb, s, rotation_free, R_fixed):
     return out
 
 
-@kernel
+@kernel(entry=False)
 def dls_step_to(chain, q, k, Tinv, mode, sw, lower, upper, tp2, tr2, iterations, mu2):
     """Minimum-joint-motion IK from q[k] (q (m, n)), in place: damped least-squares steps ``dq = -J^T
     (J J^T + mu2 I)^-1 e`` (weighted rows; the smallest joint motion that removes the error, so

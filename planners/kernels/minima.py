@@ -19,14 +19,14 @@ from planners.kernels.world import (
 )
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _keep(best, at, s, c, v, j):
     """best[s, c], at[s, c] = v, j where v is smaller (or as small, at an earlier sample)."""
     if v < best[s, c] or (v == best[s, c] and j < at[s, c]):
         best[s, c], at[s, c] = v, j
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _capsule_minima(pair, near, j):
     """near[j, c] = min over obstacles of pair[c, :] (C, O)."""
     for c in range(pair.shape[0]):
@@ -36,7 +36,7 @@ def _capsule_minima(pair, near, j):
         near[j, c] = v
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _may_reach(near, anchor, lever, moving, q, j, target, tol):
     """Whether some moving capsule's obstacle distance at sample j could be at most ``target``
     + ``tol`` [m], from its distance at sample ``anchor`` (near (m, C)) less its motion bound
@@ -52,7 +52,7 @@ def _may_reach(near, anchor, lever, moving, q, j, target, tol):
     return False
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _posed(world, p0, p1, limit, floor_at, self_at):
     """The smallest floor and self distances of one posed sample (capsules p0, p1 (C, 3); the
     arm's own pairs exact below ``limit``), keeping each floor capsule's distance in floor_at
@@ -61,7 +61,7 @@ def _posed(world, p0, p1, limit, floor_at, self_at):
     return floor_distance(world, p0, p1, floor_at)[0], self_distance(world, p0, p1, limit, self_at)[0]
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _above(at, lever, q, j, posed, limit):
     """Whether every part's distance at sample j stays above ``limit`` [m] by its lower bound
     from the posed sample ``posed``: at[k] (its distance there) less sum_i lever[k, i] |dq_i|

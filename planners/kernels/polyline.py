@@ -21,7 +21,7 @@ from planners.kernels.world import path_violations, scratch
 PAIRWISE_BLOCK = 128  # NumPy's PW_BLOCKSIZE
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _pairwise(a, first, n):
     """NumPy's pairwise sum of a[first:first + n] (``pairwise_sum`` in its umath loops): fewer
     than 8 values in order; up to PAIRWISE_BLOCK in 8 running sums; above, the halves (the
@@ -56,7 +56,7 @@ def _pairwise(a, first, n):
     return _pairwise(a, first, n2) + _pairwise(a, first + n2, n - n2)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def numpy_sum(a, n):
     """a[0] + ... + a[n - 1] as ``np.add.reduce`` sums a contiguous row (NumPy 2): 0 plus the
     pairwise sum of the row."""
@@ -64,7 +64,7 @@ def numpy_sum(a, n):
     return zero + _pairwise(a, n - n, n)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _tool_path_length(chain, q, count, frames, T, tips, steps):
     """The tool's polyline length [m] through configurations q[:count] (q (>= count, n)):
     their tool positions into tips, each step's length into steps, summed as NumPy sums

@@ -17,7 +17,7 @@ ROOT_TOL = 1e-9
 DURATION_TOL = 1e-10
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _horner(c, deg, u):
     """sum_k c[k] u^k for k <= deg."""
     v = 0.0
@@ -26,7 +26,7 @@ def _horner(c, deg, u):
     return v
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _max_abs_on_unit(c, deg, d1, br):
     """max |p(u)| over u in [0, 1] for the polynomial p = c[0] + ... + c[deg] u^deg (deg <= 4):
     at the ends and at every root of p' in (0, 1). p' is monotone between the roots of p''
@@ -140,7 +140,7 @@ def quintic_coefficients(q0, q1, T, v0, v1, a0, a1, b):
         b[5, j] = 6 * d - 3 * V0 - 3 * V1 - 0.5 * A0 + 0.5 * A1
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _quintic_within(q0, q1, T, v0, v1, zero, vmax, amax, b, vel, acc, d1, br):
     """Whether the quintic with boundary velocities v0, v1 and zero accelerations keeps every
     joint within vmax, amax (1e-12 relative); stops at the first joint that does not (b, vel,

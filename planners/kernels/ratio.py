@@ -11,7 +11,7 @@ import numpy as np
 from planners.kernels import kernel
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _maximum(a, b):
     """np.maximum of two floats: NaN if either is (the first), else the larger."""
     if a != a:

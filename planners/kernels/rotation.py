@@ -12,7 +12,7 @@ import numpy as np
 from planners.kernels import kernel
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def affine_product(T, A, out):
     """out = T @ A for rigid transforms T, A (4, 4) (last rows 0 0 0 1)."""
     for r in range(3):
@@ -26,7 +26,7 @@ def affine_product(T, A, out):
     out[3, 3] = 1.0
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def invert_rigid(T, out):
     """out = T^-1 for a rigid transform T (4, 4)."""
     for i in range(3):
@@ -37,7 +37,7 @@ def invert_rigid(T, out):
     out[3, 3] = 1.0
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def rotation_log(R, out):
     """The log map of the rotation R[:3, :3] (R (3, 3), or a (4, 4) transform) into out (3,)
     [rad]: axis times angle, robust at 0 and
@@ -77,7 +77,7 @@ def rotation_logs(R):
     return out
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def slerp_matrix(qa, qb, s, out):
     """The rotation (3, 3) into out at fraction s of the short-way slerp between unit
     quaternions qa, qb ([w, x, y, z]; qb already on qa's side)."""

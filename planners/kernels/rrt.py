@@ -49,7 +49,7 @@ TRAPPED, ADVANCED, REACHED = 0, 1, 2
 FACE = 0.1
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _uniform(state):
     """The next double in [0, 1) of a xorshift64* stream (state: (1,) uint64, in place)."""
     x = state[0]
@@ -60,7 +60,7 @@ def _uniform(state):
     return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _clearance(chain, world, q, k, margins, cutoff, work, pt):
     """(slack [m], reach [fraction of the line]) of configuration q[k] (q (m, n)) on the line
     whose parts' bounds pt.moved holds (:func:`planners.kernels.world.part_bounds`): the slack
@@ -87,7 +87,7 @@ def _clearance(chain, world, q, k, margins, cutoff, work, pt):
     return out[7], r
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work, pt):
     """:func:`_clearance` at a + t (b - a) (line (1, n): scratch)."""
     row = a.shape[0] - a.shape[0]  # 0, as a variable
@@ -96,13 +96,13 @@ def _clearance_at(chain, world, a, b, t, margins, cutoff, line, work, pt):
     return _clearance(chain, world, line, row, margins, cutoff, work, pt)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def queue_rows(bound):
     """Rows :func:`certified`'s queue needs for a line of motion bound ``bound`` [m]."""
     return 4 * (int(bound / MIN_STEP) + 2)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, pt):
     """Whether the straight joint line from a to b (n,) is free everywhere (module docstring);
     line (1, n), work (a world Scratch), queue (rows, 4) and pt (the arm's
@@ -147,7 +147,7 @@ def certified(chain, world, a, b, lever, margins, cutoff, line, work, queue, pt)
     return True
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cutoff, q_new,
             line, work, queue, start, pt):  # fmt: skip
     """Grow the tree (nodes (cap, n), parent (cap,), count (1,)) from its node nearest to
@@ -187,7 +187,7 @@ def _extend(chain, world, nodes, parent, count, target, step, lever, margins, cu
     return REACHED if reached else ADVANCED
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _branch(nodes, parent, last, out, first):
     """Copy the branch from node ``last`` to the root into out[first:] (root last); returns its
     length."""
@@ -278,7 +278,7 @@ def rrt_connect(chain, world, q_a, q_b, lower, upper, lever, part_lever, margins
                      state, line, work, queue, pt), rounds  # fmt: skip
 
 
-@kernel
+@kernel(entry=False)
 def _shortcut(chain, world, path, lever, margins, cutoff, attempts, state, line, work, queue, pt):
     """The path (m, n) shortened: ``attempts`` random pairs of points on it joined where the
     line between them is certified, then every node removed whose neighbours connect."""

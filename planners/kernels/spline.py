@@ -49,7 +49,7 @@ def gtsv(dl, d, du, du2, b):
     return 0
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def last_at_most(x, v, a, b):
     """The last i in (a, b] with x[i] <= v for x in order, by bisection, else a (x[a] is not
     read: a may be -1)."""

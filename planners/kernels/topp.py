@@ -28,7 +28,7 @@ FLAT = 1e-12
 SLACK = 1e-9
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _rows(i, ds, xmax, a, b, c, lo, hi, interpolated, k_lo, k_hi, rows):
     """The rows alpha u + beta x <= gamma of grid interval i into rows (R, 3); returns their
     count: the constraints at s_i, the interpolated ones at s_i+1, x in [0, xmax_i], and x_i+1
@@ -52,7 +52,7 @@ def _rows(i, ds, xmax, a, b, c, lo, hi, interpolated, k_lo, k_hi, rows):
     return r + 4
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _x_range(rows, count, out):
     """The projection onto x of {(u, x): rows[:count] hold} into out (2,) = (lowest, highest);
     returns False where it is empty (beyond SLACK)."""
@@ -86,7 +86,7 @@ def _x_range(rows, count, out):
     return x_hi >= x_lo - SLACK * max(1.0, abs(x_lo))
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _u_max(rows, count, x):
     """The largest u with rows[:count] holding at x (the least upper bound; where rounding has
     left it below a lower bound, that bound)."""

@@ -69,7 +69,7 @@ class Scratch(NamedTuple):
     self_at: np.ndarray
 
 
-@kernel
+@kernel(entry=False)
 def scratch(world, n):
     """A :class:`Scratch` for a chain of n joints in ``world``, with no hint."""
     hint = np.empty(2, dtype=np.int64)
@@ -81,7 +81,7 @@ def scratch(world, n):
                    np.empty(world.pairs.shape[0]))  # fmt: skip
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def capsule_endpoints(world, frames, p0, p1):
     """World endpoints p0, p1 (C, 3) of every capsule from one configuration's frames (entries
     read one by one, never through slices)."""
@@ -95,7 +95,7 @@ def capsule_endpoints(world, frames, p0, p1):
                         + frames[f1, j, 2] * P[c, 1, 2] + frames[f1, j, 3])  # fmt: skip
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _sphere_gap(p0, p1, i, j):
     """A lower bound of the distance between capsule axes i and j (rows of p0, p1 (C, 3)): the
     distance of their midpoints less both half lengths."""
@@ -109,7 +109,7 @@ def _sphere_gap(p0, p1, i, j):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - ha - hb
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def arm_pose(chain, world, q, k, work):
     """Forward kinematics of configuration q[k] (q (m, n)) into ``work`` (a :class:`Scratch`):
     its frames, the tool frame T and every capsule's endpoints p0, p1."""
@@ -118,7 +118,7 @@ def arm_pose(chain, world, q, k, work):
     capsule_endpoints(world, work.frames, work.p0, work.p1)
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def floor_distance(world, p0, p1, floor_at):
     """The smallest floor distance [m] of the capsules p0, p1 (C, 3) and its capsule (+inf
     without floor capsules); each floor capsule's distance into floor_at (F,)."""
@@ -133,7 +133,7 @@ def floor_distance(world, p0, p1, floor_at):
     return floor, floor_cap
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def self_distance(world, p0, p1, limit, self_at):
     """The smallest distance [m] between the capsule pairs that collide, and its pair, exact
     below ``limit`` [m] (a pair whose bounding-sphere gap reaches min(limit, the smallest so
@@ -158,7 +158,7 @@ def self_distance(world, p0, p1, limit, self_at):
     return self_d, self_pair
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def obstacle_distance(world, p0, p1, cutoff, limit, hint, pair):
     """The smallest obstacle distance [m] of the capsules p0, p1 (C, 3), its obstacle and its
     capsule; exact below min(cutoff, limit) [m] (``cutoff``: boxes and cylinders whose lower
@@ -236,13 +236,13 @@ class Parts(NamedTuple):
     moved: np.ndarray
 
 
-@kernel
+@kernel(entry=False)
 def parts(lever):
     """:class:`Parts` with these rates (X, n), with their scratch."""
     return Parts(lever, np.empty(lever.shape[0]))
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def part_bounds(pt, a, b):
     """Each part's motion bound [m] along the joint line from a to b (n,) into pt.moved:
     sum_i lever[x, i] |b_i - a_i| (:func:`motion_bound`, per part)."""
@@ -253,7 +253,7 @@ def part_bounds(pt, a, b):
         pt.moved[x] = d
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def configuration_query(chain, world, q, k, margins, cutoff, slack_only, ceiling, work):
     """The world query of configuration q[k] (q (m, n)); ``work`` is a :class:`Scratch` (its
     hint: :func:`obstacle_distance`).
@@ -313,7 +313,7 @@ def query(chain, world, q, margins, cutoff, slack_only):
     return obstacle, o_index, o_cap, floor, f_cap, self_d, pair, slack, tip
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def motion_bound(lever, a, b):
     """sum_i lever_i |a_i - b_i| [m]: how far any point of the arm moves along the straight
     joint line from a to b (n,) at most (lever (n,): planners.kernels.rrt's certified motion)."""
@@ -323,7 +323,7 @@ def motion_bound(lever, a, b):
     return d
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def reach(obstacle, floor, self_d, margins, ceiling):
     """How far [m of motion bound] a configuration certifies a joint line on either side (the
     search's penalty, :func:`path_violations`; the RRT-Connect bounds each part on its own),
@@ -344,7 +344,7 @@ def reach(obstacle, floor, self_d, margins, ceiling):
 SKIP_GUARD = 1e-9
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def path_violations(chain, world, path, order, base_value, bound, mean_weight, max_weight,
                     margins, cutoff, slack_only, lever, ceiling, work, known, violation):  # fmt: skip
     """:func:`bounded_violations` of one path (N, n): its violations into ``violation`` (N,)

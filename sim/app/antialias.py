@@ -35,7 +35,7 @@ SHARPNESS = 8.0  # how far the wide taps reach on edges near the axes (FXAA's ed
 REACH = 5
 
 
-@kernel(refcounts=False)
+@kernel(refcounts=False, entry=False)
 def _tap(img, y, x, oy, ox, acc, weight):
     """``acc += weight`` x the bilinear sample of ``img`` at pixel (y, x) moved by (oy, ox)
     [px], clamped to the frame. The weights come from the offsets alone, never from y + oy:
