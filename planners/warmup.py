@@ -16,14 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 # Compile seconds of each group, each after the groups before it in this order (measured in one
-# process on an empty cache, 2026-12-23, evening: the RRT-Connect compiles most of the world query
-# as its callees; the world group is the search's fitness, planners.kernels.polyline, and the rest
-# of the query). Workers that start together are dealt the groups longest first, each to the least
-# loaded (:func:`deal`): the demos' two get the RRT-Connect, the rest of the world query, the
-# stopping quintics and the renderer's filter (23.4 s), and IK, the line tracker and the dense
-# checks (24.2 s); a fixed round robin had left one 6 s longer than the other.
-COMPILE_S = {"rrt": 15.3, "ik": 10.2, "line": 9.0, "world": 5.5, "minima": 5.0, "timing": 1.4,
-             "continuous": 3.0, "optimal": 1.8}  # fmt: skip
+# process on an empty cache, two runs, 2026-12-24, after the callees lost their Python entries:
+# the RRT-Connect compiles most of the world query as its callees; the world group is the
+# search's fitness, planners.kernels.polyline, and the rest of the query). Workers that start
+# together are dealt the groups longest first, each to the least loaded (:func:`deal`): the
+# demos' two get the RRT-Connect, the rest of the world query, the stopping quintics and the
+# renderer's filter (19.5 s), and IK, the line tracker and the dense checks (18.8 s).
+COMPILE_S = {"rrt": 14.3, "ik": 7.7, "line": 7.9, "world": 3.3, "minima": 3.2, "timing": 0.9,
+             "continuous": 1.8, "optimal": 1.9}  # fmt: skip
 GROUPS = tuple(COMPILE_S)
 
 
