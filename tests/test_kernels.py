@@ -768,8 +768,12 @@ def test_kernels_without_a_python_entry_are_called_only_by_kernels():
     and no code of the package or the application refers to one outside a kernel's body."""
     from planners.kernels import world as kworld
 
-    only = {name: d for name, d in _dispatchers() if isinstance(d, kernels._KernelsOnly)}
+    every = dict(_dispatchers())
+    only = {name: d for name, d in every.items() if isinstance(d, kernels._KernelsOnly)}
     assert len(only) >= 40, sorted(only)
+    assert all(d.targetoptions.get("no_cpython_wrapper") for d in only.values())
+    # and no kernel builds numba's C-ABI wrapper for first-class function values
+    assert all(d.targetoptions.get("no_cfunc_wrapper") for d in every.values())
     assert not isinstance(kworld.query, kernels._KernelsOnly)  # what planning calls stays
     with pytest.raises(TypeError, match="planners.kernels.world.scratch is compiled to be called by other"):
         kworld.scratch(kworld.World(*[np.zeros(0)] * len(kworld.World._fields)), 3)

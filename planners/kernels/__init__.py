@@ -379,6 +379,9 @@ def kernel(fn=None, *, refcounts: bool = True, entry: bool = True, **options):
         options["_nrt"] = False
     if not entry:
         options["no_cpython_wrapper"] = True
+    # No C-ABI wrapper (numba builds one for every function, for first-class function values:
+    # none of these is passed as one): 41.9 / 44.7 -> 39.3 / 40.6 CPU-s for the same warm-up.
+    options.setdefault("no_cfunc_wrapper", True)
 
     def wrap(f):
         dispatcher = njit(cache=True, **options)(f)
