@@ -762,10 +762,11 @@ def _references_outside_kernels(path, modules: dict) -> set[tuple[str, str]]:
 
 
 def test_kernels_without_a_python_entry_are_called_only_by_kernels():
-    """A kernel compiled for other kernels only (``kernel(entry=False)``: no Python entry, 16 %
-    less compilation) raises TypeError when Python calls it, where numba would call the
-    missing entry and crash the process; a compiled caller still calls it (tests/kernel_entry.py);
-    and no code of the package or the application refers to one outside a kernel's body."""
+    """A kernel compiled for other kernels only (``kernel(entry=False)``: no Python entry to
+    compile) raises TypeError when Python calls it, where numba would call the missing entry
+    and crash the process; a compiled caller still calls it (tests/kernel_entry.py); no code
+    of the package, the application or the benchmarks refers to one outside a kernel's body;
+    and no kernel builds numba's C-ABI wrapper."""
     from planners.kernels import world as kworld
 
     every = dict(_dispatchers())
