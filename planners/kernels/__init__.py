@@ -39,8 +39,11 @@ callees that allocate nothing are compiled without reference counting
 Conventions: transforms are 4x4 row-major. Compiled code is cached on disk (``cache=True``):
 only the first run on a machine compiles it; every kernel's cache entry is stamped with a hash
 of the whole package (below), so a change anywhere recompiles everything that may call it. A
-cached kernel loads without numba's registries (:func:`_load_without_refresh`) and without
-parsing its bitcode until something links against it (:func:`_parse_bitcode_when_linked`).
+cached kernel loads without numba's registries (:func:`_load_without_refresh`), without
+parsing its bitcode until something links against it (:func:`_parse_bitcode_when_linked`) and
+without importing numba's implementation modules (:func:`_environments_without_imports`). A
+callee that only kernels call is compiled without a Python entry (``kernel(entry=False)``), and
+no kernel has numba's C-ABI wrapper: both were compiled for nothing.
 
 Threads. Every kernel is serial and releases the GIL (``nogil``); none uses numba's
 ``parallel=True``, so no threading layer (TBB, OpenMP, workqueue) is ever started: a process
@@ -369,8 +372,8 @@ def kernel(fn=None, *, refcounts: bool = True, entry: bool = True, **options):
     ``entry=False`` is for a callee that only other kernels call: numba then builds no Python
     entry for it (its ``no_cpython_wrapper`` option), the code that unboxes every argument
     from Python objects (a chain's or a world's tuple of arrays: hundreds of instructions),
-    and calling it from Python raises TypeError. Every kernel compiled for a run built one,
-    and optimised and compiled it to machine code for nothing: measured on an empty cache,
+    and calling it from Python raises TypeError. Every such callee built one, optimised it
+    and compiled it to machine code for nothing: measured on an empty cache,
     every group of :mod:`planners.warmup` and the renderer's in one process took 48.9 and 55.2
     CPU-s with them, 41.2 and 45.9 without (alternating runs). Tests reach such a callee
     through a compiled caller of their own (``tests/kernel_entry.py``)."""
