@@ -410,6 +410,8 @@ def test_pairs_left_at_their_bounding_spheres_gap_hold_lower_bounds_and_the_same
     from planners.kernels import world as kworld
     from planners.kernels.distance import capsule_obstacle
 
+    capsule_obstacle, obstacle_distance = entry(capsule_obstacle), entry(kworld.obstacle_distance)
+
     rng = np.random.default_rng(21)
     kinds = [("sphere", [0.05]), ("box", [0.04, 0.2, 0.1]), ("cylinder", [0.05, 0.15]),
              ("capsule", [0.03, 0.1]), ("box", [0.3, 0.02, 0.2]), ("sphere", [0.1])]
@@ -424,13 +426,13 @@ def test_pairs_left_at_their_bounding_spheres_gap_hold_lower_bounds_and_the_same
         q = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1], (400, robot.n))
         p0, p1, r = model.capsule_segments(q)
         for k in range(len(q)):
-            exact = np.array([[entry(capsule_obstacle)(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position, kw.rotation,
+            exact = np.array([[capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position, kw.rotation,
                                                 kw.size, o, kw.iterations, np.inf) for o in range(len(obstacles))]
                               for c in range(len(r))])  # fmt: skip
             pair = np.empty_like(exact)
             hint = np.array([-1, -1], dtype=np.int64)
-            v, o, c = entry(kworld.obstacle_distance)(kw, np.ascontiguousarray(p0[k]), np.ascontiguousarray(p1[k]),
-                                               np.inf, np.inf, hint, pair)  # fmt: skip
+            v, o, c = obstacle_distance(kw, np.ascontiguousarray(p0[k]), np.ascontiguousarray(p1[k]),
+                                        np.inf, np.inf, hint, pair)  # fmt: skip
             assert v == exact.min() and (c, o) == np.unravel_index(np.argmin(exact), exact.shape)
             assert np.all(pair <= exact + 1e-12), name
             round_ones = np.isin(kw.shape, [0, 1])  # spheres and capsules: no bound of their own

@@ -97,7 +97,7 @@ def _check_jacobian(robot, problem, q, rows, atol):
     h = 1e-6
     for b in range(len(q)):
         entry(kik.cost)(robot.chain, q, b, problem.target_inv[b], problem.mode,
-                 np.sqrt(problem.weights), frames, T, E, e)  # fmt: skip
+                        np.sqrt(problem.weights), frames, T, E, e)  # fmt: skip
         entry(kik.error_jacobian)(robot.chain, frames, T, problem.target_inv[b], E, problem.mode, J)
         steps = q[b] + h * np.eye(robot.n)[:, None, :] * np.array([1.0, -1.0])[None, :, None]
         err = problem.errors(steps.reshape(1, -1, robot.n), np.array([b])).reshape(robot.n, 2, 6)

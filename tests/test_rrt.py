@@ -28,6 +28,8 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
     """A line it certifies keeps its slack on 2,000 samples (to within MIN_STEP, below which it
     samples); a line whose every sample has slack is certified; and what it rejects has a
     sample without slack."""
+    certified, queue_rows, motion_bound = (entry(krrt.certified), entry(krrt.queue_rows),
+                                           entry(kworld.motion_bound))
     robot = get_robot("puma560")
     model = CollisionModel.make(robot, _clutter())
     margins = Margins(0.02, 0.01, 0.005)
@@ -42,14 +44,13 @@ def test_certified_lines_are_free_and_free_lines_are_certified():
         a = rng.uniform(robot.qlim[:, 0], robot.qlim[:, 1])
         b = a + rng.normal(0.0, 0.4, n)
         fine = model.slack(a + t[:, None] * (b - a), margins).min()
-        queue = np.empty((entry(krrt.queue_rows)(entry(kworld.motion_bound)(model.lever, a, b)), 4))
-        ok = entry(krrt.certified)(robot.chain, model.kernel_world, a, b, model.lever, m,
-                            float(margins.obstacle), line, work, queue, _parts(model))  # fmt: skip
+        queue = np.empty((queue_rows(motion_bound(model.lever, a, b)), 4))
+        ok = certified(robot.chain, model.kernel_world, a, b, model.lever, m,
+                       float(margins.obstacle), line, work, queue, _parts(model))  # fmt: skip
         if ok:  # a queue too short for the line: not certified, whatever the line
-            short = np.empty((entry(krrt.queue_rows)(entry(kworld.motion_bound)(model.lever, a, b)) - 1, 4))
-            assert not entry(krrt.certified)(robot.chain, model.kernel_world, a, b, model.lever, m,
-                                      float(margins.obstacle), line, work, short,
-                                      _parts(model))  # fmt: skip
+            short = np.empty((queue_rows(motion_bound(model.lever, a, b)) - 1, 4))
+            assert not certified(robot.chain, model.kernel_world, a, b, model.lever, m,
+                                 float(margins.obstacle), line, work, short, _parts(model))  # fmt: skip
         if ok:
             assert fine >= -krrt.MIN_STEP
             kinds["certified"] += 1
@@ -70,6 +71,8 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
     kind binds in turn."""
     from planners.kernels.distance import capsule_obstacle
 
+    capsule_obstacle = entry(capsule_obstacle)
+
     margins = Margins(0.02, 0.01, 0.005)
     m = np.array([margins.obstacle, margins.floor, margins.self])
     binds = {"obstacle": 0, "floor": 0, "self": 0}
@@ -88,7 +91,7 @@ def test_a_reach_keeps_every_part_s_slack_and_is_never_shorter_than_one_bound_fo
             b = q[k] + rng.normal(0.0, 0.3, robot.n)
             pt = _parts(model)
             d = np.abs(b - q[k])
-            obstacle = np.array([min(entry(capsule_obstacle)(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position,
+            obstacle = np.array([min(capsule_obstacle(*p0[k, c], *p1[k, c], r[c], kw.shape, kw.position,
                                                       kw.rotation, kw.size, o, kw.iterations, np.inf)
                                      for o in range(len(kw.shape))) for c in range(len(r))])  # fmt: skip
             floor = np.minimum(p0[k, kw.floor_caps, 2], p1[k, kw.floor_caps, 2]) - r[kw.floor_caps]
