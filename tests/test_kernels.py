@@ -17,6 +17,7 @@ from planners.collision import CollisionModel, Margins
 from planners.generate import SuiteOptions, generate_suite
 from planners.ik import IKProblem, LMOptions, default_weights
 from planners.kernels import chain as kchain
+from planners.kernels import compiling
 from planners.kernels import ik as kik
 from planners.kernels import quintic as kquintic
 from planners.kinematics import fkine
@@ -463,7 +464,7 @@ def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_
     _load_without_refresh: 0.21 s of a fresh process), to the bits of this process, whatever
     loaded or compiled them here; and a function compiled after the loads still compiles and
     runs (numba's compiler refreshes the context for itself). The loads import none of numba's
-    implementation modules (planners.kernels._environments_without_imports: 90 ms): their
+    implementation modules (planners.kernels.compiling._environments_without_imports: 90 ms): their
     environments are rebuilt by name, pickle back to themselves, and serve a function compiled
     later that inlines the same implementations (np.ones)."""
     from planners.plan import plan
@@ -489,8 +490,7 @@ import numba
 import numpy as np
 from numba.core import codegen
 
-from planners import kernels
-from planners.kernels import quintic
+from planners.kernels import compiling, quintic
 from planners.plan import plan
 from planners.scenario import demo_scenarios, load_scenario
 
@@ -506,7 +506,7 @@ for name, kind, (obj, bitcode) in objects:
     module = ll.parse_bitcode(bitcode)
     theirs = {g.name for gs in (module.functions, module.global_variables) for g in gs
               if not g.is_declaration}
-    same += kernels._elf_defined_symbols(obj) == theirs
+    same += compiling._elf_defined_symbols(obj) == theirs
 print("libraries", len(objects), "names as numba's", same)
 b = np.zeros((6, 1))
 b[1, 0] = 17.0  # q = 17 t / T
@@ -544,7 +544,7 @@ def test_cached_kernels_parse_their_bitcode_only_when_linked():
 def test_a_signal_during_a_kernel_load_is_delivered_after_it():
     """A Ctrl-C that comes while a cached kernel loads (here: sent by the load itself) raises
     only once the load has returned, never between llvmlite's calls inside it (a double free
-    at exit, planners.kernels._signals_held); and the signal mask is as it was."""
+    at exit, planners.kernels.compiling._signals_held); and the signal mask is as it was."""
     import contextlib
     import os
     import signal
@@ -565,7 +565,7 @@ def test_a_signal_during_a_kernel_load_is_delivered_after_it():
             return "loaded"
 
     cache = Cache()
-    kernels._load_without_refresh(cache)
+    compiling._load_without_refresh(cache)
     before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
     # Python's own Ctrl-C handler, whatever this process was started with: a shell starts a
     # background job with SIGINT ignored, and Python then leaves it ignored.
@@ -705,7 +705,7 @@ def test_compiled_polyline_fitness_is_numpys_composition_bit_for_bit():
 def test_a_kernel_that_calls_itself_compiles_under_the_compile_lock(tmp_path):
     """A kernel whose recursive call has other argument types (the first call an int, the
     recursive ones a float) compiles its second signature while the lock of its first compile
-    is held. Within one process the lock is taken once (planners.kernels._held); before, the
+    is held. Within one process the lock is taken once (planners.kernels.compiling._held); before, the
     second flock on the same file waited on the first forever (as planners.kernels.polyline's
     pairwise sum did, when a literal 1 started its recursion). Compiled from an empty cache in
     a process of its own, so that a hang fails on the timeout instead of stopping the suite."""
@@ -770,12 +770,12 @@ def test_kernels_without_a_python_entry_are_called_only_by_kernels():
     from planners.kernels import world as kworld
 
     every = dict(_dispatchers())
-    only = {name: d for name, d in every.items() if isinstance(d, kernels._KernelsOnly)}
+    only = {name: d for name, d in every.items() if isinstance(d, compiling._KernelsOnly)}
     assert len(only) >= 40, sorted(only)
     assert all(d.targetoptions.get("no_cpython_wrapper") for d in only.values())
     # and no kernel builds numba's C-ABI wrapper for first-class function values
     assert all(d.targetoptions.get("no_cfunc_wrapper") for d in every.values())
-    assert not isinstance(kworld.query, kernels._KernelsOnly)  # what planning calls stays
+    assert not isinstance(kworld.query, compiling._KernelsOnly)  # what planning calls stays
     with pytest.raises(TypeError, match="planners.kernels.world.scratch is compiled to be called by other"):
         kworld.scratch(kworld.World(*[np.zeros(0)] * len(kworld.World._fields)), 3)
     modules = {}

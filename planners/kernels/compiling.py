@@ -1,0 +1,362 @@
+"""How a kernel is compiled, cached and loaded: :func:`kernel`, ``numba.njit(cache=True)``
+with what numba's own caching lacks for this package.
+
+- Every kernel's cache entry is stamped with a hash of the whole package (:class:`_PackageStamp`),
+  so a change anywhere recompiles everything that may call it.
+- Processes that start together compile each kernel once (:func:`_compile_lock`).
+- A cached kernel loads without numba's registries (:func:`_load_without_refresh`), without
+  parsing its bitcode until something links against it (:func:`_parse_bitcode_when_linked`) and
+  without importing numba's implementation modules (:func:`_environments_without_imports`).
+- A callee that only kernels call is compiled without a Python entry (``kernel(entry=False)``),
+  and no kernel has numba's C-ABI wrapper: both were compiled for nothing.
+
+Each patch of numba checks that what it relies on is there, and leaves numba's own behaviour
+where it is not (another release).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import signal
+import struct
+import threading
+from pathlib import Path
+
+from numba import njit
+from numba.core import caching
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no cross-process lock, each process compiles for itself
+    fcntl = None
+
+KERNELS_DIR = Path(__file__).resolve().parent
+
+
+def _package_stamp() -> bytes:
+    """A hash of every kernel module's source: the freshness stamp of each cached kernel."""
+    h = hashlib.sha256()
+    for path in sorted(KERNELS_DIR.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.digest()
+
+
+_STAMP = _package_stamp()
+
+
+class _PackageStamp:
+    """numba stamps a cached function with its own file's hash, so a change to a callee in
+    another file (world.query calls distance.capsule_obstacle) would leave the caller's cached
+    machine code stale. Kernels are stamped with the whole package's hash instead: any change
+    to any kernel module recompiles them all."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if Path(py_file).resolve().parent != KERNELS_DIR:
+            return None
+        return super().from_function(py_func, py_file)
+
+    def get_source_stamp(self):
+        return _STAMP
+
+
+def _numba(name: str):
+    """A name of numba's caching module (numba < 0.62 spelt these with a leading underscore)."""
+    return getattr(caching, name, None) or getattr(caching, "_" + name)
+
+
+_LOCATORS = [
+    type(f"Package{name}", (_PackageStamp, _numba(name)), {"__module__": __name__})
+    for name in ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+]
+_numba("CacheImpl")._locator_classes[:0] = _LOCATORS
+
+
+_held: set[str] = set()  # the compile locks this process holds
+
+
+@contextlib.contextmanager
+def _compile_lock(dispatcher):
+    """An exclusive lock on a kernel's cache entry for the time it is compiled, shared by every
+    process on the machine: several workers that start together (armsim run's, a sweep's)
+    compile each kernel once, the others waiting and then loading it from the cache. Within a
+    process it is taken once (:data:`_held`): a recursive kernel compiles itself while its
+    lock is held, and a second ``flock`` on the same file from the same process would wait on
+    the first forever."""
+    path = Path(dispatcher._cache._cache_path) / f"{dispatcher.py_func.__qualname__}.lock"
+    key = str(path)
+    if key in _held:  # this process compiles it already: a kernel that calls itself
+        yield
+        return
+    try:
+        handle = open(path, "a")
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        _held.add(key)
+        try:
+            yield
+        finally:
+            _held.discard(key)
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _load_without_refresh(cache) -> None:
+    """Let ``cache`` (a kernel's ``numba`` disk cache) load a cached kernel without first
+    refreshing the target context. numba's own ``load_overload`` refreshes it on every load,
+    which on a process's first load imports and installs every typing and lowering registry
+    numba has (its random, typed-dict, polynomial, datetime ... implementations): 0.21 of the
+    0.33 s a fresh ``armsim run`` spent loading its 12 kernels (cProfile). Only compiling uses
+    the registries, and numba's compiler refreshes the context itself before it compiles; the
+    cached machine code needs only the runtime (NRT: its allocator's symbols), initialised here.
+    Where numba's cache lacks the two methods this relies on (another release), its own
+    ``load_overload`` stays."""
+    guard = getattr(cache, "_guard_against_spurious_io_errors", None)
+    load = getattr(cache, "_load_overload", None)
+    try:
+        from numba.core.runtime import rtsys
+    except ImportError:
+        return
+    if guard is None or load is None:
+        return
+
+    def load_overload(sig, target_context):
+        with _signals_held():
+            rtsys.initialize(target_context)  # once per process (later calls return at once)
+            # None where the guard swallowed an I/O error: numba then compiles, as it would.
+            with guard():
+                return load(sig, target_context)
+
+    cache.load_overload = load_overload
+
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back from the main thread for the few milliseconds a cached
+    kernel takes to load, and delivered when it is done. Python runs a signal's handler
+    between bytecodes, and a Ctrl-C whose exception lands between llvmlite's call that hands a
+    module to the JIT and the line that marks it handed over left a module with two owners:
+    "free(): double free detected" as the interrupted process exited (found by signalling
+    armsim run 200 times at 0.9-1.25 s; tests/test_kernels.py holds the order). Not around
+    compiling, which takes seconds: Ctrl-C must stay prompt there."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # a held signal is delivered now
+
+
+def _elf_defined_symbols(obj: bytes) -> set[str] | None:
+    """The names a 64-bit little-endian ELF object (Linux on x86-64 or AArch64) defines: every
+    symbol with a section but the section and file symbols. For a cached kernel these are the
+    names numba reads from its bitcode (the defined functions and globals, private constants
+    included: tests/test_kernels.py holds the two sets equal). None for another format."""
+    if obj[:4] != b"\x7fELF" or obj[4:6] != b"\x02\x01":
+        return None
+    try:
+        return _elf_symbols(obj)
+    except (struct.error, ValueError, IndexError):  # not what it says it is: numba reads it
+        return None
+
+
+def _elf_symbols(obj: bytes) -> set[str]:
+    """:func:`_elf_defined_symbols` past its header check."""
+    (shoff,) = struct.unpack_from("<Q", obj, 0x28)
+    entsize, count = struct.unpack_from("<HH", obj, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", obj, shoff + i * entsize) for i in range(count)]
+    names: set[str] = set()
+    for _, kind, _, _, offset, size, link, _, _, _ in sections:
+        if kind != 2:  # SHT_SYMTAB
+            continue
+        strings = sections[link][4]
+        for k in range(size // 24):
+            name, info, _, index, _, _ = struct.unpack_from("<IBBHQQ", obj, offset + 24 * k)
+            if index == 0 or (info & 0xF) in (3, 4):  # undefined; STT_SECTION, STT_FILE
+                continue
+            start = strings + name
+            names.add(obj[start : obj.index(b"\0", start)].decode())
+    return names
+
+
+def _parse_bitcode_when_linked() -> None:
+    """numba loads a cached kernel as its machine code plus the bitcode a later compilation would
+    link against, and parses that bitcode at once (6 ms a kernel) only to list the symbols it
+    defines. Here a cached library lists them from its machine code (:func:`_elf_defined_symbols`)
+    and parses its bitcode only when something links against it (a kernel compiled later that
+    calls it): a fresh ``armsim run`` loads 12-13 kernels. Where numba's code library lacks what
+    this relies on, or the object is not ELF, numba's own loading stays."""
+    try:
+        import llvmlite.binding as ll
+        from numba.core import codegen
+    except ImportError:
+        return
+    library = getattr(codegen, "CPUCodeLibrary", None)
+    original = library.__dict__.get("_unserialize") if library is not None else None
+    needed = ("enable_object_caching", "_set_compiled_object", "_finalize_final_module",
+              "_get_module_for_linking")  # fmt: skip
+    if not isinstance(original, classmethod) or not all(hasattr(library, n) for n in needed):
+        return
+    if getattr(original.__func__, "_armsim", False):
+        return
+
+    def shared(self):
+        module = self.__dict__.get("_armsim_shared")
+        if module is None and "_armsim_bitcode" in self.__dict__:
+            module = ll.parse_bitcode(self.__dict__.pop("_armsim_bitcode"))
+            self.__dict__["_armsim_shared"] = module
+        return module
+
+    def set_shared(self, module):
+        self.__dict__.pop("_armsim_bitcode", None)
+        self.__dict__["_armsim_shared"] = module
+
+    def unserialize(cls, codegen_, state):
+        name, kind, data = state
+        names = _elf_defined_symbols(data[0]) if kind == "object" else None
+        defined = getattr(getattr(codegen_, "_engine", None), "_defined_symbols", None)
+        if names is None or not isinstance(defined, set):
+            return original.__func__(cls, codegen_, state)
+        object_code, shared_bitcode = data
+        self = codegen_.create_library(name)
+        self.enable_object_caching()
+        self._set_compiled_object(object_code)
+        self.__dict__["_armsim_bitcode"] = shared_bitcode
+        self._finalize_final_module()
+        defined |= names
+        return self
+
+    unserialize._armsim = True
+    library._shared_module = property(shared, set_shared)
+    library._unserialize = classmethod(unserialize)
+
+
+_parse_bitcode_when_linked()
+
+
+def _environments_without_imports() -> None:
+    """Let a cached kernel load without importing the numba modules its inlined callees came
+    from. Each function compiled into a kernel (numba's own ``np.empty``, ``max``, ... among
+    them) has an environment, pickled as its module's name and its constants; numba rebuilds
+    it on load by importing that module for its globals. For numba's array implementations
+    that import (``numba.np.arrayobj`` with its unicode and char-sequence modules) cost 90 ms
+    of a fresh process's first plan, the largest part of what it spends beyond a warm one.
+    An environment's globals are read only by object-mode code and its constants by the
+    functions that box Python objects; numba's implementations compile in nopython mode, and
+    these carry no constants. So an environment of a numba module not imported yet, with no
+    constants, is rebuilt with its module's name alone (pickled again as it came); any other
+    is numba's own. Where numba lacks what this relies on, its own rebuilding stays."""
+    import sys
+
+    from numba.core import environment
+
+    rebuild = getattr(environment, "_rebuild_env", None)
+    env_class = getattr(environment, "Environment", None)
+    memo = getattr(env_class, "_memo", None)
+    if rebuild is None or memo is None or getattr(rebuild, "_armsim", False):
+        return
+
+    def _rebuild_env(modname, consts, env_name):
+        if (
+            isinstance(modname, str)
+            and modname.startswith("numba.")
+            and modname not in sys.modules
+            and len(consts) == 0
+            and memo.get(env_name) is None
+        ):
+            env = env_class({"__name__": modname})
+            env.env_name = env_name
+            memo[env_name] = env
+            return env
+        return rebuild(modname, consts, env_name)
+
+    _rebuild_env._armsim = True
+    # pickled by reference, as numba's own: numba.core.environment._rebuild_env is this
+    _rebuild_env.__module__, _rebuild_env.__qualname__ = rebuild.__module__, rebuild.__qualname__
+    environment._rebuild_env = _rebuild_env
+
+
+_environments_without_imports()
+
+
+class _KernelsOnly:
+    """The Python face of a kernel compiled without a Python entry (``kernel(entry=False)``):
+    numba would call the missing entry and crash the process; this raises instead."""
+
+    def __call__(self, *args, **kwargs):
+        f = self.py_func
+        raise TypeError(
+            f"{f.__module__}.{f.__qualname__} is compiled to be called by other kernels only "
+            "(kernel(entry=False)): it has no Python entry"
+        )
+
+
+_KERNELS_ONLY: dict[type, type] = {}
+
+
+def _kernels_only(dispatcher) -> None:
+    """Give ``dispatcher`` the face of :class:`_KernelsOnly` (its class becomes a subclass of
+    its own that adds only ``__call__``): compiled code calls it as before."""
+    base = type(dispatcher)
+    cls = _KERNELS_ONLY.get(base)
+    if cls is None:
+        cls = _KERNELS_ONLY[base] = type(f"KernelsOnly{base.__name__}", (_KernelsOnly, base), {})
+    dispatcher.__class__ = cls
+
+
+def kernel(fn=None, *, refcounts: bool = True, entry: bool = True, **options):
+    """``numba.njit(cache=True, **options)``, compiling under a lock shared across processes
+    (:func:`_compile_lock`) and loading from the cache without numba's registries
+    (:func:`_load_without_refresh`); every kernel of this package is one.
+
+    ``refcounts=False`` is for a callee that allocates nothing and returns no array: numba
+    then emits no reference counting in it (its ``_nrt`` option). With it, every array a call
+    passes, and every array field of a tuple it reads (a chain's, a world's), cost an atomic
+    increment and decrement per call: measured, the arm's pose (frames, tool, capsules) took
+    0.63 us a configuration through its callees, 0.32 us written out in the caller's loop.
+
+    ``entry=False`` is for a callee that only other kernels call: numba then builds no Python
+    entry for it (its ``no_cpython_wrapper`` option), the code that unboxes every argument
+    from Python objects (a chain's or a world's tuple of arrays: hundreds of instructions),
+    and calling it from Python raises TypeError. Every such callee built one, optimised it
+    and compiled it to machine code for nothing: measured on an empty cache,
+    every group of :mod:`planners.warmup` and the renderer's in one process took 48.9 and 55.2
+    CPU-s with them, 41.2 and 45.9 without (alternating runs). Tests reach such a callee
+    through a compiled caller of their own (``tests/kernel_entry.py``)."""
+
+    if not refcounts:
+        options["_nrt"] = False
+    if not entry:
+        options["no_cpython_wrapper"] = True
+    # No C-ABI wrapper (numba builds one for every function, for first-class function values:
+    # none of these is passed as one): 41.9 / 44.7 -> 39.3 / 40.6 CPU-s for the same warm-up.
+    options.setdefault("no_cfunc_wrapper", True)
+
+    def wrap(f):
+        dispatcher = njit(cache=True, **options)(f)
+        if not entry:
+            _kernels_only(dispatcher)
+        _load_without_refresh(dispatcher._cache)
+        if fcntl is None:
+            return dispatcher
+        compile_now = dispatcher.compile
+
+        def compile(sig):
+            if dispatcher.overloads.get(tuple(sig)) is not None:  # already in this process
+                return compile_now(sig)
+            with _compile_lock(dispatcher):
+                return compile_now(sig)  # loads the entry if another process just wrote it
+
+        dispatcher.compile = compile
+        return dispatcher
+
+    return wrap if fn is None else wrap(fn)
