@@ -789,3 +789,70 @@ def test_kernels_without_a_python_entry_are_called_only_by_kernels():
     wrong = sorted(f"planners.kernels.{m}.{n}" for m, n in called if f"planners.kernels.{m}.{n}" in only)
     assert wrong == []
     assert ("world", "query") in called and ("ik", "_lm_refine") in called  # the scan sees calls
+
+
+_LINKED_ONLY = """
+import ctypes
+import sys
+
+from kernel_entry import entry
+from numba.core.registry import cpu_target
+
+import test_kernels
+from planners.kernels import distance, quintic
+from planners.warmup import warm
+
+args = (0.3, 0.4, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # the point 0.5 from the segment
+print("through a caller", entry(distance.point_segment)(*args))
+engine = cpu_target.target_context.codegen()._engine
+(result,) = distance.point_segment.overloads.values()
+library, name = result.library, result.fndesc.mangled_name
+print("linked only", library.__dict__["_armsim_linked_only"], engine.is_symbol_defined(name),
+      "loaded", sum(distance.point_segment._cache_hits.values()))
+if sys.argv[1] == "address":  # asked for an address, it is built: numba's native ABI
+    native = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_double),
+                              ctypes.c_void_p, *[ctypes.c_double] * 9)
+    out = ctypes.c_double()
+    status = native(library.get_pointer_to_function(name))(ctypes.byref(out), None, *args)
+    print("built", status, out.value, library.__dict__["_armsim_linked_only"],
+          engine.is_symbol_defined(name))
+if sys.argv[1] == "warm":  # every callee only linked, every kernel Python calls built
+    warm()
+    jit = {}
+    for full, d in test_kernels._dispatchers():
+        for r in d.overloads.values():
+            jit[full] = not r.library.__dict__.get("_armsim_linked_only", False)
+    only = sorted(n for n, d in test_kernels._dispatchers() if "no_cpython_wrapper" in d.targetoptions)
+    print("callees built", [n for n in only if jit.get(n)], "of", len(only),
+          "entries linked only", [n for n, built in jit.items() if not built and n not in only])
+    print("top level", jit["planners.kernels.quintic.evaluate"], len(jit))
+"""
+
+
+def test_callees_are_linked_into_their_callers_and_their_own_machine_code_is_never_built(tmp_path):
+    """A library only ever linked into other code (a ``kernel(entry=False)`` callee; numba's own
+    overloads) is finalised without going to the JIT, and cached as bitcode
+    (planners.kernels.compiling._linked_only_code: 164 libraries' machine code built for 33
+    used): a compiled caller gets the right answer; asked for an address, the library builds
+    its machine code then, which runs; a fresh process loads it from the cache linked only; and
+    after warm() on an empty cache no callee's machine code is built, while every kernel that
+    Python calls has its own."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run(mode):
+        out = subprocess.run([sys.executable, "-c", _LINKED_ONLY, mode], capture_output=True,
+                             text=True, timeout=600, env=env, cwd=Path(__file__).parent)  # fmt: skip
+        assert out.returncode == 0, out.stderr[-2000:]
+        return out.stdout.splitlines()
+
+    assert run("address") == ["through a caller 0.5", "linked only True False loaded 0",
+                              "built 0 0.5 False True"]  # fmt: skip
+    assert run("load")[1] == "linked only True False loaded 1"  # from the cache, as bitcode
+    lines = run("warm")
+    assert lines[2].startswith("callees built [] of ") and lines[2].endswith("entries linked only []")
+    assert int(lines[2].split(" of ")[1].split()[0]) >= 40
+    assert lines[3].startswith("top level True")

@@ -21,6 +21,7 @@ import hashlib
 import signal
 import struct
 import threading
+import weakref
 from pathlib import Path
 
 from numba import njit
@@ -288,6 +289,141 @@ def _environments_without_imports() -> None:
 _environments_without_imports()
 
 
+_scope = threading.local()  # .depth: how many kernel compiles this thread is inside
+
+
+def _linked_only_code() -> None:
+    """Leave unbuilt the machine code of what is only ever linked into other code. numba
+    compiles every function it compiles for a kernel, callee or its own ``np.empty``, into a
+    library of its own, and hands each library's module to the JIT, which builds its machine
+    code. A caller links in a callee's optimised module and builds its own machine code from
+    that; the callee's own was used only where Python called it, through its Python entry.
+    Where a library compiled inside a kernel's compile (:func:`kernel`) defines no Python
+    entry (a ``kernel(entry=False)`` callee, numba's overloads), it is finalised without going
+    to the JIT, and cached as its module's bitcode instead of machine code. Anything that asks
+    such a library for an address (numba's first-class functions, a ``cfunc``) gets its
+    machine code built then, and its environment set, as numba would have done at once.
+    A library with recursion's unresolved references goes to the JIT as numba's own does.
+    Where numba lacks what this relies on, its own finalising stays."""
+    try:
+        from numba.core import codegen, cpu
+    except ImportError:
+        return
+    library = getattr(codegen, "JITCodeLibrary", None)
+    context = getattr(cpu, "CPUContext", None)
+    linker = getattr(getattr(codegen, "RuntimeLinker", None), "PREFIX", None)
+    needed = ("_finalize_final_module", "_finalize_specific", "_finalize_dynamic_globals",
+              "_verify_declare_only_symbols", "get_pointer_to_function",
+              "serialize_using_object_code")  # fmt: skip
+    if library is None or context is None or linker is None or not hasattr(codegen, "JITCPUCodegen"):
+        return
+    if not isinstance(codegen.CPUCodeLibrary.__dict__.get("_unserialize"), classmethod):
+        return
+    if not all(hasattr(library, n) for n in needed) or getattr(library, "_armsim_linked", False):
+        return
+    get_executable = context.get_executable
+    jit_codegen = codegen.JITCPUCodegen
+    set_env_now = jit_codegen.set_env
+    finalize_module = library._finalize_final_module
+    pointer_to = library.get_pointer_to_function
+    serialize = library.serialize_using_object_code
+    base = codegen.CPUCodeLibrary  # where numba (and _parse_bitcode_when_linked) define it
+    unserialize = base.__dict__["_unserialize"].__func__
+
+    def defines(module, name) -> bool:
+        try:
+            return not module.get_function(name).is_declaration
+        except NameError:
+            return False
+
+    def linked_only(lib) -> bool:
+        return lib.__dict__.get("_armsim_linked_only", False)
+
+    def _get_executable(self, lib, fndesc, env):
+        if not linked_only(lib) and getattr(_scope, "depth", 0) and not lib._finalized:
+            module = lib._final_module
+            lib.__dict__["_armsim_linked_only"] = not (
+                defines(module, fndesc.llvm_cpython_wrapper_name)
+                or any(g.name.startswith(linker) for g in module.global_variables)
+            )
+        if not linked_only(lib):
+            return get_executable(self, lib, fndesc, env)
+        lib._ensure_finalized()
+        lib.__dict__["_armsim_env"] = (self.get_env_name(fndesc), env)
+        from numba import _dynfunc
+
+        # as numba's own with no Python entry: a null entry, never called (see _KernelsOnly)
+        return _dynfunc.make_function(fndesc.lookup_module(), fndesc.qualname.split(".")[-1],
+                                      f"compiled wrapper for {fndesc.qualname!r}", 0, env, (lib,))  # fmt: skip
+
+    def _finalize_final_module(self):
+        if not linked_only(self):
+            return finalize_module(self)
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        # as numba's own (name-mangled in its class): the object-cache hooks find the library
+        self._final_module._CPUCodeLibrary__library = weakref.proxy(self)
+        self._finalized = True
+
+    def to_jit(self) -> None:
+        """Build the machine code of a library finalised without it."""
+        self.__dict__["_armsim_linked_only"] = False
+        cleanup = self._codegen._add_module(self._final_module)
+        if cleanup:
+            weakref.finalize(self, cleanup)
+        self._finalize_specific()
+        from numba.core.environment import lookup_environment
+
+        # its own environment, and those of the callees linked into it (as numba's cache does)
+        envs = [self.__dict__.pop("_armsim_env", (None, None))]
+        envs += [(g.name, lookup_environment(g.name)) for g in self._final_module.global_variables
+                 if g.name.startswith("_ZN08NumbaEnv")]  # fmt: skip
+        for name, env in envs:
+            if env is not None:
+                self._codegen.set_env(name, env)
+
+    def set_env(self, env_name, env):
+        # A library's environment is set where its module is in the JIT: a cached kernel's
+        # callees' too (numba's cache sets every environment its module names), and those of a
+        # library not there (nowhere to write: numba would write through a null address) are
+        # set if it ever goes there (to_jit).
+        if self._engine.get_global_value_address(env_name):
+            set_env_now(self, env_name, env)
+
+    def get_pointer_to_function(self, name):
+        if linked_only(self):
+            to_jit(self)
+        return pointer_to(self, name)
+
+    def serialize_using_object_code(self):
+        if linked_only(self):
+            return (self.name, "linked-only", self._final_module.as_bitcode())
+        return serialize(self)
+
+    def _unserialize(cls, codegen_, state):
+        name, kind, data = state
+        if kind != "linked-only":
+            return unserialize(cls, codegen_, state)
+        import llvmlite.binding as ll
+
+        self = codegen_.create_library(name)
+        self.__dict__["_armsim_linked_only"] = True
+        self._final_module = ll.parse_bitcode(data)
+        self._finalize_final_module()
+        return self
+
+    context.get_executable = _get_executable
+    jit_codegen.set_env = set_env
+    library._finalize_final_module = _finalize_final_module
+    library.get_pointer_to_function = get_pointer_to_function
+    library.serialize_using_object_code = serialize_using_object_code
+    base._unserialize = classmethod(_unserialize)
+    library._armsim_linked = True
+
+
+_linked_only_code()
+
+
 class _KernelsOnly:
     """The Python face of a kernel compiled without a Python entry (``kernel(entry=False)``):
     numba would call the missing entry and crash the process; this raises instead."""
@@ -346,15 +482,17 @@ def kernel(fn=None, *, refcounts: bool = True, entry: bool = True, **options):
         if not entry:
             _kernels_only(dispatcher)
         _load_without_refresh(dispatcher._cache)
-        if fcntl is None:
-            return dispatcher
         compile_now = dispatcher.compile
 
         def compile(sig):
             if dispatcher.overloads.get(tuple(sig)) is not None:  # already in this process
                 return compile_now(sig)
-            with _compile_lock(dispatcher):
-                return compile_now(sig)  # loads the entry if another process just wrote it
+            _scope.depth = getattr(_scope, "depth", 0) + 1  # see _linked_only_code
+            try:
+                with _compile_lock(dispatcher) if fcntl is not None else contextlib.nullcontext():
+                    return compile_now(sig)  # loads the entry if another process just wrote it
+            finally:
+                _scope.depth -= 1
 
         dispatcher.compile = compile
         return dispatcher
