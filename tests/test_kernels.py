@@ -17,7 +17,7 @@ from planners.collision import CollisionModel, Margins
 from planners.generate import SuiteOptions, generate_suite
 from planners.ik import IKProblem, LMOptions, default_weights
 from planners.kernels import chain as kchain
-from planners.kernels import compiling
+from planners.kernels import compiling, libraries
 from planners.kernels import ik as kik
 from planners.kernels import quintic as kquintic
 from planners.kinematics import fkine
@@ -461,10 +461,10 @@ def _fresh_after_warm(script: str):
 def test_kernels_load_from_the_cache_without_numba_registries_and_plan_the_same_bits():
     """A fresh process whose kernels are all in the cache (``warm()`` in another process
     first) plans both demos without numba's context refresh (planners.kernels.
-    _load_without_refresh: 0.21 s of a fresh process), to the bits of this process, whatever
+    load_without_refresh: 0.21 s of a fresh process), to the bits of this process, whatever
     loaded or compiled them here; and a function compiled after the loads still compiles and
     runs (numba's compiler refreshes the context for itself). The loads import none of numba's
-    implementation modules (planners.kernels.compiling._environments_without_imports: 90 ms): their
+    implementation modules (planners.kernels.libraries._environments_without_imports: 90 ms): their
     environments are rebuilt by name, pickle back to themselves, and serve a function compiled
     later that inlines the same implementations (np.ones)."""
     from planners.plan import plan
@@ -490,7 +490,7 @@ import numba
 import numpy as np
 from numba.core import codegen
 
-from planners.kernels import compiling, quintic
+from planners.kernels import libraries, quintic
 from planners.plan import plan
 from planners.scenario import demo_scenarios, load_scenario
 
@@ -506,7 +506,7 @@ for name, kind, (obj, bitcode) in objects:
     module = ll.parse_bitcode(bitcode)
     theirs = {g.name for gs in (module.functions, module.global_variables) for g in gs
               if not g.is_declaration}
-    same += compiling._elf_defined_symbols(obj) == theirs
+    same += libraries._elf_defined_symbols(obj) == theirs
 print("libraries", len(objects), "names as numba's", same)
 b = np.zeros((6, 1))
 b[1, 0] = 17.0  # q = 17 t / T
@@ -528,7 +528,7 @@ print("linked", twice(b, tau, q, qd, qdd), "parsed after linking",
 
 
 def test_cached_kernels_parse_their_bitcode_only_when_linked():
-    """A cached kernel loads from its machine code alone (planners.kernels.
+    """A cached kernel loads from its machine code alone (planners.kernels.libraries.
     _parse_bitcode_when_linked: numba parsed every kernel's bitcode, 6 ms each, to list its
     symbols): the names read from the ELF object are numba's own, for every library the demos
     load; and a function compiled later that calls a loaded kernel links against it (its
@@ -544,7 +544,7 @@ def test_cached_kernels_parse_their_bitcode_only_when_linked():
 def test_a_signal_during_a_kernel_load_is_delivered_after_it():
     """A Ctrl-C that comes while a cached kernel loads (here: sent by the load itself) raises
     only once the load has returned, never between llvmlite's calls inside it (a double free
-    at exit, planners.kernels.compiling._signals_held); and the signal mask is as it was."""
+    at exit, planners.kernels.libraries._signals_held); and the signal mask is as it was."""
     import contextlib
     import os
     import signal
@@ -565,7 +565,7 @@ def test_a_signal_during_a_kernel_load_is_delivered_after_it():
             return "loaded"
 
     cache = Cache()
-    compiling._load_without_refresh(cache)
+    libraries.load_without_refresh(cache)
     before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
     # Python's own Ctrl-C handler, whatever this process was started with: a shell starts a
     # background job with SIGINT ignored, and Python then leaves it ignored.
@@ -832,7 +832,7 @@ if sys.argv[1] == "warm":  # every callee only linked, every kernel Python calls
 def test_callees_are_linked_into_their_callers_and_their_own_machine_code_is_never_built(tmp_path):
     """A library only ever linked into other code (a ``kernel(entry=False)`` callee; numba's own
     overloads) is finalised without going to the JIT, and cached as bitcode
-    (planners.kernels.compiling._linked_only_code: 164 libraries' machine code built for 33
+    (planners.kernels.libraries._linked_only_code: 164 libraries' machine code built for 33
     used): a compiled caller gets the right answer; asked for an address, the library builds
     its machine code then, which runs; a fresh process loads it from the cache linked only; and
     after warm() on an empty cache no callee's machine code is built, while every kernel that

@@ -25,7 +25,8 @@ module             concept
 ``laws``           time laws s(t) evaluated: the optimal law, quintics in its time or a path's
 ``ratio``          the limit ratio of a path's samples under a time law (the chain rule)
 ``spline``         the cubic spline's tridiagonal system (as LAPACK's ``dgtsv``) and evaluation
-``compiling``      how a kernel is compiled, cached and loaded (numba's caching, patched)
+``compiling``      how a kernel is compiled and cached (:func:`kernel`)
+``libraries``      numba's code libraries, patched: only the code that runs is built; fast loads
 =================  ===========================================================================
 
 Arrays travel into compiled code as small NamedTuples (``Chain``, ``World``) instead of long
