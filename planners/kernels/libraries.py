@@ -226,13 +226,15 @@ def _linked_only_code() -> None:
     callee's own was used only where Python called it, through its Python entry.
 
     So a library compiled inside a kernel's compile (:func:`kernel_compile`) that defines no
-    Python entry (a ``kernel(entry=False)`` callee, numba's overloads) is finalised without
-    going to the JIT, and is cached as its module's bitcode instead of machine code. Measured
-    on an empty cache, every group of :mod:`planners.warmup` and the renderer's in one process:
-    164 libraries built to machine code, 33 after; 36.1-41.8 CPU-s, 33.3-33.6 after.
+    Python entry (a ``kernel(entry=False)`` callee, numba's overloads) is finalised unoptimised
+    (its function passes run) and without going to the JIT, and is cached as its module's
+    bitcode instead of machine code. Measured on an empty cache, every group of
+    :mod:`planners.warmup` and the renderer's in one process: 164 libraries built to machine
+    code, 33 after; 36.1-41.8 CPU-s, 33.3-33.6 after; 29.9-30.4 without the optimisation too,
+    the planning as fast (per-family medians within 5 %) and to the same bits.
 
     Anything that asks such a library for an address (numba's first-class functions, a
-    ``cfunc``) gets it built then, and its environments set, as numba would have
+    ``cfunc``) gets it optimised and built then, and its environments set, as numba would have
     done at once. A library with recursion's unresolved references goes to the JIT as numba's
     own does. Where numba lacks what this relies on, its own finalising stays."""
     try:
@@ -242,7 +244,7 @@ def _linked_only_code() -> None:
     library = getattr(codegen, "JITCodeLibrary", None)
     context = getattr(cpu, "CPUContext", None)
     linker = getattr(getattr(codegen, "RuntimeLinker", None), "PREFIX", None)
-    needed = ("_finalize_final_module", "_finalize_specific", "_finalize_dynamic_globals",
+    needed = ("_optimize_final_module", "_finalize_final_module", "_finalize_specific", "_finalize_dynamic_globals",
               "_verify_declare_only_symbols", "get_pointer_to_function",
               "serialize_using_object_code")  # fmt: skip
     if library is None or context is None or linker is None or not hasattr(codegen, "JITCPUCodegen"):
@@ -255,6 +257,7 @@ def _linked_only_code() -> None:
     jit_codegen = codegen.JITCPUCodegen
     set_env_now = jit_codegen.set_env
     finalize_module = library._finalize_final_module
+    optimize = library._optimize_final_module
     pointer_to = library.get_pointer_to_function
     serialize = library.serialize_using_object_code
     base = codegen.CPUCodeLibrary  # where numba (and _parse_bitcode_when_linked) define it
@@ -286,6 +289,10 @@ def _linked_only_code() -> None:
         return _dynfunc.make_function(fndesc.lookup_module(), fndesc.qualname.split(".")[-1],
                                       f"compiled wrapper for {fndesc.qualname!r}", 0, env, (lib,))  # fmt: skip
 
+    def _optimize_final_module(self):
+        if not linked_only(self):  # a caller optimises what it links in, with its own code
+            optimize(self)
+
     def _finalize_final_module(self):
         if not linked_only(self):
             return finalize_module(self)
@@ -298,6 +305,7 @@ def _linked_only_code() -> None:
     def to_jit(self) -> None:
         """Build the machine code of a library finalised without it."""
         self.__dict__["_armsim_linked_only"] = False
+        optimize(self)
         cleanup = self._codegen._add_module(self._final_module)
         if cleanup:
             weakref.finalize(self, cleanup)
@@ -344,6 +352,7 @@ def _linked_only_code() -> None:
 
     context.get_executable = _get_executable
     jit_codegen.set_env = set_env
+    library._optimize_final_module = _optimize_final_module
     library._finalize_final_module = _finalize_final_module
     library.get_pointer_to_function = get_pointer_to_function
     library.serialize_using_object_code = serialize_using_object_code
