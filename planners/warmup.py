@@ -16,14 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 # Compile seconds of each group, each after the groups before it in this order (measured in one
-# process on an empty cache, two runs, 2026-12-24, after the callees lost their Python entries:
-# the RRT-Connect compiles most of the world query as its callees; the world group is the
-# search's fitness, planners.kernels.polyline, and the rest of the query). Workers that start
-# together are dealt the groups longest first, each to the least loaded (:func:`deal`): the
-# demos' two get the RRT-Connect, the rest of the world query, the stopping quintics and the
-# renderer's filter (19.5 s), and IK, the line tracker and the dense checks (18.8 s).
-COMPILE_S = {"rrt": 14.3, "ik": 7.7, "line": 7.9, "world": 3.3, "minima": 3.2, "timing": 0.9,
-             "continuous": 1.8, "optimal": 1.9}  # fmt: skip
+# process on an empty cache, two runs, 2026-12-24, after the callees' own machine code was no
+# longer built: the RRT-Connect compiles most of the world query as its callees; the world group
+# is the search's fitness, planners.kernels.polyline, and the rest of the query). Workers that
+# start together are dealt the groups longest first, each to the least loaded (:func:`deal`):
+# the demos' two get the RRT-Connect, the dense checks and the rest of the world query (13.8 s),
+# and the line tracker, IK, the renderer's filter and the stopping quintics (13.7 s).
+COMPILE_S = {"rrt": 8.7, "ik": 5.7, "line": 6.5, "world": 2.4, "minima": 2.7, "timing": 0.7,
+             "continuous": 1.4, "optimal": 1.8}  # fmt: skip
 GROUPS = tuple(COMPILE_S)
 
 

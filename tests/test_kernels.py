@@ -645,7 +645,7 @@ def test_warm_up_groups_are_dealt_once_each_longest_first_to_the_least_loaded():
     assert deal(GROUPS, 1) == [sorted(GROUPS, key=lambda g: -COMPILE_S[g])]
     # a group from outside the package (the renderer's) is dealt by its own seconds
     seconds = {**COMPILE_S, "render": 30.0}
-    assert deal((*needs, "render"), 2, seconds) == [["render"], list(needs)]
+    assert deal((*needs, "render"), 2, seconds) == [["render"], sorted(needs, key=lambda g: -COMPILE_S[g])]
 
 
 def test_warm_runs_each_group_once_its_own_first_extra_groups_included():

@@ -23,7 +23,7 @@ DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 EVERY_RUN = ("ik", "world", "minima", "timing")
 # The renderer's kernel (sim.app.antialias), warmed with them where the videos are made: its
 # compile seconds for planners.warmup.deal (measured as planners.warmup.COMPILE_S, after them).
-RENDER_GROUP, RENDER_COMPILE_S = "render", 1.0
+RENDER_GROUP, RENDER_COMPILE_S = "render", 0.8
 
 
 def default_jobs(n_scenarios: int) -> int:
