@@ -474,3 +474,29 @@ def test_view_of_a_run_kept_without_arrays_says_how_to_make_them(tiny_run, tmp_p
                          text=True)  # fmt: skip
     assert res.returncode == 2 and res.stderr.count("\n") == 1
     assert "--arrays" in res.stderr and f"armsim run {run / 'scenario.toml'}" in res.stderr
+
+
+@pytest.mark.parametrize("where", ["staging", "move_into_place"])
+def test_a_signal_inside_the_output_steps_leaves_no_temporary_folder(tmp_path, monkeypatch, where):
+    """A Ctrl-C (sim.app.stop.Stopped) that lands inside staging(), after its folder is made
+    and before it returns, or inside move_into_place(), leaves nothing beside the output
+    folder (tests/test_signals.py found one left by a Ctrl-C at 2.96 s)."""
+    import signal
+
+    from planners.scenario import load_scenario
+    from sim.app import output, stop
+    from sim.app.job import JobOptions, run_scenario
+
+    real = getattr(output, where)
+
+    def interrupted(*args):
+        real(*args)  # the folder is made (or moved), then the signal lands
+        raise stop.Stopped(signal.SIGINT)
+
+    monkeypatch.setattr(output, where, interrupted)
+    (tmp_path / "tiny.toml").write_text(TINY)
+    scenario = load_scenario(tmp_path / "tiny.toml")
+    with pytest.raises(stop.Stopped):
+        run_scenario(scenario, tmp_path / "out", JobOptions(render=False, plots=False, quiet=True))
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == (["out", "tiny.toml"] if where == "move_into_place" else ["tiny.toml"]), left

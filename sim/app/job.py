@@ -3,7 +3,6 @@ its output folder (:mod:`sim.app.output`) whole or not at all."""
 
 from __future__ import annotations
 
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,8 +40,8 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
     result, sims = ev.result, ev.sims
     timing = dict(ev.timing)
     study = pure_pso_study(result)
-    tmp = output.staging(out)
     try:
+        tmp = output.staging(out)
         (tmp / "scene.xml").write_text(ev.xml)
         # the whole scenario as run: `armsim run DIR/scenario.toml` reproduces this run
         (tmp / "scenario.toml").write_text(to_toml(scenario_table(scenario)))
@@ -66,7 +65,10 @@ def run_scenario(scenario: Scenario, out: Path, options: JobOptions = JobOptions
         stop.check()  # a Ctrl-C a library swallowed: the folder is not put in place
         output.move_into_place(tmp, out, options.force)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        # This process's temporary folders beside out, not only tmp: a signal (sim.app.stop)
+        # can land inside staging(), once its folder is made and before it is returned, or in
+        # move_into_place() (found by tests/test_signals.py: a Ctrl-C left one).
+        output.remove_own_staging(out)
         raise
     return metrics
 
