@@ -244,10 +244,10 @@ def _linked_only_code() -> None:
     library = getattr(codegen, "JITCodeLibrary", None)
     context = getattr(cpu, "CPUContext", None)
     linker = getattr(getattr(codegen, "RuntimeLinker", None), "PREFIX", None)
-    needed = ("_optimize_final_module", "_finalize_final_module", "_finalize_specific", "_finalize_dynamic_globals",
-              "_verify_declare_only_symbols", "get_pointer_to_function",
-              "serialize_using_object_code")  # fmt: skip
-    if library is None or context is None or linker is None or not hasattr(codegen, "JITCPUCodegen"):
+    needed = ("_optimize_final_module", "_finalize_final_module", "_finalize_specific",
+              "_finalize_dynamic_globals", "_verify_declare_only_symbols",
+              "get_pointer_to_function", "serialize_using_object_code")  # fmt: skip
+    if None in (library, context, linker) or not hasattr(codegen, "JITCPUCodegen"):
         return
     if not isinstance(codegen.CPUCodeLibrary.__dict__.get("_unserialize"), classmethod):
         return
