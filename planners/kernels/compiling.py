@@ -81,7 +81,7 @@ def _compile_lock(dispatcher):
     the first forever."""
     path = Path(dispatcher._cache._cache_path) / f"{dispatcher.py_func.__qualname__}.lock"
     key = str(path)
-    if key in _held:  # this process compiles it already: a kernel that calls itself
+    if fcntl is None or key in _held:  # no lock here; or this process compiles it already
         yield
         return
     try:
@@ -97,8 +97,6 @@ def _compile_lock(dispatcher):
         finally:
             _held.discard(key)
             fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 
 
 class _KernelsOnly:
@@ -164,8 +162,7 @@ def kernel(fn=None, *, refcounts: bool = True, entry: bool = True, **options):
         def compile(sig):
             if dispatcher.overloads.get(tuple(sig)) is not None:  # already in this process
                 return compile_now(sig)
-            lock = _compile_lock(dispatcher) if fcntl is not None else contextlib.nullcontext()
-            with kernel_compile(), lock:
+            with kernel_compile(), _compile_lock(dispatcher):
                 return compile_now(sig)  # loads the entry if another process just wrote it
 
         dispatcher.compile = compile

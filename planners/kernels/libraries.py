@@ -282,7 +282,6 @@ def _linked_only_code() -> None:
         if not linked_only(lib):
             return get_executable(self, lib, fndesc, env)
         lib._ensure_finalized()
-        lib.__dict__["_armsim_env"] = (self.get_env_name(fndesc), env)
         from numba import _dynfunc
 
         # as numba's own with no Python entry: a null entry, never called (see _KernelsOnly)
@@ -312,13 +311,11 @@ def _linked_only_code() -> None:
         self._finalize_specific()
         from numba.core.environment import lookup_environment
 
-        # its own environment, and those of the callees linked into it (as numba's cache does)
-        envs = [self.__dict__.pop("_armsim_env", (None, None))]
-        envs += [(g.name, lookup_environment(g.name)) for g in self._final_module.global_variables
-                 if g.name.startswith("_ZN08NumbaEnv")]  # fmt: skip
-        for name, env in envs:
+        # every environment its module names, its own and its callees' (as numba's cache does)
+        for g in self._final_module.global_variables:
+            env = lookup_environment(g.name) if g.name.startswith("_ZN08NumbaEnv") else None
             if env is not None:
-                self._codegen.set_env(name, env)
+                self._codegen.set_env(g.name, env)
 
     def set_env(self, env_name, env):
         # A library's environment is set where its module is in the JIT: a cached kernel's
